@@ -1,0 +1,107 @@
+"""Assembly: element DOFs mapped onto global ones; prescribed DOFs; the readable reference path.
+
+A ``Model`` is a list of elements over a set of named global DOFs, some of them *prescribed*
+(their motion is given: pump delivery, the motor angle measured on the bench). Assembly sums the
+element contributions into global ``g, M, C, K``. The compiled path (``compiled.py``) does the
+same with packed arrays; ``assemble_reference`` here is the plain-Python version tests compare it
+against.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .element import Element
+
+
+@dataclass
+class Model:
+    """Elements over named global DOFs.
+
+    Attributes:
+        dof_names: global DOF names in global order (``"xi_boom"``, ``"q:pump1"``, ...).
+        elements: the element instances.
+        prescribed: names of the prescribed DOFs (their motion is an input).
+        input_names: names of the entries of the input vector ``u`` (pilot pressures...).
+    """
+
+    dof_names: list[str] = field(default_factory=list)
+    elements: list[Element] = field(default_factory=list)
+    prescribed: list[str] = field(default_factory=list)
+    input_names: list[str] = field(default_factory=list)
+
+    def add_dof(self, name: str) -> int:
+        if name in self.dof_names:
+            raise ValueError(f"duplicate DOF {name!r}")
+        self.dof_names.append(name)
+        return len(self.dof_names) - 1
+
+    def add(self, element: Element) -> Element:
+        for d in element.dofs:
+            if d is not None and d not in self.dof_names:
+                raise ValueError(f"element {element.name!r} uses unknown DOF {d!r}")
+        if any(e.name == element.name for e in self.elements):
+            raise ValueError(f"duplicate element name {element.name!r}")
+        self.elements.append(element)
+        return element
+
+    def prescribe(self, name: str) -> None:
+        if name not in self.dof_names:
+            raise ValueError(f"cannot prescribe unknown DOF {name!r}")
+        if name not in self.prescribed:
+            self.prescribed.append(name)
+
+    def release(self, name: str) -> None:
+        self.prescribed.remove(name)
+
+    @property
+    def n(self) -> int:
+        return len(self.dof_names)
+
+    def index(self, name: str) -> int:
+        return self.dof_names.index(name)
+
+    def element(self, name: str) -> Element:
+        for e in self.elements:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
+    def local_index(self, element: Element) -> np.ndarray:
+        """Global index of each local slot (-1 for an unused slot)."""
+        return np.array(
+            [self.dof_names.index(d) if d is not None else -1 for d in element.dofs], dtype=np.int64
+        )
+
+    def free_and_prescribed(self) -> tuple[np.ndarray, np.ndarray]:
+        pres = np.array([self.index(d) for d in self.prescribed], dtype=np.int64)
+        free = np.array([i for i in range(self.n) if i not in set(pres.tolist())], dtype=np.int64)
+        return free, pres
+
+
+def gather(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Local values of a global vector; unused slots read 0."""
+    return np.where(idx >= 0, x[np.maximum(idx, 0)], 0.0)
+
+
+def assemble_reference(
+    model: Model, q: np.ndarray, v: np.ndarray, a: np.ndarray, u: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Global ``(g, M, C, K)`` by looping over elements in Python (the readable path)."""
+    n = model.n
+    g = np.zeros(n)
+    M = np.zeros((n, n))
+    C = np.zeros((n, n))
+    K = np.zeros((n, n))
+    for e in model.elements:
+        idx = model.local_index(e)
+        ge, Me, Ce, Ke = e.evaluate(gather(q, idx), gather(v, idx), gather(a, idx), u)
+        use = np.flatnonzero(idx >= 0)
+        gi = idx[use]
+        g[gi] += ge[use]
+        M[np.ix_(gi, gi)] += Me[np.ix_(use, use)]
+        C[np.ix_(gi, gi)] += Ce[np.ix_(use, use)]
+        K[np.ix_(gi, gi)] += Ke[np.ix_(use, use)]
+    return g, M, C, K

@@ -1,0 +1,156 @@
+"""Hydraulic element declarations: parameters (name, unit, description, default) and packing.
+
+Each ``*_PARAMS`` list declares a file table's numbers once; ``pack_*`` turns the validated
+values into the kernel's parameter row (layouts in ``kernels_hydraulic.py``). Derived
+coefficients (Blasius c1, fittings c2, inertance, laminar transition flow) are computed here from
+geometry and fluid data, so a model file never carries a hand-computed coefficient.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import kernels_hydraulic as kh
+from .params import Param
+
+FLUID_PARAMS = [
+    Param("density", "kg_per_m3", "oil density", positive=True),
+    Param("bulk_modulus", "Pa", "effective bulk modulus (oil + hoses + air)", positive=True),
+    Param("kinematic_viscosity", "m2_per_s", "kinematic viscosity at working temperature",
+          positive=True),
+    Param("discharge_coefficient", "1", "orifice discharge coefficient Cd", 0.7, 0.1, 1.0),
+    Param("orifice_laminar_pressure", "Pa", "pressure drop below which orifice flow is laminar",
+          2.0e4, positive=True),
+    Param("critical_reynolds", "1", "pipe laminar/turbulent transition Reynolds number", 2300.0,
+          positive=True),
+]
+
+NODE_PARAMS = [Param("volume", "m3", "volume of the node (passages + hose share)", positive=True)]
+
+LINE_PARAMS = [
+    Param("length", "m", "pipe or hose length", positive=True),
+    Param("diameter", "m", "inner diameter", positive=True),
+    Param("loss_coefficient", "1", "sum of local loss coefficients zeta (bends, fittings)", 0.0,
+          minimum=0.0),
+]
+
+ORIFICE_PARAMS = [Param("area", "m2", "orifice area", positive=True)]
+
+CHECK_PARAMS = [
+    Param("cracking_pressure", "Pa", "pressure drop at which the check opens", minimum=0.0),
+    Param("open_pressure_drop", "Pa", "extra pressure drop at rated flow when open",
+          positive=True),
+    Param("rated_flow", "m3_per_s", "flow at which open_pressure_drop is reached", positive=True),
+    Param("leakage_conductance", "m3_per_s_Pa", "closed leakage flow per pascal", 1e-13,
+          positive=True),
+]
+
+RELIEF_PARAMS = [
+    Param("set_pressure", "Pa", "cracking (set) pressure", positive=True),
+    Param("override_pressure", "Pa", "pressure rise above set at rated flow", positive=True),
+    Param("rated_flow", "m3_per_s", "flow at which the override is reached", positive=True),
+    Param("leakage_conductance", "m3_per_s_Pa", "closed leakage flow per pascal", 1e-13,
+          positive=True),
+    Param("makeup_cracking_pressure", "Pa", "reverse (anti-cavitation) opening pressure; 0: none",
+          0.0, minimum=0.0),
+    Param("makeup_pressure_drop", "Pa", "reverse pressure drop at rated flow when open", 3e5,
+          positive=True),
+]
+
+
+def pack_volume(
+    kappa: float, v_base: float, v_slope: float, c0: float, lams: list[float]
+) -> np.ndarray:
+    """Parameter row of a volume node (``kernels_hydraulic.VOL_*``)."""
+    if len(lams) > kh.MAX_PORTS:
+        raise ValueError(f"a node has at most {kh.MAX_PORTS} ports (got {len(lams)})")
+    p = np.zeros(kh.VOL_NPAR)
+    p[kh.VOL_KAPPA] = kappa
+    p[kh.VOL_V_BASE] = v_base
+    p[kh.VOL_V_SLOPE] = v_slope
+    p[kh.VOL_C0] = c0
+    p[kh.VOL_V_MIN] = 0.05 * max(v_base, v_base + v_slope * 0.0, 1e-6) if v_slope else v_base
+    p[kh.VOL_NPORTS] = len(lams)
+    p[kh.VOL_LAM0 : kh.VOL_LAM0 + len(lams)] = lams
+    return p
+
+
+def line_coefficients(fluid: dict[str, float], line: dict[str, float]) -> dict[str, float]:
+    """Derived line coefficients (parameters notes, section 2 "Pressure-loss coefficients").
+
+    * Blasius ``lambda = 0.3164 Re^-0.25`` in Darcy-Weisbach:
+      ``c1 = 0.1582 rho nu^0.25 l (4/pi)^1.75 d^-4.75`` [Pa (m^3/s)^-1.75];
+    * local losses ``c2 = 8 zeta rho / (pi^2 d^4)`` [Pa (m^3/s)^-2];
+    * inertance ``rho l / A`` [kg/m^4]; transition flow ``Qt = Re_c pi d nu / 4`` [m^3/s].
+    """
+    rho, nu = fluid["density"], fluid["kinematic_viscosity"]
+    length, d = line["length"], line["diameter"]
+    area = math.pi * d * d / 4.0
+    return {
+        "c1": 0.1582 * rho * nu**0.25 * length * (4.0 / math.pi) ** 1.75 * d**-4.75,
+        "c2": 8.0 * line["loss_coefficient"] * rho / (math.pi**2 * d**4),
+        "inertance": rho * length / area,
+        "qt": fluid["critical_reynolds"] * math.pi * d * nu / 4.0,
+        "volume": area * length,
+    }
+
+
+def pack_line(fluid: dict[str, float], line: dict[str, float]) -> np.ndarray:
+    c = line_coefficients(fluid, line)
+    p = np.zeros(kh.LINE_NPAR)
+    p[kh.LINE_INERTANCE] = c["inertance"]
+    p[kh.LINE_C1] = c["c1"]
+    p[kh.LINE_C2] = c["c2"]
+    p[kh.LINE_QT] = c["qt"]
+    return p
+
+
+def pack_orifice(
+    fluid: dict[str, float], area_m2: float | None = None,
+    table: tuple[list[float], list[float]] | None = None, input_index: int = -1,
+) -> np.ndarray:
+    """Fixed orifice (``area_m2``) or spool land (``table`` of signed pilot [Pa] -> area [m^2])."""
+    p = np.zeros(kh.ORI_NPAR)
+    p[kh.ORI_RHO] = fluid["density"]
+    p[kh.ORI_CD] = fluid["discharge_coefficient"]
+    p[kh.ORI_DPT] = fluid["orifice_laminar_pressure"]
+    p[kh.ORI_VALVE] = input_index
+    if table is None:
+        assert area_m2 is not None
+        p[kh.ORI_NPTS] = 1
+        p[kh.ORI_Y0] = area_m2
+        p[kh.ORI_VALVE] = -1
+        return p
+    xs, ys = table
+    n = len(xs)
+    if n > kh.ORI_MAXPTS:
+        raise ValueError(f"an area table has at most {kh.ORI_MAXPTS} points (got {n})")
+    p[kh.ORI_NPTS] = n
+    p[kh.ORI_X0 : kh.ORI_X0 + n] = xs
+    p[kh.ORI_Y0 : kh.ORI_Y0 + n] = ys
+    return p
+
+
+def pack_check(v: dict[str, float]) -> np.ndarray:
+    """Check valve: closed leakage below cracking, open slope from rated flow; never reverse."""
+    p = np.zeros(kh.PWD_NPAR)
+    p[kh.PWD_R_CLOSED] = 1.0 / v["leakage_conductance"]
+    p[kh.PWD_P_OPEN] = v["cracking_pressure"]
+    p[kh.PWD_R_OPEN] = v["open_pressure_drop"] / v["rated_flow"]
+    p[kh.PWD_P_REV] = kh.NEVER_OPENS_PA
+    p[kh.PWD_R_REV] = p[kh.PWD_R_CLOSED]
+    return p
+
+
+def pack_relief(v: dict[str, float]) -> np.ndarray:
+    """Relief valve: closed leakage below set pressure, override slope above it."""
+    p = np.zeros(kh.PWD_NPAR)
+    p[kh.PWD_R_CLOSED] = 1.0 / v["leakage_conductance"]
+    p[kh.PWD_P_OPEN] = v["set_pressure"]
+    p[kh.PWD_R_OPEN] = v["override_pressure"] / v["rated_flow"]
+    mk = v["makeup_cracking_pressure"]
+    p[kh.PWD_P_REV] = mk if mk > 0.0 else kh.NEVER_OPENS_PA
+    p[kh.PWD_R_REV] = v["makeup_pressure_drop"] / v["rated_flow"] if mk > 0.0 else p[kh.PWD_R_CLOSED]
+    return p

@@ -1,0 +1,240 @@
+"""Compiled kernels of the hydraulic elements (pure functions, numba).
+
+Conventions shared by every kernel here (DESIGN.md 2.1, 2.3):
+
+* A *branch* DOF ``q`` [m^3] is the volume that has flowed through a branch from its ``from``
+  node to its ``to`` node; ``qd`` [m^3/s] is the flow, ``qdd`` its rate.
+* A branch's equation collects "forces" in pascal: the pressure drops of its series elements
+  (line loss, orifice, spool land, check or relief valve), its fluid inertia ``rho l / A qdd``, and
+  the node pressures ``p_to - p_from`` contributed by the two volume elements at its ends.
+  Positive flow needs ``p_from > p_to``.
+* Every kernel has the signature ``kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke)``: ``p`` the element's
+  packed parameter row, ``qe, ve, ae`` its local DOF values, ``u`` the input vector (pilot
+  pressures...), and it *adds* its generalized force and linearization into ``ge, Me, Ce, Ke``
+  (``M = dg/dqdd``, ``C = dg/dqd``, ``K = dg/dq``).
+
+The laminar floor: a turbulent law ``dp = k |Q| Q`` has zero slope at Q = 0, which would make C
+vanish. All quadratic laws here use the smooth blend ``k Q sqrt(Q^2 + Qt^2)``: linear with slope
+``k Qt`` for ``|Q| << Qt`` (laminar) and ``k |Q| Q`` for ``|Q| >> Qt`` (turbulent).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# ---------------------------------------------------------------- volume / cylinder chamber
+# Parameter row layout of a volume node.
+VOL_KAPPA = 0  # bulk modulus [Pa]
+VOL_V_BASE = 1  # volume at piston stroke 0 [m^3]
+VOL_V_SLOPE = 2  # dV/dxi [m^2]: +A_head for a head chamber, -A_rod for a rod chamber, 0 plain
+VOL_C0 = 3  # compressed volume at q = 0, xi = 0 [m^3] (sets the initial pressure)
+VOL_V_MIN = 4  # smallest admissible volume [m^3] (guards a stroke overrun)
+VOL_NPORTS = 5  # number of ports
+VOL_LAM0 = 6  # lambda_i: +1 if the branch flows into this node, -1 if out (MAX_PORTS entries)
+MAX_PORTS = 10
+VOL_NPAR = VOL_LAM0 + MAX_PORTS
+
+
+@njit(cache=True)
+def volume_compressed(p, qe):
+    """Compressed volume e [m^3] and chamber volume V [m^3].
+
+    Local DOFs: ``qe[0]`` piston stroke xi (0 when the node has no piston), ``qe[1:]`` ports.
+    ``e = c0 + sum(lambda_i q_i) - V_slope xi``, ``V = max(V_base + V_slope xi, V_min)``.
+    """
+    e = p[VOL_C0] - p[VOL_V_SLOPE] * qe[0]
+    for i in range(int(p[VOL_NPORTS])):
+        e += p[VOL_LAM0 + i] * qe[1 + i]
+    V = p[VOL_V_BASE] + p[VOL_V_SLOPE] * qe[0]
+    if V < p[VOL_V_MIN]:
+        V = p[VOL_V_MIN]
+    return e, V
+
+
+@njit(cache=True)
+def volume_pressure(p, qe):
+    """Node pressure ``p = kappa e / V`` [Pa]."""
+    e, V = volume_compressed(p, qe)
+    return p[VOL_KAPPA] * e / V
+
+
+@njit(cache=True)
+def volume_energy(p, qe):
+    """Stored compression energy ``U = 1/2 kappa e^2 / V`` [J]."""
+    e, V = volume_compressed(p, qe)
+    return 0.5 * p[VOL_KAPPA] * e * e / V
+
+
+@njit(cache=True)
+def volume_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
+    """Volume node (n-port pipe volume or cylinder chamber), from U = 1/2 kappa e^2 / V(xi).
+
+    ::
+
+        ports  q_1 ... q_n  ──▶ [ V(xi), kappa ] ──▶ piston (area |V_slope|, stroke xi)
+
+    Forces: ``g_qi = dU/dq_i = lambda_i p`` (the node pressure pushes back on every branch
+    entering it); ``g_xi = dU/dxi = -V_slope (p + p^2 / (2 kappa))``: for a head chamber
+    (V_slope = A_h) this is the piston force ``-A_h p`` (it extends the rod) plus the small
+    term that makes the element conservative when the volume changes with the stroke.
+    Stiffness: ``K_ij = kappa lambda_i lambda_j / V``, ``K_i,xi = -lambda_i V_s (kappa + p) / V``,
+    ``K_xi,xi = V_s^2 (kappa + p)^2 / (kappa V)``. No mass, no damping.
+    """
+    kappa = p[VOL_KAPPA]
+    vs = p[VOL_V_SLOPE]
+    n = int(p[VOL_NPORTS])
+    e, V = volume_compressed(p, qe)
+    pr = kappa * e / V
+    kp = (kappa + pr) / V
+    ge[0] += -vs * (pr + pr * pr / (2.0 * kappa))
+    Ke[0, 0] += vs * vs * (kappa + pr) * kp / kappa
+    for i in range(n):
+        li = p[VOL_LAM0 + i]
+        ge[1 + i] += li * pr
+        Ke[1 + i, 0] += -li * vs * kp
+        Ke[0, 1 + i] += -li * vs * kp
+        for j in range(n):
+            Ke[1 + i, 1 + j] += kappa * li * p[VOL_LAM0 + j] / V
+
+
+# ---------------------------------------------------------------- smooth turbulent laws
+@njit(cache=True)
+def blend_quadratic(Q, Qt):
+    """``f = Q sqrt(Q^2 + Qt^2)`` and ``df/dQ``: |Q|Q with a laminar floor below Qt."""
+    r = np.sqrt(Q * Q + Qt * Qt)
+    return Q * r, r + Q * Q / r
+
+
+@njit(cache=True)
+def blend_blasius(Q, Qt):
+    """``f = Q (Q^2 + Qt^2)^0.375`` and ``df/dQ``: |Q|^0.75 Q with a laminar floor below Qt."""
+    s = Q * Q + Qt * Qt
+    r = s**0.375
+    return Q * r, r + 0.75 * Q * Q * r / s
+
+
+# ---------------------------------------------------------------- line (pipe branch)
+LINE_INERTANCE = 0  # rho l / A [kg/m^4]
+LINE_C1 = 1  # Blasius straight-pipe coefficient [Pa (m^3/s)^-1.75]
+LINE_C2 = 2  # local-loss coefficient [Pa (m^3/s)^-2]
+LINE_QT = 3  # laminar/turbulent transition flow [m^3/s]
+LINE_NPAR = 4
+
+
+@njit(cache=True)
+def line_loss(p, Q):
+    """Pressure drop ``c1 Q^1.75 + c2 Q^2`` (sign-preserving, laminar floor) and its slope."""
+    f1, d1 = blend_blasius(Q, p[LINE_QT])
+    f2, d2 = blend_quadratic(Q, p[LINE_QT])
+    return p[LINE_C1] * f1 + p[LINE_C2] * f2, p[LINE_C1] * d1 + p[LINE_C2] * d2
+
+
+@njit(cache=True)
+def line_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
+    """Pipe branch: fluid inertia ``rho l / A`` and line loss (paper eqs. 8-9).
+
+    ``g = rho l / A qdd + c1 |Q|^0.75 Q + c2 |Q| Q`` (Q = qd, with the laminar floor).
+    """
+    dp, slope = line_loss(p, ve[0])
+    ge[0] += p[LINE_INERTANCE] * ae[0] + dp
+    Me[0, 0] += p[LINE_INERTANCE]
+    Ce[0, 0] += slope
+
+
+# ---------------------------------------------------------------- orifice / spool land
+ORI_RHO = 0  # oil density [kg/m^3]
+ORI_CD = 1  # discharge coefficient [-]
+ORI_DPT = 2  # laminar transition pressure drop [Pa]
+ORI_VALVE = 3  # index of the pilot input in u (-1: fixed area)
+ORI_NPTS = 4  # number of table points
+ORI_X0 = 5  # table: signed pilot pressure [Pa] (ORI_MAXPTS entries), or the fixed area
+ORI_MAXPTS = 12
+ORI_Y0 = ORI_X0 + ORI_MAXPTS  # table: open area [m^2]
+ORI_NPAR = ORI_Y0 + ORI_MAXPTS
+
+
+@njit(cache=True)
+def table_interp(x, xs, ys, n):
+    """Piecewise-linear table, held constant outside its range."""
+    if x <= xs[0]:
+        return ys[0]
+    for i in range(1, n):
+        if x <= xs[i]:
+            w = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+            return ys[i - 1] + w * (ys[i] - ys[i - 1])
+    return ys[n - 1]
+
+
+@njit(cache=True)
+def orifice_area(p, u):
+    """Open area [m^2]: fixed, or the land's table at its valve's pilot pressure u[valve]."""
+    k = int(p[ORI_VALVE])
+    n = int(p[ORI_NPTS])
+    if k < 0:
+        return p[ORI_Y0]
+    return table_interp(u[k], p[ORI_X0 : ORI_X0 + n], p[ORI_Y0 : ORI_Y0 + n], n)
+
+
+@njit(cache=True)
+def orifice_loss(p, Q, area):
+    """Orifice law ``Q = Cd A sqrt(2 dp / rho)`` as a damper: ``dp = rho/(2 Cd^2 A^2) Q|Q|``.
+
+    Laminar below ``Qt = Cd A sqrt(2 dp_t / rho)``. Returns (dp, d dp / dQ).
+    """
+    rho = p[ORI_RHO]
+    cd = p[ORI_CD]
+    k = rho / (2.0 * cd * cd * area * area)
+    Qt = cd * area * np.sqrt(2.0 * p[ORI_DPT] / rho)
+    f, d = blend_quadratic(Q, Qt)
+    return k * f, k * d
+
+
+@njit(cache=True)
+def orifice_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
+    """Orifice or spool land on a branch: ``g = rho/(2 Cd^2 A(u)^2) Q sqrt(Q^2 + Qt^2)``.
+
+    A spool land's area comes from its table of the valve's signed pilot pressure (evaluated with
+    the inputs of the step being computed); a closed land keeps its minimum leakage area.
+    """
+    dp, slope = orifice_loss(p, ve[0], orifice_area(p, u))
+    ge[0] += dp
+    Ce[0, 0] += slope
+
+
+# ---------------------------------------------------------------- check / relief valve
+PWD_R_CLOSED = 0  # resistance while closed (leakage) [Pa s/m^3]
+PWD_P_OPEN = 1  # forward opening pressure: cracking (check) or set (relief) [Pa]
+PWD_R_OPEN = 2  # forward override slope once open [Pa s/m^3]
+PWD_P_REV = 3  # reverse opening pressure (make-up check of a port relief) [Pa]; huge: never
+PWD_R_REV = 4  # reverse slope once open [Pa s/m^3]
+PWD_NPAR = 5
+NEVER_OPENS_PA = 1e30
+
+
+@njit(cache=True)
+def pwd_segment(p, Q):
+    """Piecewise-linear damper (paper, text of eq. 10): returns (dp, slope) of Q's segment.
+
+    Closed (``-Qr < Q <= Q0``, ``Q0 = p_open / R_closed``, ``Qr = p_rev / R_closed``):
+    ``dp = R_closed Q``, only leakage. Open forward (``Q > Q0``): ``dp = p_open + R_open (Q - Q0)``,
+    the check or relief passes flow with its override slope. Open in reverse (``Q < -Qr``):
+    ``dp = -p_rev + R_rev (Q + Qr)``, the make-up (anti-cavitation) check built into a port
+    relief. Continuous at both kinks.
+    """
+    rc = p[PWD_R_CLOSED]
+    q0 = p[PWD_P_OPEN] / rc
+    qr = p[PWD_P_REV] / rc
+    if Q > q0:
+        return p[PWD_P_OPEN] + p[PWD_R_OPEN] * (Q - q0), p[PWD_R_OPEN]
+    if Q < -qr:
+        return -p[PWD_P_REV] + p[PWD_R_REV] * (Q + qr), p[PWD_R_REV]
+    return rc * Q, rc
+
+
+@njit(cache=True)
+def pwd_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
+    """Check or relief valve: the segment is chosen at the state of step n (DESIGN 2.1)."""
+    dp, slope = pwd_segment(p, ve[0])
+    ge[0] += dp
+    Ce[0, 0] += slope

@@ -1,0 +1,70 @@
+"""Dense linear solve for the Newmark step: Gaussian elimination with partial pivoting.
+
+Written by hand (not ``np.linalg.solve``) so the compiled step has no LAPACK call overhead and no
+allocation: for the ~40 unknowns of the excavator this is the fastest option measured here
+(see ``../shared/reference/solver-realtime-can-notes.md`` section 1.3).
+
+The system mixes metres, radians, cubic metres and coulombs, so rows and columns differ by many
+orders of magnitude. ``solve_scaled`` equilibrates symmetrically with ``s_i = 1/sqrt(|A_ii|)``
+(Jacobi scaling) before eliminating, which keeps pivoting meaningful.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def solve_inplace(A: np.ndarray, b: np.ndarray) -> bool:
+    """Solve ``A x = b`` in place (A is destroyed, b becomes x). Returns False if singular."""
+    n = b.shape[0]
+    for k in range(n):
+        p = k
+        amax = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > amax:
+                amax = abs(A[i, k])
+                p = i
+        if amax == 0.0 or amax != amax:
+            return False
+        if p != k:
+            for j in range(k, n):
+                tmp = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = tmp
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+        inv = 1.0 / A[k, k]
+        for i in range(k + 1, n):
+            f = A[i, k] * inv
+            if f != 0.0:
+                A[i, k] = 0.0
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+                b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= A[i, j] * b[j]
+        b[i] = acc / A[i, i]
+    return True
+
+
+@njit(cache=True)
+def solve_scaled(A: np.ndarray, b: np.ndarray, scale: np.ndarray) -> bool:
+    """Solve ``A x = b`` in place with symmetric Jacobi equilibration (scale is scratch, len n)."""
+    n = b.shape[0]
+    for i in range(n):
+        d = abs(A[i, i])
+        scale[i] = 1.0 / np.sqrt(d) if d > 0.0 else 1.0
+    for i in range(n):
+        si = scale[i]
+        b[i] *= si
+        for j in range(n):
+            A[i, j] *= si * scale[j]
+    ok = solve_inplace(A, b)
+    for i in range(n):
+        b[i] *= scale[i]
+    return ok

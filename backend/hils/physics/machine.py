@@ -1,0 +1,266 @@
+"""Loading a machine file into a Model: linkage, cylinders, hydraulic netlist, swing drive, soil.
+
+``load_machine("excavator-20t")`` reads ``models/machines/excavator-20t/machine.toml`` (or a path)
+and validates every table: a missing key, a wrong unit token, a negative length, an unknown
+netlist node each raise ``ModelFileError`` naming the file, the dotted key and the reason.
+
+Global DOFs: ``xi_boom, xi_arm, xi_bucket`` [m], ``psi`` [rad], ``theta_m`` [rad] (motor angle,
+prescribed in HILS mode), then one flow-volume DOF ``q_<branch>`` [m^3] per hydraulic branch
+(pumps included; they are prescribed).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import kernels_hydraulic as kh
+from . import kernels_mech as km
+from . import kernels_soil as ks
+from .assembly import Model
+from .element import Element, Kind
+from .errors import ModelFileError
+from .hydraulics import (
+    FLUID_PARAMS,
+    pack_check,
+    pack_line,
+    pack_orifice,
+    pack_relief,
+    pack_volume,
+)
+from .linkage_params import read_linkage, stroke_limits
+from .machine_params import (
+    BEARING_PARAMS,
+    CYLINDER_PARAMS,
+    ENGINE_PARAMS,
+    INITIAL_POSE_PARAMS,
+    PUMP_PARAMS,
+    REDUCER_PARAMS,
+    SOIL_PARAMS,
+)
+from .netlist import TANK, Netlist, read_netlist
+from .params import read_params
+
+CYLINDERS = ("boom", "arm", "bucket")
+MECH_DOFS = ("xi_boom", "xi_arm", "xi_bucket", "psi", "theta_m")
+SECTIONS = ("meta", "fluid", "engine", "pumps", "cylinders", "linkage", "reducer", "bearing",
+            "soil", "initial_pose", "hydraulics", "valves")
+
+
+def default_models_dir() -> Path:
+    return Path(__file__).resolve().parents[3] / "models"
+
+
+def resolve_machine(name_or_path: str | Path, models_dir: Path | None = None) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    return (models_dir or default_models_dir()) / "machines" / str(name_or_path) / "machine.toml"
+
+
+@dataclass
+class CylinderSpec:
+    """Effective (all parallel cylinders together) geometry of one actuator."""
+
+    name: str
+    head_area_m2: float
+    rod_area_m2: float
+    stroke_m: float
+
+
+@dataclass
+class Machine:
+    """A loaded machine: the model plus what simulations need to drive and read it."""
+
+    name: str
+    file: Path
+    model: Model
+    geo: np.ndarray
+    fluid: dict[str, float]
+    cylinders: dict[str, CylinderSpec]
+    pump_flows_m3_per_s: dict[str, float]  # pump branch DOF -> delivered flow
+    reducer_ratio: float
+    initial_pose: dict[str, float]
+    netlist: Netlist
+    node_elements: dict[str, str] = field(default_factory=dict)  # node -> volume element name
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def input_names(self) -> list[str]:
+        return self.model.input_names
+
+
+def _section(doc: Mapping[str, Any], name: str, file: str) -> Mapping[str, Any]:
+    t = doc.get(name)
+    if not isinstance(t, Mapping):
+        raise ModelFileError(file, name, "missing section")
+    return t
+
+
+def load_machine(name_or_path: str | Path, models_dir: Path | None = None) -> Machine:
+    """Read and validate a machine file and build its Model."""
+    path = resolve_machine(name_or_path, models_dir)
+    file = str(path)
+    if not path.is_file():
+        raise ModelFileError(file, "file", "machine file not found")
+    try:
+        doc = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(file, "toml", str(exc)) from exc
+    for k in doc:
+        if k not in SECTIONS:
+            raise ModelFileError(file, k, "unknown section (known: " + ", ".join(SECTIONS) + ")")
+    fluid = read_params(_section(doc, "fluid", file), FLUID_PARAMS, file, "fluid")
+    engine = read_params(_section(doc, "engine", file), ENGINE_PARAMS, file, "engine")
+    geo = read_linkage(_section(doc, "linkage", file), file)
+    strokes = stroke_limits(geo)
+    cyl_t = _section(doc, "cylinders", file)
+    cyl_vals: dict[str, dict[str, float]] = {}
+    cylinders: dict[str, CylinderSpec] = {}
+    for i, c in enumerate(CYLINDERS):
+        v = read_params(_section(cyl_t, c, file), CYLINDER_PARAMS, file, f"cylinders.{c}")
+        if v["rod"] >= v["bore"]:
+            raise ModelFileError(file, f"cylinders.{c}.rod_m", "must be smaller than bore_m")
+        n = v["count"]
+        ah = n * math.pi * v["bore"] ** 2 / 4.0
+        ar = n * math.pi * (v["bore"] ** 2 - v["rod"] ** 2) / 4.0
+        cylinders[c] = CylinderSpec(c, ah, ar, float(strokes[i]))
+        cyl_vals[c] = v
+    for k in cyl_t:
+        if k not in CYLINDERS:
+            raise ModelFileError(file, f"cylinders.{k}", "unknown cylinder (known: "
+                                 + ", ".join(CYLINDERS) + ")")
+    reducer = read_params(_section(doc, "reducer", file), REDUCER_PARAMS, file, "reducer")
+    bearing = read_params(_section(doc, "bearing", file), BEARING_PARAMS, file, "bearing")
+    soil = read_params(_section(doc, "soil", file), SOIL_PARAMS, file, "soil")
+    pose = read_params(_section(doc, "initial_pose", file), INITIAL_POSE_PARAMS, file,
+                       "initial_pose")
+    for i, c in enumerate(CYLINDERS):
+        if pose[f"{c}_stroke"] > strokes[i]:
+            raise ModelFileError(file, f"initial_pose.{c}_stroke_m",
+                                 f"exceeds the stroke {strokes[i]:g} m")
+    net = read_netlist(_section(doc, "hydraulics", file), doc.get("valves", {}),
+                       set(CYLINDERS), file)
+    pumps_t = _section(doc, "pumps", file)
+    model = Model(input_names=[net.valve_inputs[v] for v in net.valves])
+    for d in MECH_DOFS:
+        model.add_dof(d)
+    pump_flows: dict[str, float] = {}
+    pump_branches: dict[str, tuple[str, str]] = {}
+    for pname, pt in pumps_t.items():
+        key = f"pumps.{pname}"
+        if not isinstance(pt, Mapping):
+            raise ModelFileError(file, key, "must be a table")
+        node = pt.get("node")
+        if node not in net.nodes:
+            raise ModelFileError(file, key + ".node", f"unknown node {node!r}")
+        v = read_params(pt, PUMP_PARAMS, file, key, extra_keys=("node", "description"))
+        dof = f"q_{pname}"
+        pump_flows[dof] = v["displacement"] * engine["speed"] / (2 * math.pi) * \
+            v["volumetric_efficiency"]
+        pump_branches[pname] = (TANK, str(node))
+    for b in net.branches:
+        model.add_dof(f"q_{b}")
+    for pname in pump_branches:
+        model.add_dof(f"q_{pname}")
+        model.prescribe(f"q_{pname}")
+
+    machine = Machine(str(doc.get("meta", {}).get("name", path.parent.name)), path, model, geo,
+                      fluid, cylinders, pump_flows, reducer["ratio"], pose, net, raw=doc)
+    _add_mechanics(machine, cyl_vals, reducer, bearing, soil)
+    _add_hydraulics(machine, pump_branches, file)
+    model.prescribe("theta_m")
+    return machine
+
+
+def _add_mechanics(m: Machine, cyl_vals: dict, reducer: dict, bearing: dict, soil: dict) -> None:
+    model = m.model
+    model.add(Element("linkage", Kind.LINKAGE, ("xi_boom", "xi_arm", "xi_bucket", "psi"), m.geo))
+    for c in CYLINDERS:
+        v = cyl_vals[c]
+        n = v["count"]
+        p = np.zeros(km.CYL_NPAR)
+        p[km.CYL_FC] = n * v["coulomb_friction"]
+        p[km.CYL_VS] = v["friction_smoothing_speed"]
+        p[km.CYL_CV] = n * v["viscous_friction"]
+        p[km.CYL_STROKE] = m.cylinders[c].stroke_m
+        p[km.CYL_LCUSH] = v["cushion_length"]
+        p[km.CYL_CCUSH] = n * v["cushion_damping"]
+        p[km.CYL_KSTOP] = n * v["stop_stiffness"]
+        model.add(Element(f"{c}_cylinder", Kind.CYLINDER_MECH, (f"xi_{c}",), p, role="cylinder"))
+    p = np.zeros(km.RED_NPAR)
+    p[km.RED_N] = reducer["ratio"]
+    p[km.RED_K] = reducer["torsional_stiffness"]
+    p[km.RED_C] = reducer["torsional_damping"]
+    p[km.RED_LOSS] = 1.0 - reducer["efficiency"]
+    p[km.RED_TS] = 1.0
+    p[km.RED_WS] = 0.01
+    model.add(Element("swing_reducer", Kind.REDUCER, ("theta_m", "psi"), p))
+    p = np.zeros(km.BRG_NPAR)
+    p[km.BRG_TC] = bearing["coulomb_torque"]
+    p[km.BRG_WS] = bearing["smoothing_speed"]
+    p[km.BRG_CV] = bearing["viscous_coefficient"]
+    model.add(Element("swing_bearing", Kind.BEARING, ("psi",), p))
+    p = np.zeros(ks.SOIL_GEO + len(m.geo))
+    p[ks.SOIL_ZG] = soil["ground_height"]
+    p[ks.SOIL_KCUT] = soil["cutting_resistance"]
+    p[ks.SOIL_KBEAR] = soil["bearing_stiffness"]
+    p[ks.SOIL_VS] = soil["smoothing_speed"]
+    p[ks.SOIL_GEO :] = m.geo
+    model.add(Element("soil", Kind.SOIL, ("xi_boom", "xi_arm", "xi_bucket", "psi"), p))
+
+
+def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file: str) -> None:
+    model, net, fluid = m.model, m.netlist, m.fluid
+    ends = {b: (s.from_node, s.to_node) for b, s in net.branches.items()} | pump_branches
+    kappa = fluid["bulk_modulus"]
+    for nname, node in net.nodes.items():
+        ports = [(f"q_{b}", -1.0) for b, (f, _) in ends.items() if f == nname]
+        ports += [(f"q_{b}", +1.0) for b, (_, t) in ends.items() if t == nname]
+        if not ports:
+            raise ModelFileError(file, f"hydraulics.nodes.{nname}", "node has no branch")
+        if len(ports) > kh.MAX_PORTS:
+            raise ModelFileError(file, f"hydraulics.nodes.{nname}",
+                                 f"more than {kh.MAX_PORTS} branches")
+        piston: str | None = None
+        if node.cylinder is not None:
+            c = m.cylinders[node.cylinder]
+            piston = f"xi_{node.cylinder}"
+            if node.side == "head":
+                v_base, v_slope = node.volume_m3, c.head_area_m2
+            else:
+                v_base, v_slope = node.volume_m3 + c.rod_area_m2 * c.stroke_m, -c.rod_area_m2
+        else:
+            v_base, v_slope = node.volume_m3, 0.0
+        params = pack_volume(kappa, v_base, v_slope, 0.0, [lam for _, lam in ports])
+        params[kh.VOL_V_MIN] = 0.2 * node.volume_m3
+        model.add(Element(f"node_{nname}", Kind.VOLUME, (piston, *[d for d, _ in ports]), params,
+                          role="node"))
+        m.node_elements[nname] = f"node_{nname}"
+    inputs = model.input_names
+    for bname, b in net.branches.items():
+        dof = (f"q_{bname}",)
+        for typ, val in b.series.items():
+            ename = f"{bname}_{typ}"
+            if typ == "line":
+                model.add(Element(ename, Kind.LINE, dof, pack_line(fluid, val), role="line"))
+            elif typ == "orifice":
+                model.add(Element(ename, Kind.ORIFICE, dof, pack_orifice(fluid, val["area"]),
+                                  role="orifice"))
+            elif typ == "land":
+                vname, lname = val
+                t = net.valves[vname][lname]
+                idx = inputs.index(net.valve_inputs[vname])
+                model.add(Element(ename, Kind.ORIFICE, dof,
+                                  pack_orifice(fluid, table=(t.pilot_Pa, t.area_m2),
+                                               input_index=idx), role="land"))
+            elif typ == "check":
+                model.add(Element(ename, Kind.VALVE_PWL, dof, pack_check(val), role="check"))
+            elif typ == "relief":
+                model.add(Element(ename, Kind.VALVE_PWL, dof, pack_relief(val), role="relief"))

@@ -1,0 +1,367 @@
+"""The Simulation: machine + integrator + duty cycle meet here (DESIGN.md 6, PyBaMM style).
+
+The CLI, the tests and the real-time worker all use this one object. ``step(motor_speed, u)``
+takes the live inputs (measured motor speed [rad/s], pilot pressures [Pa]) and returns the
+signals at the end of the step (load torque on the motor shaft, strokes, pressures ...).
+``run()`` plays a whole duty cycle offline (motor speed prescribed from the cycle's target: the
+HILS plant).
+
+Initial state: the attachment starts in the machine file's ``initial_pose``, each cylinder's
+chambers pressurized to hold it against gravity, the lines at their chambers' pressure; then a
+pre-roll with the mechanical DOFs held lets the pump-side circuit settle to its standby flow
+(valves neutral) before t = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from . import kernels_hydraulic as kh
+from .assembly import assemble_reference
+from .compiled import Workspace, newmark_step, pack
+from .cycle import Cycle
+from .element import Kind
+from .linkage import linkage_force
+from .machine import CYLINDERS, Machine
+from .newmark import NewmarkSettings, newmark_step_reference
+from .signals import (
+    SIG_FORCE,
+    SIG_INPUT,
+    SIG_PRESSURE,
+    SIG_Q,
+    SIG_REACTION,
+    SIG_TIME,
+    SIG_V,
+    SignalTable,
+    evaluate_signals,
+)
+
+PRE_ROLL_S = 0.3
+
+
+class SimulationDiverged(RuntimeError):
+    """The step produced a singular system or a non-finite state."""
+
+
+@njit(cache=True)
+def _advance(groups, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, free, pres, qp, vp,
+             ap, dt, beta, gamma, ws, le, reaction, f):
+    """Set the prescribed motion of step n+1 and take one Newmark step."""
+    for k in range(pres.shape[0]):
+        i = pres[k]
+        qp[k] = q[i]
+        vp[k] = v[i]
+        ap[k] = 0.0
+    for m in range(pump_k.shape[0]):
+        k = pump_k[m]
+        i = pres[k]
+        qp[k] = q[i] + dt * pump_flow[m]
+        vp[k] = pump_flow[m]
+    if motor_k >= 0:
+        i = pres[motor_k]
+        qp[motor_k] = q[i] + 0.5 * dt * (v[i] + motor_speed)
+        vp[motor_k] = motor_speed
+        ap[motor_k] = (motor_speed - v[i]) / dt
+    return newmark_step(groups, q, v, a, u, f, free, pres, qp, vp, ap, dt, beta, gamma, ws, le,
+                        reaction)
+
+
+@njit(cache=True)
+def _interp_row(ts, vals, t, out):
+    n = ts.shape[0]
+    if t <= ts[0]:
+        out[:] = vals[0]
+        return
+    if t >= ts[n - 1]:
+        out[:] = vals[n - 1]
+        return
+    k = np.searchsorted(ts, t) - 1
+    w = (t - ts[k]) / (ts[k + 1] - ts[k])
+    for j in range(out.shape[0]):
+        out[j] = (1.0 - w) * vals[k, j] + w * vals[k + 1, j]
+
+
+@njit(cache=True)
+def _run_loop(groups, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_k, pump_k, pump_flow,
+              free, pres, qp, vp, ap, dt, beta, gamma, ws, le, reaction, f, u, sig, P_vol, D_vol,
+              kind, ii, jj, aa, bb, qe, trace):
+    """Offline loop: inputs interpolated from the cycle, signals written row by row."""
+    row = np.zeros(cyc_u.shape[1] + 1)
+    for n in range(n_steps):
+        t = t0 + (n + 1) * dt
+        _interp_row(cyc_t, cyc_u, t, row)
+        for j in range(u.shape[0]):
+            u[j] = row[j]
+        speed = row[cyc_motor]
+        ok = _advance(groups, q, v, a, u, speed, motor_k, pump_k, pump_flow, free, pres, qp, vp,
+                      ap, dt, beta, gamma, ws, le, reaction, f)
+        if not ok:
+            return n
+        evaluate_signals(t, q, v, reaction, u, P_vol, D_vol, kind, ii, jj, aa, bb, sig, qe)
+        trace[n, :] = sig
+    return n_steps
+
+
+@dataclass
+class Trace:
+    """Signals of a run: ``data[k, j]`` is signal ``names[j]`` at sample k."""
+
+    names: list[str]
+    data: np.ndarray
+    completed: bool = True
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[:, self.names.index(name)]
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {n: self.data[:, j] for j, n in enumerate(self.names)}
+
+
+class Simulation:
+    """One machine, one integrator, optionally one duty cycle.
+
+    Args:
+        machine: the loaded machine (its Model is used as is).
+        settings: Newmark step size and parameters.
+        cycle: the duty cycle for ``run()``; its pilot columns are matched to the machine's
+            inputs by name.
+        compiled: use the numba path (default) or the readable numpy reference path.
+    """
+
+    def __init__(self, machine: Machine, settings: NewmarkSettings | None = None,
+                 cycle: Cycle | None = None, compiled: bool = True) -> None:
+        self.machine = machine
+        self.model = machine.model
+        self.settings = settings or NewmarkSettings()
+        self.cycle = cycle
+        self.compiled = compiled
+        self.signals = self._signal_table()
+        self.reset()
+
+    # ------------------------------------------------------------------ set-up
+    @property
+    def signal_names(self) -> list[str]:
+        return self.signals.names
+
+    def _volume_elements(self) -> list[str]:
+        return [e.name for e in self.model.elements if e.kind == Kind.VOLUME]
+
+    def _signal_table(self) -> SignalTable:
+        m, model = self.machine, self.model
+        vols = self._volume_elements()
+        pres_names = model.prescribed
+        rows: list[tuple[str, int, int, int, float, float]] = [("time_s", SIG_TIME, 0, 0, 1, 0)]
+        for c in CYLINDERS:
+            i = model.index(f"xi_{c}")
+            rows.append((f"{c}_stroke_m", SIG_Q, i, 0, 1.0, 0.0))
+            rows.append((f"{c}_velocity_m_per_s", SIG_V, i, 0, 1.0, 0.0))
+        rows.append(("swing_angle_rad", SIG_Q, model.index("psi"), 0, 1.0, 0.0))
+        rows.append(("swing_speed_rad_per_s", SIG_V, model.index("psi"), 0, 1.0, 0.0))
+        rows.append(("motor_angle_rad", SIG_Q, model.index("theta_m"), 0, 1.0, 0.0))
+        rows.append(("motor_speed_rad_per_s", SIG_V, model.index("theta_m"), 0, 1.0, 0.0))
+        rows.append(("shaft_torque_Nm", SIG_REACTION, pres_names.index("theta_m"), 0, 1.0, 0.0))
+        for c in CYLINDERS:
+            cs = m.cylinders[c]
+            rows.append((f"{c}_cylinder_force_N", SIG_FORCE, vols.index(f"node_{c}_head"),
+                         vols.index(f"node_{c}_rod"), cs.head_area_m2, cs.rod_area_m2))
+        for node in m.netlist.nodes:
+            rows.append((f"{node}_pressure_Pa", SIG_PRESSURE, vols.index(f"node_{node}"), 0, 1, 0))
+        for dof in m.pump_flows_m3_per_s:
+            pump = dof[2:]
+            rows.append((f"{pump}_flow_m3_per_s", SIG_V, model.index(dof), 0, 1.0, 0.0))
+            rows.append((f"{pump}_pressure_Pa", SIG_REACTION, pres_names.index(dof), 0, 1.0, 0.0))
+        for b, spec in m.netlist.branches.items():
+            if "relief" in spec.series:
+                rows.append((f"{b}_flow_m3_per_s", SIG_V, model.index(f"q_{b}"), 0, 1.0, 0.0))
+        for k, name in enumerate(model.input_names):
+            rows.append((name, SIG_INPUT, k, 0, 0.0, 0.0))
+        return SignalTable.build(rows)
+
+    def _initial_pressures(self) -> dict[str, float]:
+        """Chamber pressures holding the initial pose against gravity; lines follow chambers."""
+        m = self.machine
+        pose = m.initial_pose
+        s = np.array([pose["boom_stroke"], pose["arm_stroke"], pose["bucket_stroke"],
+                      pose["swing_angle"]])
+        grav = linkage_force(s, np.zeros(4), np.zeros(4), m.geo)
+        base = pose["hold_pressure"]
+        p: dict[str, float] = {}
+        for i, c in enumerate(CYLINDERS):
+            cs = m.cylinders[c]
+            # static: A_h p_h - A_r p_r = dV/dxi (the cylinder carries gravity)
+            ph = (grav[i] + cs.rod_area_m2 * base) / cs.head_area_m2
+            pr = base
+            if ph < base:
+                ph = base
+                pr = (cs.head_area_m2 * base - grav[i]) / cs.rod_area_m2
+            p[f"{c}_head"] = ph
+            p[f"{c}_rod"] = pr
+        for b in m.netlist.branches.values():
+            if set(b.series) == {"line"}:
+                for x, y in ((b.from_node, b.to_node), (b.to_node, b.from_node)):
+                    if y in p and x not in p:
+                        p[x] = p[y]
+        return p
+
+    def reset(self) -> None:
+        """Initial state at t = 0 (pose, holding pressures, settled standby circuit)."""
+        m, model = self.machine, self.model
+        pose = m.initial_pose
+        n = model.n
+        self.q = np.zeros(n)
+        self.v = np.zeros(n)
+        self.a = np.zeros(n)
+        for c in CYLINDERS:
+            self.q[model.index(f"xi_{c}")] = pose[f"{c}_stroke"]
+        self.q[model.index("psi")] = pose["swing_angle"]
+        self.q[model.index("theta_m")] = pose["swing_angle"] * m.reducer_ratio
+        p0 = self._initial_pressures()
+        for node in m.netlist.nodes:
+            e = model.element(f"node_{node}")
+            xi = self.q[model.index(e.dofs[0])] if e.dofs[0] is not None else 0.0
+            V = e.params[kh.VOL_V_BASE] + e.params[kh.VOL_V_SLOPE] * xi
+            e.params[kh.VOL_C0] = p0.get(node, 0.0) * V / e.params[kh.VOL_KAPPA] + \
+                e.params[kh.VOL_V_SLOPE] * xi
+        self.groups = pack(model)
+        self.free, self.pres = model.free_and_prescribed()
+        self.pump_k = np.array([model.prescribed.index(d) for d in m.pump_flows_m3_per_s], dtype=np.int64)
+        self.pump_flow = np.array(list(m.pump_flows_m3_per_s.values()))
+        self.motor_k = model.prescribed.index("theta_m")
+        self.work = Workspace(n)
+        npres = len(self.pres)
+        self.qp, self.vp, self.ap = np.zeros(npres), np.zeros(npres), np.zeros(npres)
+        self.reaction = np.zeros(npres)
+        self.u = np.zeros(len(model.input_names))
+        self.sig = np.zeros(len(self.signals.names))
+        self.qe = np.zeros(kh.MAX_PORTS + 1)
+        self.v[[model.index(d) for d in m.pump_flows_m3_per_s]] = self.pump_flow
+        self.t = -PRE_ROLL_S
+        self._pre_roll()
+        self.t = 0.0
+        self._update_signals()
+
+    def _pre_roll(self) -> None:
+        """Hold the mechanism while the circuit settles (valves neutral, pumps delivering)."""
+        model = self.model
+        held = ["xi_boom", "xi_arm", "xi_bucket", "psi"]
+        for d in held:
+            model.prescribe(d)
+        free, pres = self.free, self.pres
+        self.free, self.pres = model.free_and_prescribed()
+        npres = len(self.pres)
+        qp, vp, ap, reac = self.qp, self.vp, self.ap, self.reaction
+        self.qp, self.vp, self.ap = np.zeros(npres), np.zeros(npres), np.zeros(npres)
+        self.reaction = np.zeros(npres)
+        pump_k = self.pump_k
+        self.pump_k = np.array([model.prescribed.index(d) for d in self.machine.pump_flows_m3_per_s],
+                               dtype=np.int64)
+        motor_k = self.motor_k
+        self.motor_k = model.prescribed.index("theta_m")
+        try:
+            dt = self.settings.dt_s
+            for _ in range(int(round(PRE_ROLL_S / dt))):
+                self._step(0.0, self.u)
+        finally:
+            for d in held:
+                model.release(d)
+            self.free, self.pres = free, pres
+            self.qp, self.vp, self.ap, self.reaction = qp, vp, ap, reac
+            self.pump_k, self.motor_k = pump_k, motor_k
+        for i in range(model.n):
+            if model.dof_names[i] in held:
+                self.a[i] = 0.0
+
+    # ------------------------------------------------------------------ stepping
+    def _step(self, motor_speed: float, u: np.ndarray) -> None:
+        s = self.settings
+        if self.compiled:
+            ok = _advance(self.groups, self.q, self.v, self.a, u, float(motor_speed),
+                          self.motor_k, self.pump_k, self.pump_flow, self.free, self.pres,
+                          self.qp, self.vp, self.ap, s.dt_s, s.beta, s.gamma, self.work.ws,
+                          self.work.le, self.reaction, self.work.f)
+        else:
+            ok = self._step_reference(float(motor_speed), u)
+        self.t += s.dt_s
+        if not ok:
+            raise SimulationDiverged(f"solver diverged at t = {self.t:.4f} s")
+
+    def _step_reference(self, motor_speed: float, u: np.ndarray) -> bool:
+        pres = self.pres
+        qp, vp, ap = self.q[pres].copy(), self.v[pres].copy(), np.zeros(len(pres))
+        dt = self.settings.dt_s
+        for m, k in enumerate(self.pump_k):
+            qp[k] += dt * self.pump_flow[m]
+            vp[k] = self.pump_flow[m]
+        k = self.motor_k
+        i = pres[k]
+        qp[k] = self.q[i] + 0.5 * dt * (self.v[i] + motor_speed)
+        vp[k] = motor_speed
+        ap[k] = (motor_speed - self.v[i]) / dt
+
+        def asm(q, v, a, uu):
+            return assemble_reference(self.model, q, v, a, uu)
+
+        q, v, a, r = newmark_step_reference(asm, self.q, self.v, self.a, u, np.zeros(self.model.n),
+                                            self.free, pres, qp, vp, ap, self.settings)
+        self.q[:], self.v[:], self.a[:], self.reaction[:] = q, v, a, r
+        return bool(np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
+
+    def _update_signals(self) -> None:
+        P_vol, D_vol = self.groups[2 * Kind.VOLUME], self.groups[2 * Kind.VOLUME + 1]
+        t = self.signals
+        evaluate_signals(self.t, self.q, self.v, self.reaction, self.u, P_vol, D_vol, t.kind, t.i,
+                         t.j, t.a, t.b, self.sig, self.qe)
+
+    def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None
+             ) -> np.ndarray:
+        """Advance one step with the live inputs; returns the signal vector (a view, reused)."""
+        if pilots_Pa is not None:
+            self.u[:] = pilots_Pa
+        self._step(motor_speed_rad_per_s, self.u)
+        self._update_signals()
+        return self.sig
+
+    def signal(self, name: str) -> float:
+        return float(self.sig[self.signals.names.index(name)])
+
+    # ------------------------------------------------------------------ offline run
+    def _cycle_arrays(self) -> tuple[np.ndarray, np.ndarray, int]:
+        if self.cycle is None:
+            raise ValueError("this Simulation has no duty cycle")
+        cols = list(self.cycle.columns)
+        order = [cols.index(n) for n in self.model.input_names]
+        order.append(cols.index("motor_speed_target_rad_per_s"))
+        vals = np.ascontiguousarray(self.cycle.values[:, order])
+        return np.ascontiguousarray(self.cycle.time_s), vals, len(order) - 1
+
+    def run(self, duration_s: float | None = None) -> Trace:
+        """Play the duty cycle from the current state; motor speed = the cycle's target."""
+        cyc_t, cyc_u, motor_col = self._cycle_arrays()
+        dur = self.cycle.duration_s if duration_s is None else duration_s  # type: ignore[union-attr]
+        dt = self.settings.dt_s
+        n_steps = int(round(dur / dt))
+        data = np.zeros((n_steps + 1, len(self.signals.names)))
+        data[0] = self.sig
+        if not self.compiled:
+            row = np.zeros(cyc_u.shape[1])
+            for n in range(n_steps):
+                _interp_row(cyc_t, cyc_u, self.t + dt, row)
+                try:
+                    self.step(row[motor_col], row[:motor_col])
+                except SimulationDiverged:
+                    return Trace(self.signals.names, data[: n + 1], completed=False)
+                data[n + 1] = self.sig
+            return Trace(self.signals.names, data)
+        s, t = self.settings, self.signals
+        P_vol, D_vol = self.groups[2 * Kind.VOLUME], self.groups[2 * Kind.VOLUME + 1]
+        done = _run_loop(self.groups, self.q, self.v, self.a, self.t, n_steps, cyc_t, cyc_u,
+                         motor_col, self.motor_k, self.pump_k, self.pump_flow, self.free,
+                         self.pres, self.qp, self.vp, self.ap, s.dt_s, s.beta, s.gamma,
+                         self.work.ws, self.work.le, self.reaction, self.work.f, self.u, self.sig,
+                         P_vol,
+                         D_vol, t.kind, t.i, t.j, t.a, t.b, self.qe, data[1:])
+        self.t += done * dt
+        return Trace(self.signals.names, data[: done + 1], completed=done == n_steps)
