@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .element import Element
+from . import kernels_hydraulic as kh
+from .element import Element, Kind
 
 
 @dataclass
@@ -86,6 +87,12 @@ def gather(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return np.where(idx >= 0, x[np.maximum(idx, 0)], 0.0)
 
 
+def node_pressures(model: Model, q: np.ndarray) -> np.ndarray:
+    """Pressure [Pa] of every volume element, in model order (the valves' context)."""
+    vols = [e for e in model.elements if e.kind == Kind.VOLUME]
+    return np.array([kh.volume_pressure(e.params, gather(q, model.local_index(e))) for e in vols])
+
+
 def assemble_reference(
     model: Model, q: np.ndarray, v: np.ndarray, a: np.ndarray, u: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -95,9 +102,14 @@ def assemble_reference(
     M = np.zeros((n, n))
     C = np.zeros((n, n))
     K = np.zeros((n, n))
+    pn = node_pressures(model, q)
     for e in model.elements:
         idx = model.local_index(e)
-        ge, Me, Ce, Ke = e.evaluate(gather(q, idx), gather(v, idx), gather(a, idx), u)
+        ctx = u
+        if e.kind == Kind.VALVE_PWL:
+            i, j = int(e.params[kh.PWD_FROM]), int(e.params[kh.PWD_TO])
+            ctx = np.array([(pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)])
+        ge, Me, Ce, Ke = e.evaluate(gather(q, idx), gather(v, idx), gather(a, idx), ctx)
         use = np.flatnonzero(idx >= 0)
         gi = idx[use]
         g[gi] += ge[use]

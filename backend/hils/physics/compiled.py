@@ -15,7 +15,15 @@ from numba import njit
 
 from .assembly import Model
 from .element import Kind
-from .kernels_hydraulic import line_kernel, orifice_kernel, pwd_kernel, volume_kernel
+from .kernels_hydraulic import (
+    PWD_FROM,
+    PWD_TO,
+    line_kernel,
+    orifice_kernel,
+    pwd_kernel,
+    volume_kernel,
+    volume_pressure,
+)
 from .kernels_linkage import linkage_kernel
 from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
 from .kernels_soil import soil_kernel
@@ -42,57 +50,114 @@ def pack(model: Model) -> tuple[np.ndarray, ...]:
 
 
 @njit(cache=True)
-def assemble_group(kernel, P, D, q, v, a, u, g, M, C, K, le):
-    """Gather, evaluate and scatter every element of one kind. ``le`` is local scratch."""
+def gather_local(D, e, q, v, a, le):
+    """Local state of element ``e`` of a group into the scratch ``le``; zero its outputs."""
     nloc = D.shape[1]
     qe, ve, ae, ge, Me, Ce, Ke = le
-    for e in range(P.shape[0]):
-        for i in range(nloc):
-            k = D[e, i]
-            if k >= 0:
-                qe[i] = q[k]
-                ve[i] = v[k]
-                ae[i] = a[k]
-            else:
-                qe[i] = 0.0
-                ve[i] = 0.0
-                ae[i] = 0.0
-            ge[i] = 0.0
-            for j in range(nloc):
-                Me[i, j] = 0.0
-                Ce[i, j] = 0.0
-                Ke[i, j] = 0.0
-        kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
-        for i in range(nloc):
-            gi = D[e, i]
-            if gi < 0:
-                continue
-            g[gi] += ge[i]
-            for j in range(nloc):
-                gj = D[e, j]
-                if gj < 0:
-                    continue
-                M[gi, gj] += Me[i, j]
-                C[gi, gj] += Ce[i, j]
-                K[gi, gj] += Ke[i, j]
+    for i in range(nloc):
+        k = D[e, i]
+        if k >= 0:
+            qe[i] = q[k]
+            ve[i] = v[k]
+            ae[i] = a[k]
+        else:
+            qe[i] = 0.0
+            ve[i] = 0.0
+            ae[i] = 0.0
+        ge[i] = 0.0
+        for j in range(nloc):
+            Me[i, j] = 0.0
+            Ce[i, j] = 0.0
+            Ke[i, j] = 0.0
 
 
 @njit(cache=True)
-def assemble(groups, q, v, a, u, g, M, C, K, le):
-    """Global ``g, M, C, K`` (zeroed here) from all element groups."""
+def scatter_local(D, e, le, g, M, C, K):
+    """Add element ``e``'s local result from ``le`` into the global arrays."""
+    nloc = D.shape[1]
+    _, _, _, ge, Me, Ce, Ke = le
+    for i in range(nloc):
+        gi = D[e, i]
+        if gi < 0:
+            continue
+        g[gi] += ge[i]
+        for j in range(nloc):
+            gj = D[e, j]
+            if gj < 0:
+                continue
+            M[gi, gj] += Me[i, j]
+            C[gi, gj] += Ce[i, j]
+            K[gi, gj] += Ke[i, j]
+
+
+@njit(cache=True)
+def node_pressure_difference(p, pn):
+    """``p_from - p_to`` across a valve's branch at step n (the tank is at 0)."""
+    i = int(p[PWD_FROM])
+    j = int(p[PWD_TO])
+    return (pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)
+
+
+@njit(cache=True)
+def assemble(groups, q, v, a, u, g, M, C, K, le, pn, ctx):
+    """Global ``g, M, C, K`` (zeroed here) from all element groups, in ``Kind`` order.
+
+    One explicit loop per kind (numba cannot cache a function that receives kernels as
+    first-class function values). ``pn`` receives every node's pressure at step n, which the
+    check and relief valves read (through ``ctx``) to know their segment.
+    """
     g[:] = 0.0
     M[:, :] = 0.0
     C[:, :] = 0.0
     K[:, :] = 0.0
-    assemble_group(linkage_kernel, groups[0], groups[1], q, v, a, u, g, M, C, K, le)
-    assemble_group(volume_kernel, groups[2], groups[3], q, v, a, u, g, M, C, K, le)
-    assemble_group(line_kernel, groups[4], groups[5], q, v, a, u, g, M, C, K, le)
-    assemble_group(orifice_kernel, groups[6], groups[7], q, v, a, u, g, M, C, K, le)
-    assemble_group(pwd_kernel, groups[8], groups[9], q, v, a, u, g, M, C, K, le)
-    assemble_group(cylinder_mech_kernel, groups[10], groups[11], q, v, a, u, g, M, C, K, le)
-    assemble_group(reducer_kernel, groups[12], groups[13], q, v, a, u, g, M, C, K, le)
-    assemble_group(bearing_kernel, groups[14], groups[15], q, v, a, u, g, M, C, K, le)
-    assemble_group(soil_kernel, groups[16], groups[17], q, v, a, u, g, M, C, K, le)
+    qe, ve, ae, ge, Me, Ce, Ke = le
+    P, D = groups[0], groups[1]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        linkage_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K)
+    P, D = groups[2], groups[3]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        volume_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        pn[e] = volume_pressure(P[e], qe)
+        scatter_local(D, e, le, g, M, C, K)
+    P, D = groups[4], groups[5]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        line_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K)
+    P, D = groups[6], groups[7]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        orifice_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K)
+    P, D = groups[8], groups[9]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        ctx[0] = node_pressure_difference(P[e], pn)
+        pwd_kernel(P[e], qe, ve, ae, ctx, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K)
+    P, D = groups[10], groups[11]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        cylinder_mech_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K)
+    P, D = groups[12], groups[13]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        reducer_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K)
+    P, D = groups[14], groups[15]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        bearing_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K)
+    P, D = groups[16], groups[17]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le)
+        soil_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K)
 
 
 @njit(cache=True)
@@ -104,10 +169,10 @@ def newmark_step(
     ``q, v, a`` are overwritten with step n+1; ``reaction`` receives the prescribed rows'
     reactions. Returns False if the system was singular or the new state is not finite.
     """
-    g, M, C, K, fbar, w, z, y, A, b, scale = ws
+    g, M, C, K, fbar, w, z, y, A, b, scale, pn, ctx = ws
     n = q.shape[0]
     nf = free.shape[0]
-    assemble(groups, q, v, a, u_next, g, M, C, K, le)
+    assemble(groups, q, v, a, u_next, g, M, C, K, le, pn, ctx)
     for i in range(n):
         acc = g[i]
         for j in range(n):
@@ -175,6 +240,8 @@ class Workspace:
             np.zeros((n, n)),
             np.zeros(n),
             np.zeros(n),
+            np.zeros(n),  # node pressures at step n (at most one node per DOF)
+            np.zeros(1),  # valve context
         )
         self.f = np.zeros(n)  # external forces at n+1 (none in the excavator model)
         self.le = (

@@ -72,7 +72,11 @@ class Element:
     def evaluate(
         self, qe: np.ndarray, ve: np.ndarray, ae: np.ndarray, u: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(g, M, C, K)`` at the local state (local order, unused slots included)."""
+        """Return ``(g, M, C, K)`` at the local state (local order, unused slots included).
+
+        ``u`` is the input vector; for a check or relief valve it is instead the context
+        ``[p_from - p_to]`` at step n (see ``kernels_hydraulic.pwd_kernel``).
+        """
         n = len(self.dofs)
         g = np.zeros(n)
         M = np.zeros((n, n))

@@ -141,6 +141,7 @@ def pack_check(v: dict[str, float]) -> np.ndarray:
     p[kh.PWD_R_OPEN] = v["open_pressure_drop"] / v["rated_flow"]
     p[kh.PWD_P_REV] = kh.NEVER_OPENS_PA
     p[kh.PWD_R_REV] = p[kh.PWD_R_CLOSED]
+    p[kh.PWD_FROM] = p[kh.PWD_TO] = -1  # set by the netlist builder
     return p
 
 
@@ -153,4 +154,5 @@ def pack_relief(v: dict[str, float]) -> np.ndarray:
     mk = v["makeup_cracking_pressure"]
     p[kh.PWD_P_REV] = mk if mk > 0.0 else kh.NEVER_OPENS_PA
     p[kh.PWD_R_REV] = v["makeup_pressure_drop"] / v["rated_flow"] if mk > 0.0 else p[kh.PWD_R_CLOSED]
+    p[kh.PWD_FROM] = p[kh.PWD_TO] = -1  # set by the netlist builder
     return p

@@ -208,33 +208,54 @@ PWD_P_OPEN = 1  # forward opening pressure: cracking (check) or set (relief) [Pa
 PWD_R_OPEN = 2  # forward override slope once open [Pa s/m^3]
 PWD_P_REV = 3  # reverse opening pressure (make-up check of a port relief) [Pa]; huge: never
 PWD_R_REV = 4  # reverse slope once open [Pa s/m^3]
-PWD_NPAR = 5
+PWD_FROM = 5  # row of the branch's from-node in the volume group (-1: tank)
+PWD_TO = 6  # row of the branch's to-node in the volume group (-1: tank)
+PWD_NPAR = 7
 NEVER_OPENS_PA = 1e30
+SEG_CLOSED = 0
+SEG_OPEN = 1
+SEG_REVERSE = 2
 
 
 @njit(cache=True)
-def pwd_segment(p, Q):
-    """Piecewise-linear damper (paper, text of eq. 10): returns (dp, slope) of Q's segment.
+def pwd_segment_of_pressure(p, dp):
+    """Segment of a valve from the pressure difference across it at step n [Pa].
 
-    Closed (``-Qr < Q <= Q0``, ``Q0 = p_open / R_closed``, ``Qr = p_rev / R_closed``):
-    ``dp = R_closed Q``, only leakage. Open forward (``Q > Q0``): ``dp = p_open + R_open (Q - Q0)``,
-    the check or relief passes flow with its override slope. Open in reverse (``Q < -Qr``):
-    ``dp = -p_rev + R_rev (Q + Qr)``, the make-up (anti-cavitation) check built into a port
-    relief. Continuous at both kinks.
+    The valve responds to pressure, as the real one does: open forward above ``p_open``, open in
+    reverse below ``-p_rev``, closed in between. Choosing by pressure rather than by flow keeps
+    the per-step linearization from jumping between segments whose slopes differ by 1e5 (a
+    closed relief's leakage vs. its override), which would make the flow chatter.
+    """
+    if dp > p[PWD_P_OPEN]:
+        return SEG_OPEN
+    if dp < -p[PWD_P_REV]:
+        return SEG_REVERSE
+    return SEG_CLOSED
+
+
+@njit(cache=True)
+def pwd_law(p, Q, seg):
+    """Piecewise-linear damper (paper, text of eq. 10): (dp, slope) on segment ``seg``.
+
+    Closed: ``dp = R_closed Q``, only leakage. Open forward: ``dp = p_open + R_open (Q - Q0)``
+    with ``Q0 = p_open / R_closed``: the check or relief passes flow with its override slope.
+    Open in reverse: ``dp = -p_rev + R_rev (Q + Qr)``, ``Qr = p_rev / R_closed``: the make-up
+    (anti-cavitation) check of a port relief. The three lines meet at Q0 and -Qr.
     """
     rc = p[PWD_R_CLOSED]
-    q0 = p[PWD_P_OPEN] / rc
-    qr = p[PWD_P_REV] / rc
-    if Q > q0:
-        return p[PWD_P_OPEN] + p[PWD_R_OPEN] * (Q - q0), p[PWD_R_OPEN]
-    if Q < -qr:
-        return -p[PWD_P_REV] + p[PWD_R_REV] * (Q + qr), p[PWD_R_REV]
+    if seg == SEG_OPEN:
+        return p[PWD_P_OPEN] + p[PWD_R_OPEN] * (Q - p[PWD_P_OPEN] / rc), p[PWD_R_OPEN]
+    if seg == SEG_REVERSE:
+        return -p[PWD_P_REV] + p[PWD_R_REV] * (Q + p[PWD_P_REV] / rc), p[PWD_R_REV]
     return rc * Q, rc
 
 
 @njit(cache=True)
-def pwd_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
-    """Check or relief valve: the segment is chosen at the state of step n (DESIGN 2.1)."""
-    dp, slope = pwd_segment(p, ve[0])
+def pwd_kernel(p, qe, ve, ae, ctx, ge, Me, Ce, Ke):
+    """Check or relief valve on a branch; ``ctx[0]`` is the node pressure difference at step n.
+
+    The segment is the one the valve is in at step n (DESIGN 2.1), judged by pressure.
+    """
+    dp, slope = pwd_law(p, ve[0], pwd_segment_of_pressure(p, ctx[0]))
     ge[0] += dp
     Ce[0, 0] += slope

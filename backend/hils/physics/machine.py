@@ -44,7 +44,7 @@ from .machine_params import (
     REDUCER_PARAMS,
     SOIL_PARAMS,
 )
-from .netlist import TANK, Netlist, read_netlist
+from .netlist import TANK, BranchSpec, Netlist, read_netlist
 from .params import read_params
 
 CYLINDERS = ("boom", "arm", "bucket")
@@ -244,6 +244,13 @@ def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file:
                           role="node"))
         m.node_elements[nname] = f"node_{nname}"
     inputs = model.input_names
+    vol_row = {n: k for k, n in enumerate(net.nodes)}  # volume elements were added in this order
+
+    def valve(params: np.ndarray, b: BranchSpec) -> np.ndarray:
+        params[kh.PWD_FROM] = vol_row.get(b.from_node, -1)
+        params[kh.PWD_TO] = vol_row.get(b.to_node, -1)
+        return params
+
     for bname, b in net.branches.items():
         dof = (f"q_{bname}",)
         for typ, val in b.series.items():
@@ -261,6 +268,8 @@ def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file:
                                   pack_orifice(fluid, table=(t.pilot_Pa, t.area_m2),
                                                input_index=idx), role="land"))
             elif typ == "check":
-                model.add(Element(ename, Kind.VALVE_PWL, dof, pack_check(val), role="check"))
+                model.add(Element(ename, Kind.VALVE_PWL, dof, valve(pack_check(val), b),
+                                  role="check"))
             elif typ == "relief":
-                model.add(Element(ename, Kind.VALVE_PWL, dof, pack_relief(val), role="relief"))
+                model.add(Element(ename, Kind.VALVE_PWL, dof, valve(pack_relief(val), b),
+                                  role="relief"))

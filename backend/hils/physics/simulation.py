@@ -89,7 +89,7 @@ def _run_loop(groups, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_k, pu
               free, pres, qp, vp, ap, dt, beta, gamma, ws, le, reaction, f, u, sig, P_vol, D_vol,
               kind, ii, jj, aa, bb, qe, trace):
     """Offline loop: inputs interpolated from the cycle, signals written row by row."""
-    row = np.zeros(cyc_u.shape[1] + 1)
+    row = np.zeros(cyc_u.shape[1])
     for n in range(n_steps):
         t = t0 + (n + 1) * dt
         _interp_row(cyc_t, cyc_u, t, row)
