@@ -19,6 +19,8 @@ from .kernels_hydraulic import (
     PWD_FROM,
     PWD_TO,
     line_kernel,
+    pwd_law,
+    pwd_segment_of_pressure,
     orifice_kernel,
     pwd_kernel,
     volume_kernel,
@@ -27,7 +29,7 @@ from .kernels_hydraulic import (
 from .kernels_linkage import linkage_kernel
 from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
 from .kernels_soil import soil_kernel
-from .linsolve import solve_scaled
+from .linsolve import solve_sparse_static
 
 
 def pack(model: Model) -> tuple[np.ndarray, ...]:
@@ -50,8 +52,12 @@ def pack(model: Model) -> tuple[np.ndarray, ...]:
 
 
 @njit(cache=True)
-def gather_local(D, e, q, v, a, le):
-    """Local state of element ``e`` of a group into the scratch ``le``; zero its outputs."""
+def gather_local(D, e, q, v, a, le, has_m, has_c, has_k):
+    """Local state of element ``e`` of a group into the scratch ``le``; zero its outputs.
+
+    ``has_m, has_c, has_k`` say which matrices the element kind writes (the others stay zero
+    and are neither cleared nor scattered).
+    """
     nloc = D.shape[1]
     qe, ve, ae, ge, Me, Ce, Ke = le
     for i in range(nloc):
@@ -66,13 +72,16 @@ def gather_local(D, e, q, v, a, le):
             ae[i] = 0.0
         ge[i] = 0.0
         for j in range(nloc):
-            Me[i, j] = 0.0
-            Ce[i, j] = 0.0
-            Ke[i, j] = 0.0
+            if has_m:
+                Me[i, j] = 0.0
+            if has_c:
+                Ce[i, j] = 0.0
+            if has_k:
+                Ke[i, j] = 0.0
 
 
 @njit(cache=True)
-def scatter_local(D, e, le, g, M, C, K):
+def scatter_local(D, e, le, g, M, C, K, has_m, has_c, has_k):
     """Add element ``e``'s local result from ``le`` into the global arrays."""
     nloc = D.shape[1]
     _, _, _, ge, Me, Ce, Ke = le
@@ -85,9 +94,12 @@ def scatter_local(D, e, le, g, M, C, K):
             gj = D[e, j]
             if gj < 0:
                 continue
-            M[gi, gj] += Me[i, j]
-            C[gi, gj] += Ce[i, j]
-            K[gi, gj] += Ke[i, j]
+            if has_m:
+                M[gi, gj] += Me[i, j]
+            if has_c:
+                C[gi, gj] += Ce[i, j]
+            if has_k:
+                K[gi, gj] += Ke[i, j]
 
 
 @njit(cache=True)
@@ -100,86 +112,170 @@ def node_pressure_difference(p, pn):
 
 @njit(cache=True)
 def assemble(groups, q, v, a, u, g, M, C, K, le, pn, ctx):
-    """Global ``g, M, C, K`` (zeroed here) from all element groups, in ``Kind`` order.
-
-    One explicit loop per kind (numba cannot cache a function that receives kernels as
-    first-class function values). ``pn`` receives every node's pressure at step n, which the
-    check and relief valves read (through ``ctx``) to know their segment.
-    """
+    """Global ``g, M, C, K`` (zeroed here) from all element groups."""
     g[:] = 0.0
     M[:, :] = 0.0
     C[:, :] = 0.0
     K[:, :] = 0.0
+    seg = np.zeros(groups[8].shape[0], dtype=np.int64)
+    add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg)
+
+
+@njit(cache=True)
+def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg):
+    """Add every element group into ``g, M, C, K``, in ``Kind`` order.
+
+    One explicit loop per kind (numba cannot cache a function that receives kernels as
+    first-class function values). ``pn`` receives every node's pressure at step n, which the
+    check and relief valves read (through ``ctx``) to know their segment; ``seg`` receives the
+    segment each valve used.
+    """
     qe, ve, ae, ge, Me, Ce, Ke = le
     P, D = groups[0], groups[1]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, True, True, True)
         linkage_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, True, True, True)
     P, D = groups[2], groups[3]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, False, False, True)
         volume_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         pn[e] = volume_pressure(P[e], qe)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, False, False, True)
     P, D = groups[4], groups[5]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, True, True, False)
         line_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, True, True, False)
     P, D = groups[6], groups[7]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, False, True, False)
         orifice_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, False, True, False)
     P, D = groups[8], groups[9]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, False, True, False)
         ctx[0] = node_pressure_difference(P[e], pn)
+        seg[e] = pwd_segment_of_pressure(P[e], ctx[0])
         pwd_kernel(P[e], qe, ve, ae, ctx, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, False, True, False)
     P, D = groups[10], groups[11]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, False, True, True)
         cylinder_mech_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, False, True, True)
     P, D = groups[12], groups[13]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, False, True, True)
         reducer_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, False, True, True)
     P, D = groups[14], groups[15]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, False, True, False)
         bearing_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, False, True, False)
     P, D = groups[16], groups[17]
     for e in range(P.shape[0]):
-        gather_local(D, e, q, v, a, le)
+        gather_local(D, e, q, v, a, le, False, True, True)
         soil_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, M, C, K)
+        scatter_local(D, e, le, g, M, C, K, False, True, True)
 
 
 @njit(cache=True)
 def newmark_step(
-    groups, q, v, a, u_next, f_next, free, pres, qp, vp, ap, dt, beta, gamma, ws, le, reaction
+    groups, pat, q, v, a, u_next, f_next, qp, vp, ap, dt, beta, gamma, ws, le, reaction
 ):
-    """One Newmark step in place (see ``newmark.py`` for the equations).
+    """One Newmark step in place (equations in ``newmark.py``), walking the sparsity pattern.
 
-    ``q, v, a`` are overwritten with step n+1; ``reaction`` receives the prescribed rows'
-    reactions. Returns False if the system was singular or the new state is not finite.
+    ``pat = (row_ptr, col, free, pres, pos, l_ptr, l_row, u_ptr, u_col)`` from
+    ``sparsity.build_pattern``. ``q, v, a`` are overwritten with step n+1; ``reaction`` receives
+    the prescribed rows' reactions. Returns False if a pivot vanished or the state is not finite.
+
+    Valve segments: each check/relief valve is linearized on the segment its pressure puts it in
+    at step n. If the solution puts it in another segment at n+1 (a valve crossing its cracking
+    pressure within the step), its line is switched and the same linear system, with only that
+    valve's row changed, is solved again: at most ``MAX_VALVE_PASSES`` extra solves, and only on
+    the steps where a valve switches (no re-assembly). Without this, a valve that sits at its
+    cracking pressure between two stiff small volumes alternates between its closed and open
+    lines every step and passes spurious reverse flow.
     """
-    g, M, C, K, fbar, w, z, y, A, b, scale, pn, ctx = ws
+    g, M, C, K, fbar, w, z, y, A, b, scale, pn, ctx, seg, qn, vn, an = ws
+    row_ptr, col = pat[0], pat[1]
     n = q.shape[0]
-    nf = free.shape[0]
-    assemble(groups, q, v, a, u_next, g, M, C, K, le, pn, ctx)
+    g[:] = 0.0
     for i in range(n):
-        acc = g[i]
-        for j in range(n):
-            acc -= M[i, j] * a[j] + C[i, j] * v[j] + K[i, j] * q[j]
-        fbar[i] = acc
-        z[i] = q[i] + dt * v[i] + dt * dt * (0.5 - beta) * a[i]
-        w[i] = v[i] + dt * (1.0 - gamma) * a[i]
+        for p in range(row_ptr[i], row_ptr[i + 1]):
+            j = col[p]
+            M[i, j] = 0.0
+            C[i, j] = 0.0
+            K[i, j] = 0.0
+        qn[i] = q[i]
+        vn[i] = v[i]
+        an[i] = a[i]
+    add_elements(groups, q, v, a, u_next, g, M, C, K, le, pn, ctx, seg)
+    ok = linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a)
+    P_valve, D_valve = groups[8], groups[9]
+    for _ in range(MAX_VALVE_PASSES):
+        if not ok or not switch_valve_segments(groups, q, qn, vn, P_valve, D_valve, g, C, ws, le):
+            break
+        ok = linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws,
+                           q, v, a)
+    pres = pat[3]
+    for k in range(pres.shape[0]):
+        i = pres[k]
+        acc = fbar[i] - f_next[i]
+        for p in range(row_ptr[i], row_ptr[i + 1]):
+            j = col[p]
+            acc += M[i, j] * a[j] + C[i, j] * v[j] + K[i, j] * q[j]
+        reaction[k] = acc
+    for i in range(n):
+        if not (np.isfinite(q[i]) and np.isfinite(v[i])):
+            return False
+    return ok
+
+
+MAX_VALVE_PASSES = 2
+
+
+@njit(cache=True)
+def switch_valve_segments(groups, q, qn, vn, P, D, g, C, ws, le):
+    """Move valves whose pressure at n+1 lies in another segment onto that segment's line.
+
+    Updates ``g`` and ``C`` of their branch rows as if they had been linearized there at step n.
+    Returns True if any valve switched.
+    """
+    pn, seg = ws[11], ws[13]
+    qe = le[0]
+    Pv, Dv = groups[2], groups[3]
+    for e in range(Pv.shape[0]):
+        for k in range(Dv.shape[1]):
+            d = Dv[e, k]
+            qe[k] = q[d] if d >= 0 else 0.0
+        pn[e] = volume_pressure(Pv[e], qe)
+    changed = False
+    for e in range(P.shape[0]):
+        s1 = pwd_segment_of_pressure(P[e], node_pressure_difference(P[e], pn))
+        if s1 != seg[e]:
+            i = D[e, 0]
+            dp0, sl0 = pwd_law(P[e], vn[i], seg[e])
+            dp1, sl1 = pwd_law(P[e], vn[i], s1)
+            g[i] += dp1 - dp0
+            C[i, i] += sl1 - sl0
+            seg[e] = s1
+            changed = True
+    return changed
+
+
+@njit(cache=True)
+def linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a):
+    """Corrective force, predictors, effective system and its solve: state n -> n+1."""
+    row_ptr, col, free, pres, pos, l_ptr, l_row, u_ptr, u_col = pat
+    fbar, w, z, y, A, b, scale = ws[4], ws[5], ws[6], ws[7], ws[8], ws[9], ws[10]
+    n = qn.shape[0]
+    nf = free.shape[0]
+    for i in range(n):
+        z[i] = qn[i] + dt * vn[i] + dt * dt * (0.5 - beta) * an[i]
+        w[i] = vn[i] + dt * (1.0 - gamma) * an[i]
         y[i] = 0.0
     for k in range(pres.shape[0]):
         i = pres[k]
@@ -188,16 +284,30 @@ def newmark_step(
         y[i] = ap[k]
     c1 = gamma * dt
     c2 = beta * dt * dt
+    # fbar = g - M a - C v - K q at step n
+    for i in range(n):
+        acc = g[i]
+        for p in range(row_ptr[i], row_ptr[i + 1]):
+            j = col[p]
+            acc -= M[i, j] * an[j] + C[i, j] * vn[j] + K[i, j] * qn[j]
+        fbar[i] = acc
+    for kk in range(nf):
+        A[kk, kk] = 0.0
+        for p in range(l_ptr[kk], l_ptr[kk + 1]):
+            A[l_row[p], kk] = 0.0
+        for p in range(u_ptr[kk], u_ptr[kk + 1]):
+            A[kk, u_col[p]] = 0.0
     for ii in range(nf):
         i = free[ii]
         acc = f_next[i] - fbar[i]
-        for j in range(n):
+        for p in range(row_ptr[i], row_ptr[i + 1]):
+            j = col[p]
             acc -= C[i, j] * w[j] + K[i, j] * z[j] + M[i, j] * y[j]
+            jj = pos[j]
+            if jj >= 0:
+                A[ii, jj] = M[i, j] + c1 * C[i, j] + c2 * K[i, j]
         b[ii] = acc
-        for jj in range(nf):
-            j = free[jj]
-            A[ii, jj] = M[i, j] + c1 * C[i, j] + c2 * K[i, j]
-    ok = solve_scaled(A[:nf, :nf], b[:nf], scale[:nf])
+    ok = solve_sparse_static(A, b, scale, nf, row_ptr, col, free, pos, l_ptr, l_row, u_ptr, u_col)
     for i in range(n):
         a[i] = y[i]
         q[i] = z[i]
@@ -207,15 +317,6 @@ def newmark_step(
         a[i] = b[ii]
         q[i] = z[i] + c2 * b[ii]
         v[i] = w[i] + c1 * b[ii]
-    for k in range(pres.shape[0]):
-        i = pres[k]
-        acc = fbar[i] - f_next[i]
-        for j in range(n):
-            acc += M[i, j] * a[j] + C[i, j] * v[j] + K[i, j] * q[j]
-        reaction[k] = acc
-    for i in range(n):
-        if not (np.isfinite(q[i]) and np.isfinite(v[i])):
-            return False
     return ok
 
 
@@ -242,6 +343,10 @@ class Workspace:
             np.zeros(n),
             np.zeros(n),  # node pressures at step n (at most one node per DOF)
             np.zeros(1),  # valve context
+            np.zeros(n, dtype=np.int64),  # segment of each valve
+            np.zeros(n),  # q, v, a at step n
+            np.zeros(n),
+            np.zeros(n),
         )
         self.f = np.zeros(n)  # external forces at n+1 (none in the excavator model)
         self.le = (

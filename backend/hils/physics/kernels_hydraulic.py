@@ -87,6 +87,7 @@ def volume_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     e, V = volume_compressed(p, qe)
     pr = kappa * e / V
     kp = (kappa + pr) / V
+    kv = kappa / V
     ge[0] += -vs * (pr + pr * pr / (2.0 * kappa))
     Ke[0, 0] += vs * vs * (kappa + pr) * kp / kappa
     for i in range(n):
@@ -94,8 +95,9 @@ def volume_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
         ge[1 + i] += li * pr
         Ke[1 + i, 0] += -li * vs * kp
         Ke[0, 1 + i] += -li * vs * kp
+        kvi = kv * li
         for j in range(n):
-            Ke[1 + i, 1 + j] += kappa * li * p[VOL_LAM0 + j] / V
+            Ke[1 + i, 1 + j] += kvi * p[VOL_LAM0 + j]
 
 
 # ---------------------------------------------------------------- smooth turbulent laws
@@ -110,7 +112,8 @@ def blend_quadratic(Q, Qt):
 def blend_blasius(Q, Qt):
     """``f = Q (Q^2 + Qt^2)^0.375`` and ``df/dQ``: |Q|^0.75 Q with a laminar floor below Qt."""
     s = Q * Q + Qt * Qt
-    r = s**0.375
+    r8 = np.sqrt(np.sqrt(np.sqrt(s)))  # s^(1/8): three square roots are much cheaper than pow
+    r = r8 * r8 * r8
     return Q * r, r + 0.75 * Q * Q * r / s
 
 
@@ -155,25 +158,24 @@ ORI_NPAR = ORI_Y0 + ORI_MAXPTS
 
 
 @njit(cache=True)
-def table_interp(x, xs, ys, n):
-    """Piecewise-linear table, held constant outside its range."""
-    if x <= xs[0]:
-        return ys[0]
+def table_interp(x, p, x0, y0, n):
+    """Piecewise-linear table ``p[x0:x0+n] -> p[y0:y0+n]``, held constant outside its range."""
+    if x <= p[x0]:
+        return p[y0]
     for i in range(1, n):
-        if x <= xs[i]:
-            w = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
-            return ys[i - 1] + w * (ys[i] - ys[i - 1])
-    return ys[n - 1]
+        if x <= p[x0 + i]:
+            w = (x - p[x0 + i - 1]) / (p[x0 + i] - p[x0 + i - 1])
+            return p[y0 + i - 1] + w * (p[y0 + i] - p[y0 + i - 1])
+    return p[y0 + n - 1]
 
 
 @njit(cache=True)
 def orifice_area(p, u):
     """Open area [m^2]: fixed, or the land's table at its valve's pilot pressure u[valve]."""
     k = int(p[ORI_VALVE])
-    n = int(p[ORI_NPTS])
     if k < 0:
         return p[ORI_Y0]
-    return table_interp(u[k], p[ORI_X0 : ORI_X0 + n], p[ORI_Y0 : ORI_Y0 + n], n)
+    return table_interp(u[k], p, ORI_X0, ORI_Y0, int(p[ORI_NPTS]))
 
 
 @njit(cache=True)

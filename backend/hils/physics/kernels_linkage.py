@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from .linkage import linkage_eval
@@ -15,14 +14,7 @@ def linkage_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     ``p`` is the packed geometry array (``linkage_params``). Adds ``M(s) sdd + h(s, sd) +
     dV/ds`` and its exact linearization.
     """
-    g = np.zeros(4)
-    M = np.zeros((4, 4))
-    C = np.zeros((4, 4))
-    K = np.zeros((4, 4))
-    linkage_eval(qe[:4].copy(), ve[:4].copy(), ae[:4].copy(), p, g, M, C, K)
-    for i in range(4):
-        ge[i] += g[i]
-        for j in range(4):
-            Me[i, j] += M[i, j]
-            Ce[i, j] += C[i, j]
-            Ke[i, j] += K[i, j]
+    # linkage_eval overwrites its outputs instead of adding: that is the same here, because every
+    # caller zeroes an element's local arrays before its kernel runs (compiled.gather_local,
+    # Element.evaluate) and the linkage is the only element on its local block.
+    linkage_eval(qe[:4], ve[:4], ae[:4], p, ge[:4], Me[:4, :4], Ce[:4, :4], Ke[:4, :4])

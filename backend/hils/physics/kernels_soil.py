@@ -53,8 +53,8 @@ def soil_force(p, s, sd):
 @njit(cache=True)
 def soil_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     """Digging reaction: adds g, C = dg/dsd, K = dg/ds (complex step) when the tip is in soil."""
-    s = qe[:4].copy()
-    sd = ve[:4].copy()
+    s = qe[:4]
+    sd = ve[:4]
     geo = p[SOIL_GEO:]
     tip = tip_position(s, geo)
     if p[SOIL_ZG] - tip[1] <= 0.0:

@@ -68,3 +68,51 @@ def solve_scaled(A: np.ndarray, b: np.ndarray, scale: np.ndarray) -> bool:
     for i in range(n):
         b[i] *= scale[i]
     return ok
+
+
+@njit(cache=True)
+def solve_sparse_static(A, b, scale, nf, row_ptr, col, free, pos, l_ptr, l_row, u_ptr, u_col):
+    """Solve ``A x = b`` (in place, b becomes x) on a precomputed sparsity pattern.
+
+    ``A`` is stored dense but holds non-zeros only on the structural pattern (the global CSR
+    ``row_ptr/col`` restricted to free DOFs via ``pos``) plus the fill given by the symbolic
+    factorization ``l_ptr/l_row`` (rows below each pivot) and ``u_ptr/u_col`` (columns right of
+    it), in a minimum-degree elimination order (``sparsity.build_pattern``). Pivots are taken on
+    the diagonal (static order): after Jacobi scaling every diagonal entry is 1 in magnitude and
+    the effective Newmark matrix ``M + gamma dt C + beta dt^2 K`` of this model is dominated by
+    it (masses, line resistances, chamber stiffness). Returns False on a vanishing pivot.
+    """
+    for ii in range(nf):
+        d = abs(A[ii, ii])
+        scale[ii] = 1.0 / np.sqrt(d) if d > 0.0 else 1.0
+    for ii in range(nf):
+        si = scale[ii]
+        b[ii] *= si
+        i = free[ii]
+        for p in range(row_ptr[i], row_ptr[i + 1]):
+            jj = pos[col[p]]
+            if jj >= 0:
+                A[ii, jj] *= si * scale[jj]
+    for k in range(nf):
+        piv = A[k, k]
+        if not abs(piv) > 1e-200:
+            return False
+        inv = 1.0 / piv
+        bk = b[k]
+        for p in range(l_ptr[k], l_ptr[k + 1]):
+            i = l_row[p]
+            f = A[i, k] * inv
+            if f == 0.0:
+                continue
+            for r in range(u_ptr[k], u_ptr[k + 1]):
+                j = u_col[r]
+                A[i, j] -= f * A[k, j]
+            b[i] -= f * bk
+    for k in range(nf - 1, -1, -1):
+        acc = b[k]
+        for r in range(u_ptr[k], u_ptr[k + 1]):
+            acc -= A[k, u_col[r]] * b[u_col[r]]
+        b[k] = acc / A[k, k]
+    for ii in range(nf):
+        b[ii] *= scale[ii]
+    return True

@@ -27,6 +27,7 @@ from .element import Kind
 from .linkage import linkage_force
 from .machine import CYLINDERS, Machine
 from .newmark import NewmarkSettings, newmark_step_reference
+from .sparsity import build_pattern
 from .signals import (
     SIG_FORCE,
     SIG_INPUT,
@@ -47,9 +48,10 @@ class SimulationDiverged(RuntimeError):
 
 
 @njit(cache=True)
-def _advance(groups, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, free, pres, qp, vp,
-             ap, dt, beta, gamma, ws, le, reaction, f):
+def _advance(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, qp, vp, ap, dt,
+             beta, gamma, ws, le, reaction, f):
     """Set the prescribed motion of step n+1 and take one Newmark step."""
+    pres = pat[3]
     for k in range(pres.shape[0]):
         i = pres[k]
         qp[k] = q[i]
@@ -65,8 +67,7 @@ def _advance(groups, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, free, 
         qp[motor_k] = q[i] + 0.5 * dt * (v[i] + motor_speed)
         vp[motor_k] = motor_speed
         ap[motor_k] = (motor_speed - v[i]) / dt
-    return newmark_step(groups, q, v, a, u, f, free, pres, qp, vp, ap, dt, beta, gamma, ws, le,
-                        reaction)
+    return newmark_step(groups, pat, q, v, a, u, f, qp, vp, ap, dt, beta, gamma, ws, le, reaction)
 
 
 @njit(cache=True)
@@ -85,8 +86,8 @@ def _interp_row(ts, vals, t, out):
 
 
 @njit(cache=True)
-def _run_loop(groups, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_k, pump_k, pump_flow,
-              free, pres, qp, vp, ap, dt, beta, gamma, ws, le, reaction, f, u, sig, P_vol, D_vol,
+def _run_loop(groups, pat, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_k, pump_k,
+              pump_flow, qp, vp, ap, dt, beta, gamma, ws, le, reaction, f, u, sig, P_vol, D_vol,
               kind, ii, jj, aa, bb, qe, trace):
     """Offline loop: inputs interpolated from the cycle, signals written row by row."""
     row = np.zeros(cyc_u.shape[1])
@@ -96,8 +97,8 @@ def _run_loop(groups, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_k, pu
         for j in range(u.shape[0]):
             u[j] = row[j]
         speed = row[cyc_motor]
-        ok = _advance(groups, q, v, a, u, speed, motor_k, pump_k, pump_flow, free, pres, qp, vp,
-                      ap, dt, beta, gamma, ws, le, reaction, f)
+        ok = _advance(groups, pat, q, v, a, u, speed, motor_k, pump_k, pump_flow, qp, vp, ap, dt,
+                      beta, gamma, ws, le, reaction, f)
         if not ok:
             return n
         evaluate_signals(t, q, v, reaction, u, P_vol, D_vol, kind, ii, jj, aa, bb, sig, qe)
@@ -226,7 +227,7 @@ class Simulation:
             e.params[kh.VOL_C0] = p0.get(node, 0.0) * V / e.params[kh.VOL_KAPPA] + \
                 e.params[kh.VOL_V_SLOPE] * xi
         self.groups = pack(model)
-        self.free, self.pres = model.free_and_prescribed()
+        self._set_split()
         self.pump_k = np.array([model.prescribed.index(d) for d in m.pump_flows_m3_per_s], dtype=np.int64)
         self.pump_flow = np.array(list(m.pump_flows_m3_per_s.values()))
         self.motor_k = model.prescribed.index("theta_m")
@@ -243,14 +244,22 @@ class Simulation:
         self.t = 0.0
         self._update_signals()
 
+    def _set_split(self) -> None:
+        """Free/prescribed split, sparsity pattern and elimination order for the current model."""
+        free, pres = self.model.free_and_prescribed()
+        p = build_pattern(self.model, free, pres)
+        self.pattern = p
+        self.free, self.pres = p.free, p.pres
+        self.pat = (p.row_ptr, p.col, p.free, p.pres, p.pos, p.l_ptr, p.l_row, p.u_ptr, p.u_col)
+
     def _pre_roll(self) -> None:
         """Hold the mechanism while the circuit settles (valves neutral, pumps delivering)."""
         model = self.model
         held = ["xi_boom", "xi_arm", "xi_bucket", "psi"]
         for d in held:
             model.prescribe(d)
-        free, pres = self.free, self.pres
-        self.free, self.pres = model.free_and_prescribed()
+        free, pres, pat = self.free, self.pres, self.pat
+        self._set_split()
         npres = len(self.pres)
         qp, vp, ap, reac = self.qp, self.vp, self.ap, self.reaction
         self.qp, self.vp, self.ap = np.zeros(npres), np.zeros(npres), np.zeros(npres)
@@ -267,7 +276,7 @@ class Simulation:
         finally:
             for d in held:
                 model.release(d)
-            self.free, self.pres = free, pres
+            self.free, self.pres, self.pat = free, pres, pat
             self.qp, self.vp, self.ap, self.reaction = qp, vp, ap, reac
             self.pump_k, self.motor_k = pump_k, motor_k
         for i in range(model.n):
@@ -278,10 +287,10 @@ class Simulation:
     def _step(self, motor_speed: float, u: np.ndarray) -> None:
         s = self.settings
         if self.compiled:
-            ok = _advance(self.groups, self.q, self.v, self.a, u, float(motor_speed),
-                          self.motor_k, self.pump_k, self.pump_flow, self.free, self.pres,
-                          self.qp, self.vp, self.ap, s.dt_s, s.beta, s.gamma, self.work.ws,
-                          self.work.le, self.reaction, self.work.f)
+            ok = _advance(self.groups, self.pat, self.q, self.v, self.a, u, float(motor_speed),
+                          self.motor_k, self.pump_k, self.pump_flow, self.qp, self.vp, self.ap,
+                          s.dt_s, s.beta, s.gamma, self.work.ws, self.work.le, self.reaction,
+                          self.work.f)
         else:
             ok = self._step_reference(float(motor_speed), u)
         self.t += s.dt_s
@@ -357,9 +366,9 @@ class Simulation:
             return Trace(self.signals.names, data)
         s, t = self.settings, self.signals
         P_vol, D_vol = self.groups[2 * Kind.VOLUME], self.groups[2 * Kind.VOLUME + 1]
-        done = _run_loop(self.groups, self.q, self.v, self.a, self.t, n_steps, cyc_t, cyc_u,
-                         motor_col, self.motor_k, self.pump_k, self.pump_flow, self.free,
-                         self.pres, self.qp, self.vp, self.ap, s.dt_s, s.beta, s.gamma,
+        done = _run_loop(self.groups, self.pat, self.q, self.v, self.a, self.t, n_steps, cyc_t,
+                         cyc_u, motor_col, self.motor_k, self.pump_k, self.pump_flow, self.qp,
+                         self.vp, self.ap, s.dt_s, s.beta, s.gamma,
                          self.work.ws, self.work.le, self.reaction, self.work.f, self.u, self.sig,
                          P_vol,
                          D_vol, t.kind, t.i, t.j, t.a, t.b, self.qe, data[1:])

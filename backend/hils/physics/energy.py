@@ -1,0 +1,99 @@
+"""Energy bookkeeping of a model state: stored energies and dissipated powers per category.
+
+Used by the energy-balance check (pump work + motor shaft work = change of kinetic and
+potential energy + dissipation) and for loss signals. Categories:
+
+* kinetic: linkage (``linkage.kinetic_energy``) and fluid inertia in lines ``1/2 I Q^2``;
+* potential: gravity (``linkage.potential_energy``), oil compression in every node
+  (``1/2 kappa e^2 / V``), reducer twist, cylinder end stops, soil bearing;
+* dissipation [W]: hydraulic throttling (lines, orifices, spool lands, checks, reliefs),
+  mechanical friction (cylinder seals and cushions, reducer damping and mesh, slewing
+  bearing), soil cutting.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from . import kernels_hydraulic as kh
+from . import kernels_mech as km
+from . import kernels_soil as ks
+from .linkage import kinetic_energy, potential_energy
+
+E_KINETIC = 0  # [J]
+E_GRAVITY = 1  # [J]
+E_HYDRAULIC = 2  # oil compression [J]
+E_ELASTIC = 3  # reducer twist, end stops, soil bearing [J]
+P_THROTTLING = 4  # hydraulic losses [W]
+P_FRICTION = 5  # mechanical friction [W]
+P_SOIL = 6  # soil cutting [W]
+N_TERMS = 7
+TERM_NAMES = ("kinetic_J", "gravity_J", "hydraulic_J", "elastic_J", "throttling_W", "friction_W",
+              "soil_W")
+
+
+@njit(cache=True)
+def _local(D, e, x, out):
+    for k in range(D.shape[1]):
+        d = D[e, k]
+        out[k] = x[d] if d >= 0 else 0.0
+
+
+@njit(cache=True)
+def energy_terms(groups, q, v, u, pn, out):
+    """Fill ``out[N_TERMS]`` at state (q, v); ``pn`` must hold node pressures (valve segments)."""
+    out[:] = 0.0
+    qe = np.zeros(16)
+    ve = np.zeros(16)
+    P, D = groups[0], groups[1]
+    for e in range(P.shape[0]):
+        _local(D, e, q, qe)
+        _local(D, e, v, ve)
+        out[E_KINETIC] += kinetic_energy(qe[:4], ve[:4], P[e])
+        out[E_GRAVITY] += potential_energy(qe[:4], P[e])
+    P, D = groups[2], groups[3]
+    for e in range(P.shape[0]):
+        _local(D, e, q, qe)
+        out[E_HYDRAULIC] += kh.volume_energy(P[e], qe)
+        pn[e] = kh.volume_pressure(P[e], qe)
+    P, D = groups[4], groups[5]
+    for e in range(P.shape[0]):
+        Q = v[D[e, 0]]
+        dp, _ = kh.line_loss(P[e], Q)
+        out[E_KINETIC] += 0.5 * P[e][kh.LINE_INERTANCE] * Q * Q
+        out[P_THROTTLING] += dp * Q
+    P, D = groups[6], groups[7]
+    for e in range(P.shape[0]):
+        Q = v[D[e, 0]]
+        dp, _ = kh.orifice_loss(P[e], Q, kh.orifice_area(P[e], u))
+        out[P_THROTTLING] += dp * Q
+    P, D = groups[8], groups[9]
+    for e in range(P.shape[0]):
+        p = P[e]
+        Q = v[D[e, 0]]
+        i, j = int(p[kh.PWD_FROM]), int(p[kh.PWD_TO])
+        dpn = (pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)
+        dp, _ = kh.pwd_law(p, Q, kh.pwd_segment_of_pressure(p, dpn))
+        out[P_THROTTLING] += dp * Q
+    P, D = groups[10], groups[11]
+    for e in range(P.shape[0]):
+        x, xd = q[D[e, 0]], v[D[e, 0]]
+        out[E_ELASTIC] += km.cylinder_mech_energy(P[e], x)
+        out[P_FRICTION] += km.cylinder_mech_dissipation(P[e], x, xd)
+    P, D = groups[12], groups[13]
+    for e in range(P.shape[0]):
+        _local(D, e, q, qe)
+        _local(D, e, v, ve)
+        out[E_ELASTIC] += km.reducer_energy(P[e], qe)
+        out[P_FRICTION] += km.reducer_dissipation(P[e], qe, ve)
+    P, D = groups[14], groups[15]
+    for e in range(P.shape[0]):
+        _local(D, e, v, ve)
+        out[P_FRICTION] += km.bearing_dissipation(P[e], ve)
+    P, D = groups[16], groups[17]
+    for e in range(P.shape[0]):
+        _local(D, e, q, qe)
+        _local(D, e, v, ve)
+        out[E_ELASTIC] += ks.soil_energy(P[e], qe[:4])
+        out[P_SOIL] += ks.soil_dissipation(P[e], qe[:4], ve[:4])

@@ -1,0 +1,124 @@
+"""The compiled path (numba) against the readable reference path on the full 20 t machine.
+
+Both evaluate the same kernels; they differ only in the order of the sums (the compiled
+assembly groups elements by kind) and in the linear solver (Jacobi-scaled elimination vs LAPACK).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hils.physics import compiled as cp
+from hils.physics.assembly import assemble_reference
+from hils.physics.cycle import load_cycle
+from hils.physics.linkage_params import stroke_limits
+from hils.physics.machine import load_machine
+from hils.physics.newmark import NewmarkSettings
+from hils.physics.simulation import Simulation
+
+
+@pytest.fixture(scope="module")
+def machine():
+    return load_machine("excavator-20t")
+
+
+def _random_state(m, rng, amp):
+    model = m.model
+    n = model.n
+    q = np.zeros(n)
+    v = np.zeros(n)
+    a = np.zeros(n)
+    lim = stroke_limits(m.geo)
+    for i, c in enumerate(("boom", "arm", "bucket")):
+        k = model.index(f"xi_{c}")
+        q[k] = rng.uniform(0.0, 1.0) * lim[i]  # tip in and out of the ground, cushions too
+        v[k] = rng.uniform(-0.4, 0.4)
+        a[k] = rng.uniform(-2, 2)
+    for d, scale in (("psi", 1.0), ("theta_m", 150.0)):
+        k = model.index(d)
+        q[k] = scale * rng.uniform(-1, 1)
+        v[k] = scale * rng.uniform(-1, 1)
+        a[k] = scale * rng.uniform(-3, 3)
+    hyd = [i for i, d in enumerate(model.dof_names) if d.startswith("q_")]
+    # branch volumes of +-amp m^3 give node pressures of +-kappa amp / V: up to ~100 MPa for
+    # amp = 2e-4, so reliefs, checks and make-up checks sit on every segment somewhere
+    q[hyd] = rng.uniform(-amp, amp, len(hyd))
+    v[hyd] = rng.uniform(-4e-3, 4e-3, len(hyd))
+    a[hyd] = rng.uniform(-0.5, 0.5, len(hyd))
+    u = rng.uniform(-3.2e6, 3.2e6, len(model.input_names))
+    return q, v, a, u
+
+
+def _close(x, ref, rtol, what):
+    """|x - ref| <= rtol (|ref| + max |row of ref|): each row has one unit (N, N m or Pa)."""
+    ref2 = np.atleast_2d(ref)
+    x2 = np.atleast_2d(x)
+    rows = np.max(np.abs(ref2), axis=-1, keepdims=True)
+    err = np.abs(x2 - ref2) / np.maximum(np.abs(ref2) + rows, 1e-300)
+    assert np.max(err) <= rtol, f"{what}: max rel. error {np.max(err):.2e}"
+
+
+@pytest.mark.parametrize("seed,amp", [(0, 1e-6), (1, 2e-5), (2, 2e-4), (3, 5e-5)])
+def test_compiled_assembly_equals_reference(machine, seed, amp) -> None:
+    """rtol 1e-12: the two paths only differ in summation order (~1e-16 per term)."""
+    m = machine
+    model = m.model
+    rng = np.random.default_rng(seed)
+    q, v, a, u = _random_state(m, rng, amp)
+    n = model.n
+    groups = cp.pack(model)
+    ws = cp.Workspace(n)
+    g, M, C, K = np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+    cp.assemble(groups, q, v, a, u, g, M, C, K, ws.le, ws.ws[11], ws.ws[12])
+    gr, Mr, Cr, Kr = assemble_reference(model, q, v, a, u)
+    assert np.all(np.isfinite(gr)) and np.any(Kr != 0.0)
+    _close(g, gr, 1e-12, "g")
+    for name, X, R in (("M", M, Mr), ("C", C, Cr), ("K", K, Kr)):
+        _close(X, R, 1e-12, name)
+
+
+def test_compiled_assembly_covers_all_valve_segments(machine) -> None:
+    """The random states above do exercise open, closed and reverse valve segments."""
+    from hils.physics import kernels_hydraulic as kh
+    from hils.physics.assembly import node_pressures
+    from hils.physics.element import Kind
+
+    m = machine
+    seen = set()
+    for seed, amp in [(0, 1e-6), (1, 2e-5), (2, 2e-4), (3, 5e-5)]:
+        q, _, _, _ = _random_state(m, np.random.default_rng(seed), amp)
+        pn = node_pressures(m.model, q)
+        for e in m.model.elements:
+            if e.kind == Kind.VALVE_PWL:
+                i, j = int(e.params[kh.PWD_FROM]), int(e.params[kh.PWD_TO])
+                dp = (pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)
+                seen.add(int(kh.pwd_segment_of_pressure(e.params, dp)))
+    assert seen == {kh.SEG_CLOSED, kh.SEG_OPEN, kh.SEG_REVERSE}
+
+
+def test_compiled_and_reference_simulation_agree_on_digging_cycle(machine) -> None:
+    """First 0.3 s of the digging cycle at dt = 1 ms (plus the 0.3 s pre-roll of each).
+
+    Tolerance 1e-9 of each signal's range over the run. A signal that varies by less than
+    0.1 % of its magnitude (the pump-1 pressure is constant to 3 Pa out of 0.4 MPa) is compared
+    to its magnitude instead: node pressures are kappa/V times differences of accumulated branch
+    volumes, so their rounding noise is an absolute ~1e-6 Pa (1e-11 of the pressure), which is
+    not small against a range of a few pascals. Measured: <= 2e-11 of that scale.
+    """
+    cyc = load_cycle("digging-90deg")
+    st = NewmarkSettings(1e-3)
+    tc = Simulation(machine, st, cyc, compiled=True).run(0.3)
+    tr = Simulation(machine, st, cyc, compiled=False).run(0.3)
+    assert tc.completed and tr.completed
+    assert tc.names == tr.names and tc.data.shape == tr.data.shape == (301, len(tc.names))
+    rng = np.ptp(tr.data, axis=0)
+    mag = np.max(np.abs(tr.data), axis=0)
+    scale = np.where(rng >= 1e-3 * mag, rng, mag)
+    scale[scale == 0.0] = 1.0  # identically zero in both (swing at rest): compare absolutely
+    err = np.max(np.abs(tc.data - tr.data), axis=0) / scale
+    worst = int(np.argmax(err))
+    print(f"compiled vs reference: worst {tc.names[worst]} {err[worst]:.2e} of its scale")
+    assert err[worst] <= 1e-9, f"{tc.names[worst]}: {err[worst]:.2e} of its scale"
+    # the run did something: the arm moved (arm-in from t = 0 in the cycle)
+    assert np.ptp(tr["arm_stroke_m"]) > 1e-3

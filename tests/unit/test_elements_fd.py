@@ -1,0 +1,495 @@
+"""Element kernels: linearization against finite differences, and analytic values.
+
+Every kernel adds ``g(q, qd, qdd)`` and claims ``M = dg/dqdd``, ``C = dg/dqd``, ``K = dg/dq``.
+Here each claim is checked against central finite differences of ``g`` at random valid states.
+
+Tolerances. The local DOFs mix metres, radians and cubic metres, so the matrices are compared
+after scaling every DOF by a characteristic size ``s_j`` (``S J S`` with ``S = diag(s)``, the
+change of the conjugate force times its DOF scale, i.e. energy-like units in every entry); the
+error is taken relative to the largest scaled entry. The FD step is ``h_j = 1e-6 s_j`` (scales
+are chosen at or below the length over which ``g`` curves: the laminar-transition flow of an
+orifice, the smoothing speed of a tanh), so the truncation error ``O((h/s)^2) ~ 1e-12`` and the
+rounding error ``O(eps s / h) ~ 1e-10`` are both far below the 1e-6 bound, while a missing or
+wrong term is an O(1) relative error. The linkage is covered by ``test_linkage.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hils.physics import hydraulics as hy
+from hils.physics import kernels_hydraulic as kh
+from hils.physics import kernels_mech as km
+from hils.physics.element import Element, Kind
+from hils.physics.linkage import tip_position
+from hils.physics.machine import Machine, load_machine
+
+FD_REL = 1e-6  # see module docstring
+RNG_SEED = 20240601
+
+
+@pytest.fixture(scope="module")
+def machine() -> Machine:
+    return load_machine("excavator-20t")
+
+
+# ---------------------------------------------------------------- helpers
+def fd_jacobians(el: Element, qe, ve, ae, u, sq, sv, sa):
+    """Central differences of g w.r.t. q, qd, qdd with steps 1e-6 * scale."""
+    n = len(el.dofs)
+    out = []
+    for which, scale in ((0, sq), (1, sv), (2, sa)):
+        J = np.zeros((n, n))
+        for j in range(n):
+            h = 1e-6 * scale[j]
+            xs = [np.array(qe, float), np.array(ve, float), np.array(ae, float)]
+            xp = [x.copy() for x in xs]
+            xm = [x.copy() for x in xs]
+            xp[which][j] += h
+            xm[which][j] -= h
+            gp = el.evaluate(*xp, u)[0]
+            gm = el.evaluate(*xm, u)[0]
+            J[:, j] = (gp - gm) / (2.0 * h)
+        out.append(J)
+    return out  # K, C, M
+
+
+def scaled_error(J, Jfd, row_s, col_s, g, used):
+    """max |S (J - Jfd) S'| relative to max |S J S'| (or to |S g| if J is identically zero)."""
+    R = np.diag(row_s)[np.ix_(used, used)]
+    Cc = np.diag(col_s)[np.ix_(used, used)]
+    A = R @ J[np.ix_(used, used)] @ Cc
+    B = R @ Jfd[np.ix_(used, used)] @ Cc
+    ref = np.max(np.abs(A))
+    if ref == 0.0:
+        ref = max(np.max(np.abs(np.asarray(row_s)[used] * g[used])), 1e-300)
+    return np.max(np.abs(A - B)) / ref
+
+
+def check_linearization(el: Element, qe, ve, ae, u, sq, sv, sa, label=""):
+    sq, sv, sa = (np.asarray(x, float) for x in (sq, sv, sa))
+    g, M, C, K = el.evaluate(
+        np.asarray(qe, float), np.asarray(ve, float), np.asarray(ae, float), np.asarray(u, float)
+    )
+    Kfd, Cfd, Mfd = fd_jacobians(el, qe, ve, ae, u, sq, sv, sa)
+    used = [i for i, d in enumerate(el.dofs) if d is not None]
+    for name, J, Jfd, cs in (("K", K, Kfd, sq), ("C", C, Cfd, sv), ("M", M, Mfd, sa)):
+        err = scaled_error(J, Jfd, sq, cs, g, used)
+        assert err < FD_REL, f"{el.name} {label}: {name} vs FD, scaled rel. error {err:.2e}"
+    return g, M, C, K
+
+
+def fluid_row(machine: Machine) -> dict[str, float]:
+    return dict(machine.fluid)
+
+
+# ---------------------------------------------------------------- volume nodes
+def _volume_state(el: Element, rng, p_target, xi=None):
+    """Local q with the chamber at ``xi`` and the node at pressure ``p_target``."""
+    p = el.params
+    n = int(p[kh.VOL_NPORTS])
+    qe = np.zeros(len(el.dofs))
+    if el.dofs[0] is not None:
+        qe[0] = xi
+    qe[1:] = rng.uniform(-2e-4, 2e-4, n)  # accumulated branch volumes [m^3]
+    _, V = kh.volume_compressed(p, qe)
+    e_target = p_target * V / p[kh.VOL_KAPPA]
+    e_now, _ = kh.volume_compressed(p, qe)
+    qe[1] += (e_target - e_now) / p[kh.VOL_LAM0]
+    return qe
+
+
+VOLUME_CASES = [
+    ("node_p1", None),  # plain pump node, 4 ports
+    ("node_boom_A", None),  # plain valve-port node
+    ("node_boom_head", 1.30),  # head chamber: V = V_dead + A_h xi
+    ("node_boom_rod", 1.30),  # rod chamber: V = V_dead + A_r (stroke - xi)
+    ("node_bucket_head", 1.05),
+]
+
+
+@pytest.mark.parametrize("name,stroke", VOLUME_CASES)
+def test_volume_linearization(machine: Machine, name: str, stroke: float | None) -> None:
+    el = machine.model.element(name)
+    rng = np.random.default_rng(RNG_SEED)
+    n = len(el.dofs)
+    # scales: stroke 0.01 m; branch volume = A_h x 0.01 m ~ 2e-4 m^3 (balanced scaled entries)
+    sq = np.r_[0.01, np.full(n - 1, 2e-4)]
+    for _ in range(5):
+        xi = rng.uniform(0.05, 0.95) * stroke if stroke else None
+        qe = _volume_state(el, rng, rng.uniform(0.2e6, 35e6), xi)
+        ve = rng.uniform(-2e-3, 2e-3, n)
+        ae = rng.uniform(-1e-1, 1e-1, n)
+        check_linearization(el, qe, ve, ae, np.zeros(3), sq, np.ones(n), np.ones(n), name)
+
+
+def test_volume_analytic_pressure_and_piston_force(machine: Machine) -> None:
+    """p = kappa e / V; head piston force -A_h p (1 + p/2 kappa); rod +A_r p (1 + p/2 kappa).
+
+    These are closed forms of the same floating-point operations: rtol 1e-12.
+    """
+    rng = np.random.default_rng(1)
+    kappa = machine.fluid["bulk_modulus"]
+    cyl = machine.cylinders["boom"]
+    for name, area, sign in (
+        ("node_boom_head", cyl.head_area_m2, -1.0),
+        ("node_boom_rod", cyl.rod_area_m2, +1.0),
+    ):
+        el = machine.model.element(name)
+        p = el.params
+        xi = 0.55
+        qe = _volume_state(el, rng, 12e6, xi)
+        # e and V from the definitions, written out here independently of the kernel
+        e = p[kh.VOL_C0] - p[kh.VOL_V_SLOPE] * xi + p[kh.VOL_LAM0] * qe[1]
+        vol = p[kh.VOL_V_BASE] + p[kh.VOL_V_SLOPE] * xi
+        if sign < 0:
+            assert vol == pytest.approx(machine.netlist.nodes["boom_head"].volume_m3 + area * xi)
+        else:
+            assert vol == pytest.approx(
+                machine.netlist.nodes["boom_rod"].volume_m3 + area * (cyl.stroke_m - xi)
+            )
+        pr = kappa * e / vol
+        assert pr == pytest.approx(12e6, rel=1e-9)
+        assert kh.volume_pressure(p, qe) == pytest.approx(pr, rel=1e-12)
+        g, _, _, _ = el.evaluate(qe, np.zeros(2), np.zeros(2), np.zeros(3))
+        assert g[1] == pytest.approx(p[kh.VOL_LAM0] * pr, rel=1e-12)  # lambda_i p on the port
+        assert g[0] == pytest.approx(sign * area * pr * (1.0 + pr / (2.0 * kappa)), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "name,xi",
+    [("node_p1", 0.0), ("node_arm_head", 0.8), ("node_arm_rod", 0.3), ("node_bucket_rod", 0.01)],
+)
+def test_volume_energy_gradient(machine: Machine, name: str, xi: float) -> None:
+    """g == grad U, U = 1/2 kappa e^2 / V: the element is conservative (DESIGN 2.3).
+
+    Central FD of U with h = 1e-6 of the DOF scale; U is smooth, so 1e-7 relative to |g| is
+    ample (truncation ~1e-12, rounding ~eps U / (h g) ~ 1e-10).
+    """
+    el = machine.model.element(name)
+    rng = np.random.default_rng(2)
+    qe = _volume_state(el, rng, 25e6, xi if el.dofs[0] is not None else None)
+    g, _, _, _ = el.evaluate(qe, np.zeros(len(qe)), np.zeros(len(qe)), np.zeros(3))
+    used = [i for i, d in enumerate(el.dofs) if d is not None]
+    scale = np.r_[0.01, np.full(len(qe) - 1, 2e-4)]
+    for j in used:
+        h = 1e-6 * scale[j]
+        qp, qm = qe.copy(), qe.copy()
+        qp[j] += h
+        qm[j] -= h
+        dU = (kh.volume_energy(el.params, qp) - kh.volume_energy(el.params, qm)) / (2 * h)
+        assert dU == pytest.approx(g[j], rel=1e-7), f"{name} slot {j}"
+
+
+# ---------------------------------------------------------------- line
+@pytest.mark.parametrize("name", ["boom_A_line_line", "bucket_B_line_line"])
+def test_line_linearization(machine: Machine, name: str) -> None:
+    el = machine.model.element(name)
+    qt = el.params[kh.LINE_QT]
+    rng = np.random.default_rng(3)
+    for Q in [0.0, 0.1 * qt, -0.7 * qt, 2.5 * qt, -4e-3, rng.uniform(-4e-3, 4e-3)]:
+        # flow scale: the laminar-transition flow Qt (where the blend curves) or |Q|
+        sv = [max(abs(Q), qt)]
+        check_linearization(
+            el, [1e-3], [Q], [rng.uniform(-1, 1)], [], [1e-3], sv, [1.0], f"Q={Q:.3g}"
+        )
+
+
+def test_line_coefficients_match_notes() -> None:
+    """Parameters notes 2, 25 mm x 5 m, zeta 3: c1 = 3.5e9, c2 = 5.4e9, 0.16 + 0.06 MPa.
+
+    The notes computed the table with VG 46 at 40 C (nu = 46 mm^2/s; the machine file runs at
+    30 mm^2/s, which gives c1 = 3.13e9). The table is given to 2 digits: 5 %.
+    """
+    fluid = {"density": 860.0, "kinematic_viscosity": 46e-6, "critical_reynolds": 2300.0}
+    c = hy.line_coefficients(fluid, {"length": 5.0, "diameter": 0.025, "loss_coefficient": 3.0})
+    assert c["c1"] == pytest.approx(3.5e9, rel=0.05)
+    assert c["c2"] == pytest.approx(5.4e9, rel=0.05)
+    Q = 200e-3 / 60.0
+    assert c["c1"] * Q**1.75 == pytest.approx(0.16e6, rel=0.05)
+    assert c["c2"] * Q**2 == pytest.approx(0.06e6, rel=0.05)
+    assert c["inertance"] == pytest.approx(8.8e6, rel=0.05)  # notes: rho l / A = 8.8e6 kg/m^4
+
+
+def test_line_kernel_loss_is_blasius_plus_fittings_when_turbulent(machine: Machine) -> None:
+    """Well above the transition (Q = 20 Qt) the kernel's loss is c1 Q^1.75 + c2 Q^2.
+
+    The laminar floor Q (Q^2 + Qt^2)^n deviates by n (Qt/Q)^2 <= 0.125 % here: 0.2 %.
+    """
+    el = machine.model.element("boom_A_line_line")
+    p = el.params
+    Q = 20.0 * p[kh.LINE_QT]
+    g, _, _, _ = el.evaluate([0.0], [Q], [0.0], [])
+    assert g[0] == pytest.approx(p[kh.LINE_C1] * Q**1.75 + p[kh.LINE_C2] * Q**2, rel=2e-3)
+    g, _, _, _ = el.evaluate([0.0], [-Q], [0.0], [])  # sign-preserving
+    assert g[0] == pytest.approx(-(p[kh.LINE_C1] * Q**1.75 + p[kh.LINE_C2] * Q**2), rel=2e-3)
+    # the inertance term: g = rho l / A qdd at zero flow
+    g, M, _, _ = el.evaluate([0.0], [0.0], [3.0], [])
+    assert g[0] == pytest.approx(3.0 * 860.0 * 5.0 / (math.pi * 0.025**2 / 4), rel=1e-12)
+    assert M[0, 0] == pytest.approx(860.0 * 5.0 / (math.pi * 0.025**2 / 4), rel=1e-12)
+
+
+LINE_BLEND_FINDING = (
+    "FINDING: the line's laminar floor Q (Q^2 + Qt^2)^n with Qt = Re_c pi d nu / 4 inflates "
+    "the turbulent loss near the transition: at 200 L/min in the 25 mm x 5 m boom hose "
+    "(Re = 5700, Q/Qt = 2.5) the kernel gives +6.5 % over c1 Q^1.75 + c2 Q^2 (+14 % with the "
+    "notes' 46 mm2/s, Q/Qt = 1.6). Proposed fix in kernels_hydraulic (line use of "
+    "blend_blasius/blend_quadratic): a faster blend, e.g. Q (Q^4 + Qt^4)^(n/2), or a Qt well "
+    "below the transition flow."
+)
+
+
+@pytest.mark.xfail(strict=True, reason=LINE_BLEND_FINDING)
+def test_line_loss_at_200_lpm_within_5_percent_of_formula(machine: Machine) -> None:
+    el = machine.model.element("boom_A_line_line")
+    p = el.params
+    Q = 200e-3 / 60.0
+    g, _, _, _ = el.evaluate([0.0], [Q], [0.0], [])
+    assert g[0] == pytest.approx(p[kh.LINE_C1] * Q**1.75 + p[kh.LINE_C2] * Q**2, rel=0.05)
+
+
+# ---------------------------------------------------------------- orifice and spool land
+def test_orifice_fixed_linearization_and_flow(machine: Machine) -> None:
+    fluid = fluid_row(machine)
+    area = 5e-5
+    el = Element("ori", Kind.ORIFICE, ("q",), hy.pack_orifice(fluid, area_m2=area))
+    rho, cd = fluid["density"], fluid["discharge_coefficient"]
+    dpt = fluid["orifice_laminar_pressure"]
+    qt = cd * area * math.sqrt(2 * dpt / rho)
+    for Q in [0.0, 0.3 * qt, -1.5 * qt, 8 * qt, -3e-3]:
+        check_linearization(
+            el, [0.0], [Q], [0.0], [], [1e-3], [max(abs(Q), qt)], [1.0], f"Q={Q:.3g}"
+        )
+
+    def flow_at(dp: float) -> float:  # invert the kernel's dp(Q) by Newton on its own C
+        Q = cd * area * math.sqrt(2 * dp / rho)
+        for _ in range(50):
+            g, _, C, _ = el.evaluate([0.0], [Q], [0.0], [])
+            Q -= (g[0] - dp) / C[0, 0]
+        return Q
+
+    # Exact law of the blend k Q sqrt(Q^2 + Qt^2) = dp  =>  Q^2 = (sqrt(Qt^4 + 4 Qturb^4) - Qt^2)/2
+    for dp in (1e6, 10e6):
+        q_turb = cd * area * math.sqrt(2 * dp / rho)
+        q_blend = math.sqrt((math.sqrt(qt**4 + 4 * q_turb**4) - qt**2) / 2)
+        assert flow_at(dp) == pytest.approx(q_blend, rel=1e-10)
+    # Turbulent law within 0.1 % well above the transition: 10 MPa = 500 dp_t (deviation 0.05 %)
+    assert flow_at(10e6) == pytest.approx(cd * area * math.sqrt(2 * 10e6 / rho), rel=1e-3)
+    # At 1 MPa (50 dp_t) the blend is 0.50 % low (see the xfail below): within 0.6 %
+    assert flow_at(1e6) == pytest.approx(cd * area * math.sqrt(2 * 1e6 / rho), rel=6e-3)
+
+
+ORIFICE_BLEND_FINDING = (
+    "FINDING (spec vs model): the orifice's laminar blend k Q sqrt(Q^2 + Qt^2) converges as "
+    "1/2 dp_t/dp: at 1 MPa (50 x the 0.02 MPa transition) the flow is 0.50 % below "
+    "Cd A sqrt(2 dp / rho), not within 0.1 %. Proposed: blend_quadratic -> Q (Q^4 + Qt^4)^(1/4) "
+    "(same laminar slope k Qt at 0, deviation 1/4 (dp_t/dp)^2 = 1e-4 at 1 MPa)."
+)
+
+
+@pytest.mark.xfail(strict=True, reason=ORIFICE_BLEND_FINDING)
+def test_orifice_flow_at_1mpa_within_0p1_percent(machine: Machine) -> None:
+    fluid = fluid_row(machine)
+    area = 5e-5
+    el = Element("ori", Kind.ORIFICE, ("q",), hy.pack_orifice(fluid, area_m2=area))
+    rho, cd = fluid["density"], fluid["discharge_coefficient"]
+    Q = cd * area * math.sqrt(2 * 1e6 / rho)
+    g, _, _, _ = el.evaluate([0.0], [Q], [0.0], [])
+    assert g[0] == pytest.approx(1e6, rel=2e-3)  # 0.1 % in flow = 0.2 % in dp
+
+
+@pytest.mark.parametrize("pilot", [0.0, 0.9e6, 1.7e6, 2.9e6, -1.0e6])
+def test_spool_land_linearization(machine: Machine, pilot: float) -> None:
+    """Land area from its pilot table (between table points: away from kinks)."""
+    el = machine.model.element("boom_P_A_land")
+    u = np.zeros(3)
+    u[machine.model.input_names.index("boom_pilot_Pa")] = pilot
+    area = kh.orifice_area(el.params, u)
+    fluid = machine.fluid
+    qt = (
+        fluid["discharge_coefficient"]
+        * area
+        * math.sqrt(2 * fluid["orifice_laminar_pressure"] / fluid["density"])
+    )
+    xs = el.params[kh.ORI_X0 : kh.ORI_X0 + int(el.params[kh.ORI_NPTS])]
+    ys = el.params[kh.ORI_Y0 : kh.ORI_Y0 + int(el.params[kh.ORI_NPTS])]
+    assert area == pytest.approx(np.interp(pilot, xs, ys), rel=1e-12)
+    for Q in [0.0, 0.5 * qt, -3 * qt, 20 * qt]:
+        check_linearization(
+            el, [0.0], [Q], [0.0], u, [1e-3], [max(abs(Q), qt)], [1.0], f"pilot={pilot:g} Q={Q:.3g}"
+        )
+
+
+# ---------------------------------------------------------------- check and relief valves
+def _pwd_cases(p):
+    """(segment, pressure context, flow on that segment) away from the kinks."""
+    rc, po, pr = p[kh.PWD_R_CLOSED], p[kh.PWD_P_OPEN], p[kh.PWD_P_REV]
+    cases = [
+        ("closed", 0.5 * po, 0.3 * po / rc),
+        ("closed", -0.5 * min(pr, 1e8), -1e-9),
+        ("open", 1.2 * po, po / rc + 1e-3),
+    ]
+    if pr < kh.NEVER_OPENS_PA:
+        cases.append(("reverse", -2.0 * pr, -pr / rc - 1e-3))
+    return cases
+
+
+@pytest.mark.parametrize(
+    "name", ["p1_main_relief_relief", "boom_A_port_relief_relief", "boom_load_check_check"]
+)
+def test_valve_pwl_linearization_per_segment(machine: Machine, name: str) -> None:
+    el = machine.model.element(name)
+    p = el.params
+    slopes = {"closed": p[kh.PWD_R_CLOSED], "open": p[kh.PWD_R_OPEN], "reverse": p[kh.PWD_R_REV]}
+    for seg, ctx, Q in _pwd_cases(p):
+        _, M, C, K = check_linearization(
+            el, [0.0], [Q], [0.0], [ctx], [1e-3], [1e-3], [1.0], f"{seg} segment"
+        )
+        assert C[0, 0] == slopes[seg], seg
+        assert M[0, 0] == 0.0 and K[0, 0] == 0.0
+
+
+@pytest.mark.parametrize(
+    "name", ["p1_main_relief_relief", "boom_A_port_relief_relief", "boom_load_check_check"]
+)
+def test_valve_pwl_segments_are_continuous(machine: Machine, name: str) -> None:
+    """The three lines meet at Q0 = p_open / R_closed and -Qr = -p_rev / R_closed (rtol 1e-12)."""
+    p = machine.model.element(name).params
+    q0 = p[kh.PWD_P_OPEN] / p[kh.PWD_R_CLOSED]
+    a, _ = kh.pwd_law(p, q0, kh.SEG_CLOSED)
+    b, _ = kh.pwd_law(p, q0, kh.SEG_OPEN)
+    assert a == pytest.approx(b, rel=1e-12) and a == pytest.approx(p[kh.PWD_P_OPEN], rel=1e-12)
+    if p[kh.PWD_P_REV] < kh.NEVER_OPENS_PA:
+        qr = p[kh.PWD_P_REV] / p[kh.PWD_R_CLOSED]
+        a, _ = kh.pwd_law(p, -qr, kh.SEG_CLOSED)
+        b, _ = kh.pwd_law(p, -qr, kh.SEG_REVERSE)
+        assert a == pytest.approx(b, rel=1e-12) and a == pytest.approx(-p[kh.PWD_P_REV], rel=1e-12)
+
+
+def test_relief_open_segment_set_plus_override_at_rated_flow(machine: Machine) -> None:
+    """Main relief: 34.3 MPa set, 1.5 MPa override at 3.64e-3 m^3/s (machine.toml).
+
+    The open line passes through (Q0, set) with Q0 = set x leakage = 3.4e-7 m^3/s, so at rated
+    flow it reads set + override (1 - Q0/Q_rated): 141 Pa low, 4e-6 relative. rtol 1e-5.
+    """
+    el = machine.model.element("p1_main_relief_relief")
+    g, _, _, _ = el.evaluate([0.0], [3.64e-3], [0.0], [35e6])
+    assert g[0] == pytest.approx(34.3e6 + 1.5e6, rel=1e-5)
+    g, _, _, _ = el.evaluate([0.0], [0.5 * 3.64e-3], [0.0], [35e6])
+    assert g[0] == pytest.approx(34.3e6 + 0.75e6, rel=1e-5)
+
+
+def test_check_closed_leakage(machine: Machine) -> None:
+    """Closed check: Q = G dp with G = 1e-14 m^3/(s Pa) (machine.toml), also in reverse (rtol
+    1e-12: a single multiplication)."""
+    el = machine.model.element("boom_load_check_check")
+    G = 1e-14
+    for dp in (0.05e6, -20e6):  # below cracking (0.1 MPa), and a load pushing back
+        g, _, C, _ = el.evaluate([0.0], [G * dp], [0.0], [dp])
+        assert g[0] == pytest.approx(dp, rel=1e-12)
+        assert C[0, 0] == pytest.approx(1.0 / G, rel=1e-12)
+    # the context picks the segment: a check never opens in reverse
+    assert kh.pwd_segment_of_pressure(el.params, -1e9) == kh.SEG_CLOSED
+    assert kh.pwd_segment_of_pressure(el.params, 0.11e6) == kh.SEG_OPEN
+
+
+# ---------------------------------------------------------------- cylinder friction/cushion/stop
+@pytest.mark.parametrize(
+    "x_frac,label",
+    [
+        (0.5, "mid-stroke"),
+        (0.012, "head-end cushion"),
+        (0.985, "rod-end cushion"),
+        (-0.002, "beyond 0 stop"),
+        (1.003, "beyond full stop"),
+    ],
+)
+def test_cylinder_mech_linearization(machine: Machine, x_frac: float, label: str) -> None:
+    el = machine.model.element("boom_cylinder")
+    p = el.params
+    x = x_frac * p[km.CYL_STROKE]
+    vs = p[km.CYL_VS]
+    for v in (0.0, 0.3 * vs, -2 * vs, 0.2, -0.35):
+        # stroke scale 1e-3 m: the kinks are >= 2.6 mm away, the FD step is 1 nm
+        check_linearization(
+            el, [x], [v], [0.0], [], [1e-3], [max(abs(v), vs)], [1.0], f"{label} v={v:g}"
+        )
+    # analytic: mid-stroke force = Fc tanh(v/vs) + cv v; beyond the stop + k_stop overrun
+    g, _, _, _ = el.evaluate([x], [0.2], [0.0], [])
+    F = p[km.CYL_FC] * math.tanh(0.2 / vs) + p[km.CYL_CV] * 0.2
+    depth, _ = km.cushion_depth(p, x)
+    F += p[km.CYL_CCUSH] * depth * 0.2 + p[km.CYL_KSTOP] * km.stop_overrun(p, x)
+    assert g[0] == pytest.approx(F, rel=1e-12)
+    if label == "mid-stroke":
+        assert depth == 0.0
+    if "beyond" in label:
+        assert depth == 1.0 and km.stop_overrun(p, x) != 0.0
+
+
+# ---------------------------------------------------------------- swing reducer and bearing
+def test_reducer_linearization_and_torque(machine: Machine) -> None:
+    el = machine.model.element("swing_reducer")
+    p = el.params
+    N = p[km.RED_N]
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        psi = rng.uniform(-2, 2)
+        twist = rng.uniform(-2e-3, 2e-3)  # ring twist [rad]: 1e5 N m at k = 5e7
+        qe = [N * (psi + twist), psi]
+        ve = [N * rng.uniform(-1, 1), rng.uniform(-1, 1)]
+        ve[1] *= rng.choice([1.0, 0.003])  # sometimes inside the loss-direction smoothing
+        # scales: psi 1e-2 rad, motor angle N x that (balanced scaled stiffness); not smaller:
+        # the twist theta_m/N - psi is a difference of O(1) rad angles, so a step below ~1e-8
+        # rad would see its rounding (eps x 2 rad / h) at the 1e-6 level
+        check_linearization(
+            el, qe, ve, [0.0, 0.0], [], [N * 1e-2, 1e-2], [N * 0.01, 0.01], [1.0, 1.0]
+        )
+        g, _, _, _ = el.evaluate(qe, ve, [0.0, 0.0], [])
+        Tr = p[km.RED_K] * (qe[0] / N - qe[1]) + p[km.RED_C] * (ve[0] / N - ve[1])
+        assert g[0] == pytest.approx(Tr / N, rel=1e-9)  # g_theta = T_r / N
+        loss = p[km.RED_LOSS] * math.hypot(Tr, p[km.RED_TS]) * math.tanh(ve[1] / p[km.RED_WS])
+        assert g[1] == pytest.approx(-Tr + loss, rel=1e-9)
+
+
+def test_bearing_linearization(machine: Machine) -> None:
+    el = machine.model.element("swing_bearing")
+    ws = el.params[km.BRG_WS]
+    for w in (0.0, 0.4 * ws, -3 * ws, 0.8):
+        check_linearization(el, [0.3], [w], [0.0], [], [0.01], [max(abs(w), ws)], [1.0], f"w={w:g}")
+
+
+# ---------------------------------------------------------------- soil
+def test_soil_linearization_tip_in_ground(machine: Machine) -> None:
+    el = machine.model.element("soil")
+    geo = machine.geo
+    rng = np.random.default_rng(7)
+    pose = machine.initial_pose
+    n_in = 0
+    for _ in range(40):
+        s = np.array(
+            [
+                pose["boom_stroke"] - rng.uniform(0.03, 0.25),
+                pose["arm_stroke"] + rng.uniform(-0.1, 0.4),
+                pose["bucket_stroke"] + rng.uniform(-0.1, 0.3),
+                rng.uniform(-1, 1),
+            ]
+        )
+        if tip_position(s, geo)[1] > -0.02:  # at least 2 cm deep: away from the d = 0 kink
+            continue
+        n_in += 1
+        sd = np.r_[rng.uniform(-0.2, 0.2, 3), rng.uniform(-0.4, 0.4)]  # swing velocity too
+        g, _, C, _ = check_linearization(
+            el, s, sd, np.zeros(4), [], [1e-2] * 4, [0.02] * 4, [1.0] * 4, f"s={s}"
+        )
+        assert np.any(g != 0.0) and np.any(C[:, 3] != 0.0)
+        if n_in == 6:
+            break
+    assert n_in == 6
+    # tip above ground: no force at all
+    s = np.array([pose["boom_stroke"] + 0.1, pose["arm_stroke"], pose["bucket_stroke"], 0.0])
+    assert tip_position(s, geo)[1] > 0.0
+    g, M, C, K = el.evaluate(s, np.full(4, 0.1), np.zeros(4), [])
+    assert not (g.any() or M.any() or C.any() or K.any())
