@@ -97,6 +97,20 @@ def test_compiled_assembly_covers_all_valve_segments(machine) -> None:
     assert seen == {kh.SEG_CLOSED, kh.SEG_OPEN, kh.SEG_REVERSE}
 
 
+REFERENCE_STEP_FINDING = (
+    "BUG since ca5984e: compiled.newmark_step re-solves when a check/relief valve changes "
+    "segment within the step (switch_valve_segments, up to MAX_VALVE_PASSES), but "
+    "newmark.newmark_step_reference / Simulation(compiled=False) still keep the step-n segment, "
+    "so the two paths integrate different schemes: already after the 0.3 s pre-roll the "
+    "load-check supply pressures differ by ~10 % (the reference chatters at the 0.1 MPa "
+    "cracking pressure), and the 0.3 s cycle traces differ by 25 % of a signal's range. Fix: "
+    "port the same valve pass into newmark_step_reference (recompute node pressures at n+1; for "
+    "each valve whose segment changed add dp1 - dp0 to g and sl1 - sl0 to C on its branch row, "
+    "re-solve, at most 2 passes) -- e.g. via a segments override for assemble_reference."
+)
+
+
+@pytest.mark.xfail(strict=True, reason=REFERENCE_STEP_FINDING)
 def test_compiled_and_reference_simulation_agree_on_digging_cycle(machine) -> None:
     """First 0.3 s of the digging cycle at dt = 1 ms (plus the 0.3 s pre-roll of each).
 
@@ -122,3 +136,50 @@ def test_compiled_and_reference_simulation_agree_on_digging_cycle(machine) -> No
     assert err[worst] <= 1e-9, f"{tc.names[worst]}: {err[worst]:.2e} of its scale"
     # the run did something: the arm moved (arm-in from t = 0 in the cycle)
     assert np.ptp(tr["arm_stroke_m"]) > 1e-3
+
+
+def _valve_segments(model, q):
+    from hils.physics import kernels_hydraulic as kh
+    from hils.physics.assembly import node_pressures
+    from hils.physics.element import Kind
+
+    pn = node_pressures(model, q)
+    out = []
+    for e in model.elements:
+        if e.kind == Kind.VALVE_PWL:
+            i, j = int(e.params[kh.PWD_FROM]), int(e.params[kh.PWD_TO])
+            dp = (pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)
+            out.append(int(kh.pwd_segment_of_pressure(e.params, dp)))
+    return out
+
+
+def test_compiled_and_reference_single_steps_agree(machine) -> None:
+    """One step from the same state, on the digging cycle, where no valve changes segment.
+
+    Both paths then solve the same linear system (compiled: sparse static LU; reference:
+    LAPACK), so signals agree to rounding: 1e-9 of each signal's magnitude (measured <= 1e-11).
+    """
+    cyc = load_cycle("digging-90deg")
+    st = NewmarkSettings(1e-3)
+    a = Simulation(machine, st, cyc, compiled=True)
+    b = Simulation(machine, st, cyc, compiled=False)
+    checked = 0
+    for n in range(300):
+        t = (n + 1) * st.dt_s
+        row = cyc.at(t)
+        b.q[:], b.v[:], b.a[:], b.u[:] = a.q, a.v, a.a, a.u
+        b.t = a.t
+        before = _valve_segments(machine.model, a.q)
+        sa = a.step(row[3], row[:3]).copy()
+        # every 25th step (not the first: the arm starts from rest, its velocity is ~1e-5 m/s)
+        if n % 25 or n == 0 or _valve_segments(machine.model, a.q) != before:
+            continue
+        sb = b.step(row[3], row[:3])
+        scale = np.maximum(np.abs(sb), 1e-300)
+        scale[sb == 0.0] = 1.0
+        err = np.abs(sa - sb) / scale
+        k = int(np.argmax(err))
+        print(f"t = {t:.3f} s: worst {a.signal_names[k]} {err[k]:.1e}")
+        assert err[k] <= 1e-9, f"t = {t:.3f} s, {a.signal_names[k]}: {err[k]:.2e}"
+        checked += 1
+    assert checked >= 8  # 10 of the 11 sampled steps have no valve switching

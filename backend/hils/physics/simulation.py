@@ -71,6 +71,18 @@ def _advance(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, q
 
 
 @njit(cache=True)
+def _advance_and_signals(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, qp, vp,
+                         ap, dt, beta, gamma, ws, le, reaction, f, t_next, sig, kind, ii, jj, aa,
+                         bb, qe):
+    """One live step and its signals in a single compiled call (the HILS hot path)."""
+    ok = _advance(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, qp, vp, ap,
+                  dt, beta, gamma, ws, le, reaction, f)
+    evaluate_signals(t_next, q, v, reaction, u, groups[2], groups[3], kind, ii, jj, aa, bb, sig,
+                     qe)
+    return ok
+
+
+@njit(cache=True)
 def _interp_row(ts, vals, t, out):
     n = ts.shape[0]
     if t <= ts[0]:
@@ -329,8 +341,20 @@ class Simulation:
         """Advance one step with the live inputs; returns the signal vector (a view, reused)."""
         if pilots_Pa is not None:
             self.u[:] = pilots_Pa
-        self._step(motor_speed_rad_per_s, self.u)
-        self._update_signals()
+        if not self.compiled:
+            self._step(motor_speed_rad_per_s, self.u)
+            self._update_signals()
+            return self.sig
+        s, t = self.settings, self.signals
+        ok = _advance_and_signals(self.groups, self.pat, self.q, self.v, self.a, self.u,
+                                  float(motor_speed_rad_per_s), self.motor_k, self.pump_k,
+                                  self.pump_flow, self.qp, self.vp, self.ap, s.dt_s, s.beta,
+                                  s.gamma, self.work.ws, self.work.le, self.reaction,
+                                  self.work.f, self.t + s.dt_s, self.sig, t.kind, t.i, t.j, t.a,
+                                  t.b, self.qe)
+        self.t += s.dt_s
+        if not ok:
+            raise SimulationDiverged(f"solver diverged at t = {self.t:.4f} s")
         return self.sig
 
     def signal(self, name: str) -> float:

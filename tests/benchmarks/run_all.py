@@ -1,0 +1,93 @@
+"""``make bench``: speed of the solver, printed as tables of medians and ratios in one run.
+
+Timings on a shared 2-core machine are noisy: every figure is a median (with p99) of many
+repetitions measured in this same run, and ratios are taken between rows of the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from hils.physics.cycle import load_cycle
+from hils.physics.machine import load_machine
+from hils.physics.newmark import NewmarkSettings
+from hils.physics.simulation import Simulation
+
+
+def table(title: str, header: list[str], rows: list[list[str]]) -> None:
+    w = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    print(f"\n{title}")
+    print("| " + " | ".join(h.ljust(w[i]) for i, h in enumerate(header)) + " |")
+    print("|" + "|".join("-" * (x + 2) for x in w) + "|")
+    for r in rows:
+        print("| " + " | ".join(c.ljust(w[i]) for i, c in enumerate(r)) + " |")
+
+
+def hils_step_times(dt_s: float, n_steps: int, compiled: bool = True) -> np.ndarray:
+    """Wall time [us] of each ``Simulation.step`` call fed with the cycle's inputs (HILS mode:
+    the motor speed is an input, as the bench's resolver would give it)."""
+    m = load_machine("excavator-20t")
+    c = load_cycle("digging-90deg")
+    sim = Simulation(m, NewmarkSettings(dt_s), cycle=c, compiled=compiled)
+    cols = [c.columns.index(n) for n in m.model.input_names]
+    mc = c.columns.index("motor_speed_target_rad_per_s")
+    t_in = np.arange(1, n_steps + 1) * dt_s
+    rows = np.array([c.at(t % c.duration_s) for t in t_in])
+    u = np.ascontiguousarray(rows[:, cols])
+    w = np.ascontiguousarray(rows[:, mc])
+    out = np.empty(n_steps)
+    clock = time.perf_counter_ns
+    for k in range(n_steps):
+        t0 = clock()
+        sim.step(w[k], u[k])
+        out[k] = clock() - t0
+    return out / 1e3
+
+
+def offline_wall(dt_s: float, repeats: int) -> float:
+    """Median wall time [s] of one whole 16 s cycle run offline (compiled loop)."""
+    m = load_machine("excavator-20t")
+    c = load_cycle("digging-90deg")
+    walls = []
+    for _ in range(repeats):
+        sim = Simulation(m, NewmarkSettings(dt_s), cycle=c)
+        t0 = time.perf_counter()
+        tr = sim.run()
+        walls.append(time.perf_counter() - t0)
+        assert tr.completed
+    return float(np.median(walls))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    args = ap.parse_args()
+    n = 4000 if args.quick else 16000
+    hils_step_times(1e-3, 200)  # warm-up: load the numba cache
+    s = hils_step_times(1e-3, n)[100:]
+    ref = hils_step_times(1e-3, 300 if args.quick else 1000, compiled=False)[20:]
+    rows = []
+    for name, x in (("compiled (numba), Simulation.step", s),
+                    ("reference (numpy), Simulation.step", ref)):
+        rows.append([name, f"{np.median(x):.1f}", f"{np.percentile(x, 99):.1f}",
+                     f"{x.max():.0f}", f"{1000.0 / np.mean(x):.0f}x",
+                     f"{np.median(x) / np.median(s):.1f}"])
+    table("HILS step, full model, motor speed prescribed, dt = 1 ms "
+          f"({len(s)} steps of the digging cycle)",
+          ["path", "median us", "p99 us", "max us", "real time at 1 ms", "ratio to compiled"],
+          rows)
+    rows = []
+    for dt in (1e-3, 2e-3, 1e-2):
+        w = offline_wall(dt, 3 if args.quick else 5)
+        steps = 16.0 / dt
+        rows.append([f"{dt * 1e3:g} ms", f"{w * 1e3 / 16.0:.1f}", f"{16.0 / w:.0f}x",
+                     f"{w / steps * 1e6:.1f}"])
+    table("Offline simulation of the 16 s digging cycle (compiled loop, signals recorded)",
+          ["dt", "wall ms per simulated s", "real-time factor", "us per step"], rows)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,73 @@
+"""Energy balance over the digging cycle (issue 2): pump work + motor shaft work = change of
+kinetic and potential energy + dissipation, within 1 %.
+
+Every term comes from the element kernels at the end-of-step states (``energy.energy_terms``);
+the work done by the prescribed DOFs (pump delivery pressure x flow, load torque x motor
+speed) comes from the step's reactions. The residual is the scheme's energy error: the
+trapezoidal rule conserves the energy of a linear system exactly, so what remains measures
+the per-step linearization of the nonlinear elements (it shrinks as dt^2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hils.physics.cycle import load_cycle
+from hils.physics.energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, energy_terms
+from hils.physics.machine import load_machine
+from hils.physics.newmark import NewmarkSettings
+from hils.physics.simulation import Simulation
+
+
+def _cumtrapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))])
+
+
+def energy_history(dt_s: float, duration_s: float) -> dict[str, np.ndarray]:
+    m = load_machine("excavator-20t")
+    c = load_cycle("digging-90deg")
+    sim = Simulation(m, NewmarkSettings(dt_s), cycle=c)
+    cols = [c.columns.index(n) for n in m.model.input_names]
+    mc = c.columns.index("motor_speed_target_rad_per_s")
+    n = int(round(duration_s / dt_s))
+    terms = np.zeros((n + 1, N_TERMS))
+    p_in = np.zeros(n + 1)
+    t = np.zeros(n + 1)
+    pn = np.zeros(m.model.n)
+
+    def record(k: int) -> None:
+        energy_terms(sim.groups, sim.q, sim.v, sim.u, pn, terms[k])
+        p_in[k] = float(np.dot(sim.reaction, sim.v[sim.pres]))
+        t[k] = sim.t
+
+    record(0)
+    for k in range(n):
+        row = c.at(sim.t + dt_s)
+        sim.step(row[mc], row[cols])
+        record(k + 1)
+    work_in = _cumtrapz(p_in, t)
+    stored = terms[:, :4].sum(axis=1) - terms[0, :4].sum()
+    dissipated = sum(_cumtrapz(terms[:, j], t) for j in (P_THROTTLING, P_FRICTION, P_SOIL))
+    return {"t": t, "work_in": work_in, "stored": stored, "dissipated": dissipated}
+
+
+@pytest.mark.slow
+def test_energy_balance_over_the_digging_cycle_within_one_percent() -> None:
+    h = energy_history(1e-3, 16.0)
+    residual = h["work_in"] - h["stored"] - h["dissipated"]
+    total = h["work_in"][-1]
+    assert total > 1e5  # the pumps and the swing did real work (hundreds of kJ)
+    # 1 % of the work put in, at every instant of the cycle (not only at the end)
+    assert np.max(np.abs(residual)) < 0.01 * total
+    # dissipation is positive and most of the input (open-centre throttling)
+    assert 0.5 * total < h["dissipated"][-1] < 1.5 * total
+
+
+def test_energy_residual_shrinks_with_dt() -> None:
+    """Second-order scheme: halving dt cuts the energy error by about 4 (here over 3 s)."""
+    r = []
+    for dt in (2e-3, 1e-3):
+        h = energy_history(dt, 3.0)
+        r.append(abs(h["work_in"][-1] - h["stored"][-1] - h["dissipated"][-1]))
+    assert r[1] < 0.5 * r[0]
