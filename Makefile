@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-export NUMBA_CACHE_DIR ?= $(CURDIR)/.cache/numba
+export HILS_NUMBA_CACHE ?= $(CURDIR)/.cache/numba
 
 .PHONY: run test bench lint venv clean
 

@@ -97,20 +97,8 @@ def test_compiled_assembly_covers_all_valve_segments(machine) -> None:
     assert seen == {kh.SEG_CLOSED, kh.SEG_OPEN, kh.SEG_REVERSE}
 
 
-REFERENCE_STEP_FINDING = (
-    "BUG since ca5984e: compiled.newmark_step re-solves when a check/relief valve changes "
-    "segment within the step (switch_valve_segments, up to MAX_VALVE_PASSES), but "
-    "newmark.newmark_step_reference / Simulation(compiled=False) still keep the step-n segment, "
-    "so the two paths integrate different schemes: already after the 0.3 s pre-roll the "
-    "load-check supply pressures differ by ~10 % (the reference chatters at the 0.1 MPa "
-    "cracking pressure), and the 0.3 s cycle traces differ by 25 % of a signal's range. Fix: "
-    "port the same valve pass into newmark_step_reference (recompute node pressures at n+1; for "
-    "each valve whose segment changed add dp1 - dp0 to g and sl1 - sl0 to C on its branch row, "
-    "re-solve, at most 2 passes) -- e.g. via a segments override for assemble_reference."
-)
 
 
-@pytest.mark.xfail(strict=True, reason=REFERENCE_STEP_FINDING)
 def test_compiled_and_reference_simulation_agree_on_digging_cycle(machine) -> None:
     """First 0.3 s of the digging cycle at dt = 1 ms (plus the 0.3 s pre-roll of each).
 

@@ -232,17 +232,8 @@ def test_line_kernel_loss_is_blasius_plus_fittings_when_turbulent(machine: Machi
     assert M[0, 0] == pytest.approx(860.0 * 5.0 / (math.pi * 0.025**2 / 4), rel=1e-12)
 
 
-LINE_BLEND_FINDING = (
-    "FINDING: the line's laminar floor Q (Q^2 + Qt^2)^n with Qt = Re_c pi d nu / 4 inflates "
-    "the turbulent loss near the transition: at 200 L/min in the 25 mm x 5 m boom hose "
-    "(Re = 5700, Q/Qt = 2.5) the kernel gives +6.5 % over c1 Q^1.75 + c2 Q^2 (+14 % with the "
-    "notes' 46 mm2/s, Q/Qt = 1.6). Proposed fix in kernels_hydraulic (line use of "
-    "blend_blasius/blend_quadratic): a faster blend, e.g. Q (Q^4 + Qt^4)^(n/2), or a Qt well "
-    "below the transition flow."
-)
 
 
-@pytest.mark.xfail(strict=True, reason=LINE_BLEND_FINDING)
 def test_line_loss_at_200_lpm_within_5_percent_of_formula(machine: Machine) -> None:
     el = machine.model.element("boom_A_line_line")
     p = el.params
@@ -271,26 +262,18 @@ def test_orifice_fixed_linearization_and_flow(machine: Machine) -> None:
             Q -= (g[0] - dp) / C[0, 0]
         return Q
 
-    # Exact law of the blend k Q sqrt(Q^2 + Qt^2) = dp  =>  Q^2 = (sqrt(Qt^4 + 4 Qturb^4) - Qt^2)/2
+    # Exact law of the blend k Q (Q^4 + Qt^4)^(1/4) = dp  =>  with x = Q^4:
+    # x^2 + Qt^4 x - Qturb^8 = 0, x = (sqrt(Qt^8 + 4 Qturb^8) - Qt^4) / 2
     for dp in (1e6, 10e6):
         q_turb = cd * area * math.sqrt(2 * dp / rho)
-        q_blend = math.sqrt((math.sqrt(qt**4 + 4 * q_turb**4) - qt**2) / 2)
-        assert flow_at(dp) == pytest.approx(q_blend, rel=1e-10)
-    # Turbulent law within 0.1 % well above the transition: 10 MPa = 500 dp_t (deviation 0.05 %)
-    assert flow_at(10e6) == pytest.approx(cd * area * math.sqrt(2 * 10e6 / rho), rel=1e-3)
-    # At 1 MPa (50 dp_t) the blend is 0.50 % low (see the xfail below): within 0.6 %
-    assert flow_at(1e6) == pytest.approx(cd * area * math.sqrt(2 * 1e6 / rho), rel=6e-3)
+        x = (math.sqrt(qt**8 + 4 * q_turb**8) - qt**4) / 2
+        assert flow_at(dp) == pytest.approx(x**0.25, rel=1e-10)
+    # Turbulent law within 0.1 % above the transition: at 1 MPa (50 dp_t) the deviation is
+    # 1/4 (dp_t/dp)^2 = 1e-4, at 10 MPa 1e-6
+    for dp in (1e6, 10e6):
+        assert flow_at(dp) == pytest.approx(cd * area * math.sqrt(2 * dp / rho), rel=1e-3)
 
 
-ORIFICE_BLEND_FINDING = (
-    "FINDING (spec vs model): the orifice's laminar blend k Q sqrt(Q^2 + Qt^2) converges as "
-    "1/2 dp_t/dp: at 1 MPa (50 x the 0.02 MPa transition) the flow is 0.50 % below "
-    "Cd A sqrt(2 dp / rho), not within 0.1 %. Proposed: blend_quadratic -> Q (Q^4 + Qt^4)^(1/4) "
-    "(same laminar slope k Qt at 0, deviation 1/4 (dp_t/dp)^2 = 1e-4 at 1 MPa)."
-)
-
-
-@pytest.mark.xfail(strict=True, reason=ORIFICE_BLEND_FINDING)
 def test_orifice_flow_at_1mpa_within_0p1_percent(machine: Machine) -> None:
     fluid = fluid_row(machine)
     area = 5e-5

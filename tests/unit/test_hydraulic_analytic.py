@@ -270,16 +270,8 @@ def test_static_hold_element_forces_balance_gravity(hold) -> None:
         assert piston == pytest.approx(grav[i] + seal, rel=1e-4), c
 
 
-FORCE_SIGNAL_FINDING = (
-    "FINDING: signal '<c>_cylinder_force_N' is A_h p_h - A_r p_r, but the volume elements apply "
-    "A_h p_h (1 + p_h/2kappa) - A_r p_r (1 + p_r/2kappa) to the stroke (energy-consistent form, "
-    "DESIGN 2.3): the signal is 0.42 % low on the boom at 8.2 MPa (arm 0.28 %), 1.7 % at the "
-    "34 MPa relief. Fix: simulation._signal_table / signals.SIG_FORCE use p (1 + p/(2 kappa)) "
-    "per chamber, and Simulation._initial_pressures solve the same force balance."
-)
 
 
-@pytest.mark.xfail(strict=True, reason=FORCE_SIGNAL_FINDING)
 def test_static_hold_force_signal_is_the_applied_piston_force(hold) -> None:
     m, sim, _ = hold
     for c in CYLINDERS:

@@ -1,4 +1,41 @@
 """Pure numerics of the coupled excavator model (SINDYS method).
 
 Imports nothing from the rest of the ``hils`` package.
+
+Numba's on-disk cache is keyed on each function's own source file only: after an edit to a
+kernel module, a cached caller in another module would keep running the old kernel (the
+stale-cache hazard measured in ../shared/reference/solver-realtime-can-notes.md 1.5). So the
+cache directory is keyed here by a hash of every source file of this package: any edit starts
+a fresh cache, and an unchanged tree reuses it across processes.
 """
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for p in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(p.name.encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _configure_numba_cache() -> None:
+    base = os.environ.get("HILS_NUMBA_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "hils", "numba"
+    )
+    path = os.path.join(base, _source_hash())
+    os.environ["NUMBA_CACHE_DIR"] = path
+    try:
+        import numba
+
+        numba.config.CACHE_DIR = path
+    except ImportError:  # pragma: no cover - numba is a hard dependency
+        pass
+
+
+_configure_numba_cache()

@@ -117,3 +117,35 @@ def assemble_reference(
         C[np.ix_(gi, gi)] += Ce[np.ix_(use, use)]
         K[np.ix_(gi, gi)] += Ke[np.ix_(use, use)]
     return g, M, C, K
+
+
+def valve_segments(model: Model, pn: np.ndarray) -> dict[str, int]:
+    """Segment of every check/relief valve at node pressures ``pn``."""
+    out = {}
+    for e in model.elements:
+        if e.kind == Kind.VALVE_PWL:
+            i, j = int(e.params[kh.PWD_FROM]), int(e.params[kh.PWD_TO])
+            dp = (pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)
+            out[e.name] = int(kh.pwd_segment_of_pressure(e.params, dp))
+    return out
+
+
+def switch_valves_reference(
+    model: Model, v_n: np.ndarray, q_new: np.ndarray, segs: dict[str, int], g: np.ndarray,
+    C: np.ndarray,
+) -> bool:
+    """Readable twin of ``compiled.switch_valve_segments``: re-linearize valves (at step n's
+    flow) on the segment their pressure at n+1 puts them in; ``segs`` is updated."""
+    new = valve_segments(model, node_pressures(model, q_new))
+    changed = False
+    for name, s1 in new.items():
+        if s1 != segs[name]:
+            e = model.element(name)
+            i = model.index(e.dofs[0])  # type: ignore[arg-type]
+            dp0, sl0 = kh.pwd_law(e.params, v_n[i], segs[name])
+            dp1, sl1 = kh.pwd_law(e.params, v_n[i], s1)
+            g[i] += dp1 - dp0
+            C[i, i] += sl1 - sl0
+            segs[name] = s1
+            changed = True
+    return changed

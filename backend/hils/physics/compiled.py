@@ -189,7 +189,8 @@ def newmark_step(
 
     ``pat = (row_ptr, col, free, pres, pos, l_ptr, l_row, u_ptr, u_col)`` from
     ``sparsity.build_pattern``. ``q, v, a`` are overwritten with step n+1; ``reaction`` receives
-    the prescribed rows' reactions. Returns False if a pivot vanished or the state is not finite.
+    the prescribed rows' reactions and ``ws[11]`` the node pressures at n+1. Returns False if a
+    pivot vanished or the state is not finite.
 
     Valve segments: each check/relief valve is linearized on the segment its pressure puts it in
     at step n. If the solution puts it in another segment at n+1 (a valve crossing its cracking
@@ -214,9 +215,9 @@ def newmark_step(
         an[i] = a[i]
     add_elements(groups, q, v, a, u_next, g, M, C, K, le, pn, ctx, seg)
     ok = linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a)
-    P_valve, D_valve = groups[8], groups[9]
-    for _ in range(MAX_VALVE_PASSES):
-        if not ok or not switch_valve_segments(groups, q, qn, vn, P_valve, D_valve, g, C, ws, le):
+    for k in range(MAX_VALVE_PASSES + 1):
+        node_pressures(groups, q, pn, le[0])
+        if k == MAX_VALVE_PASSES or not ok or not switch_valve_segments(groups, vn, g, C, ws):
             break
         ok = linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws,
                            q, v, a)
@@ -238,20 +239,25 @@ MAX_VALVE_PASSES = 2
 
 
 @njit(cache=True)
-def switch_valve_segments(groups, q, qn, vn, P, D, g, C, ws, le):
-    """Move valves whose pressure at n+1 lies in another segment onto that segment's line.
-
-    Updates ``g`` and ``C`` of their branch rows as if they had been linearized there at step n.
-    Returns True if any valve switched.
-    """
-    pn, seg = ws[11], ws[13]
-    qe = le[0]
+def node_pressures(groups, q, pn, qe):
+    """Pressure of every volume node at state q into ``pn`` (``qe`` is local scratch)."""
     Pv, Dv = groups[2], groups[3]
     for e in range(Pv.shape[0]):
         for k in range(Dv.shape[1]):
             d = Dv[e, k]
             qe[k] = q[d] if d >= 0 else 0.0
         pn[e] = volume_pressure(Pv[e], qe)
+
+
+@njit(cache=True)
+def switch_valve_segments(groups, vn, g, C, ws):
+    """Move valves whose pressure (``ws[11]``, at n+1) lies in another segment onto that line.
+
+    Updates ``g`` and ``C`` of their branch rows as if they had been linearized there at step n.
+    Returns True if any valve switched.
+    """
+    pn, seg = ws[11], ws[13]
+    P, D = groups[8], groups[9]
     changed = False
     for e in range(P.shape[0]):
         s1 = pwd_segment_of_pressure(P[e], node_pressure_difference(P[e], pn))

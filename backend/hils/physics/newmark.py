@@ -67,28 +67,42 @@ def newmark_step_reference(
     vp: np.ndarray,
     ap: np.ndarray,
     settings: NewmarkSettings,
+    correct: Callable[[np.ndarray, np.ndarray, np.ndarray], bool] | None = None,
+    max_passes: int = 2,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One step; returns ``(q, v, a, reaction)`` at n+1 (inputs are not modified).
 
     ``assemble(q, v, a, u)`` gives the global ``g, M, C, K``; elements are evaluated at the state
-    of step n with the inputs of step n+1.
+    of step n with the inputs of step n+1. ``correct(q_new, g, C)``, if given, may change the
+    linearization of piecewise-linear elements whose segment at n+1 differs from the one used
+    (it edits ``g`` and ``C`` in place and returns True); the same system is then solved again,
+    at most ``max_passes`` times (see ``compiled.newmark_step``).
     """
     dt, beta, gamma = settings.dt_s, settings.beta, settings.gamma
     g, M, C, K = assemble(q, v, a, u_next)
-    fbar = g - M @ a - C @ v - K @ q
     qs = q + dt * v + dt * dt * (0.5 - beta) * a
     vs = v + dt * (1.0 - gamma) * a
     w = vs.copy()
     z = qs.copy()
     y = np.zeros_like(a)
     w[pres], z[pres], y[pres] = vp, qp, ap
-    A = M + gamma * dt * C + beta * dt * dt * K
-    rhs = f_next - fbar - C @ w - K @ z - M @ y
-    a_new = y.copy()
-    a_new[free] = np.linalg.solve(A[np.ix_(free, free)], rhs[free])
-    q_new = z.copy()
-    v_new = w.copy()
-    q_new[free] = qs[free] + beta * dt * dt * a_new[free]
-    v_new[free] = vs[free] + gamma * dt * a_new[free]
+
+    def solve() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        fbar = g - M @ a - C @ v - K @ q
+        A = M + gamma * dt * C + beta * dt * dt * K
+        rhs = f_next - fbar - C @ w - K @ z - M @ y
+        a_new = y.copy()
+        a_new[free] = np.linalg.solve(A[np.ix_(free, free)], rhs[free])
+        q_new = z.copy()
+        v_new = w.copy()
+        q_new[free] = qs[free] + beta * dt * dt * a_new[free]
+        v_new[free] = vs[free] + gamma * dt * a_new[free]
+        return q_new, v_new, a_new, fbar
+
+    q_new, v_new, a_new, fbar = solve()
+    for _ in range(max_passes):
+        if correct is None or not correct(q_new, g, C):
+            break
+        q_new, v_new, a_new, fbar = solve()
     reaction = (M @ a_new + C @ v_new + K @ q_new + fbar - f_next)[pres]
     return q_new, v_new, a_new, reaction

@@ -35,13 +35,10 @@ import numpy as np
 from numba import njit
 from scipy.integrate import solve_ivp
 
-from . import kernels_hydraulic as kh
 from .compiled import Workspace, assemble
 from .cycle import Cycle
-from .element import Kind
 from .machine import Machine
 from .newmark import NewmarkSettings
-from .signals import evaluate_signals
 from .linsolve import solve_scaled
 from .simulation import Simulation, _interp_row
 
@@ -338,8 +335,6 @@ class ReferenceODE:
         self.scale = np.zeros(nh)
         self.stats_arr = np.zeros(5, dtype=np.int64)  # state evals, newton its, max, fails, jacs
         self.reaction = np.zeros(len(self.pres))
-        self.sig = np.zeros(len(self.names))
-        self.qe = np.zeros(kh.MAX_PORTS + 1)
         self.nf = len(self.free)
         self.y0 = np.concatenate([self.q[self.free], self.v[self.heavy]])
 
@@ -395,11 +390,14 @@ class ReferenceODE:
         _reaction(t, self.groups, self.q, self.v, self.a, self.u, self.work.ws, self.work.le,
                   self.pres, self.cyc_t, self.cyc_u, self.motor_col, self.motor_i,
                   self.reaction)
-        P_vol, D_vol = self.groups[2 * Kind.VOLUME], self.groups[2 * Kind.VOLUME + 1]
-        tb = self.table
-        evaluate_signals(t, self.q, self.v, self.reaction, self.u, P_vol, D_vol, tb.kind, tb.i,
-                         tb.j, tb.a, tb.b, self.sig, self.qe)
-        return self.sig.copy()
+        # the Simulation's own signal evaluation on the reference state (same table, same code)
+        sim = self.sim
+        sim.t = t
+        sim.q[:], sim.v[:], sim.a[:] = self.q, self.v, self.a
+        sim.u[:] = self.u
+        sim.reaction[:] = self.reaction
+        sim._update_signals()
+        return sim.sig.copy()
 
     # ------------------------------------------------------------------ solve
     def solve(self, t_end: float, t_eval: np.ndarray | None = None, rtol: float = 1e-8,

@@ -20,8 +20,13 @@ import numpy as np
 from numba import njit
 
 from . import kernels_hydraulic as kh
-from .assembly import assemble_reference
-from .compiled import Workspace, newmark_step, pack
+from .assembly import (
+    assemble_reference,
+    node_pressures as node_pressures_reference,
+    switch_valves_reference,
+    valve_segments,
+)
+from .compiled import MAX_VALVE_PASSES, Workspace, newmark_step, node_pressures, pack
 from .cycle import Cycle
 from .element import Kind
 from .linkage import linkage_force
@@ -73,12 +78,11 @@ def _advance(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, q
 @njit(cache=True)
 def _advance_and_signals(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, qp, vp,
                          ap, dt, beta, gamma, ws, le, reaction, f, t_next, sig, kind, ii, jj, aa,
-                         bb, qe):
+                         bb, cc):
     """One live step and its signals in a single compiled call (the HILS hot path)."""
     ok = _advance(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, qp, vp, ap,
                   dt, beta, gamma, ws, le, reaction, f)
-    evaluate_signals(t_next, q, v, reaction, u, groups[2], groups[3], kind, ii, jj, aa, bb, sig,
-                     qe)
+    evaluate_signals(t_next, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
     return ok
 
 
@@ -99,8 +103,8 @@ def _interp_row(ts, vals, t, out):
 
 @njit(cache=True)
 def _run_loop(groups, pat, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_k, pump_k,
-              pump_flow, qp, vp, ap, dt, beta, gamma, ws, le, reaction, f, u, sig, P_vol, D_vol,
-              kind, ii, jj, aa, bb, qe, trace):
+              pump_flow, qp, vp, ap, dt, beta, gamma, ws, le, reaction, f, u, sig, kind, ii, jj,
+              aa, bb, cc, trace):
     """Offline loop: inputs interpolated from the cycle, signals written row by row."""
     row = np.zeros(cyc_u.shape[1])
     for n in range(n_steps):
@@ -113,7 +117,7 @@ def _run_loop(groups, pat, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_
                       beta, gamma, ws, le, reaction, f)
         if not ok:
             return n
-        evaluate_signals(t, q, v, reaction, u, P_vol, D_vol, kind, ii, jj, aa, bb, sig, qe)
+        evaluate_signals(t, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
         trace[n, :] = sig
     return n_steps
 
@@ -191,7 +195,7 @@ class Simulation:
                 rows.append((f"{b}_flow_m3_per_s", SIG_V, model.index(f"q_{b}"), 0, 1.0, 0.0))
         for k, name in enumerate(model.input_names):
             rows.append((name, SIG_INPUT, k, 0, 0.0, 0.0))
-        return SignalTable.build(rows)
+        return SignalTable.build(rows, m.fluid["bulk_modulus"])
 
     def _initial_pressures(self) -> dict[str, float]:
         """Chamber pressures holding the initial pose against gravity; lines follow chambers."""
@@ -201,15 +205,23 @@ class Simulation:
                       pose["swing_angle"]])
         grav = linkage_force(s, np.zeros(4), np.zeros(4), m.geo)
         base = pose["hold_pressure"]
+        kappa = m.fluid["bulk_modulus"]
+
+        def f(pr: float) -> float:  # chamber force per unit area (signals.piston_force)
+            return pr + pr * pr / (2.0 * kappa)
+
+        def f_inv(x: float) -> float:
+            return kappa * (np.sqrt(1.0 + 2.0 * x / kappa) - 1.0)
+
         p: dict[str, float] = {}
         for i, c in enumerate(CYLINDERS):
             cs = m.cylinders[c]
-            # static: A_h p_h - A_r p_r = dV/dxi (the cylinder carries gravity)
-            ph = (grav[i] + cs.rod_area_m2 * base) / cs.head_area_m2
+            # static: A_h f(p_h) - A_r f(p_r) = dV/dxi (the cylinder carries gravity)
+            ph = f_inv((grav[i] + cs.rod_area_m2 * f(base)) / cs.head_area_m2)
             pr = base
             if ph < base:
                 ph = base
-                pr = (cs.head_area_m2 * base - grav[i]) / cs.rod_area_m2
+                pr = f_inv((cs.head_area_m2 * f(base) - grav[i]) / cs.rod_area_m2)
             p[f"{c}_head"] = ph
             p[f"{c}_rod"] = pr
         for b in m.netlist.branches.values():
@@ -325,16 +337,24 @@ class Simulation:
         def asm(q, v, a, uu):
             return assemble_reference(self.model, q, v, a, uu)
 
+        segs = valve_segments(self.model, node_pressures_reference(self.model, self.q))
+        v_n = self.v.copy()
+
+        def correct(q_new: np.ndarray, g: np.ndarray, C: np.ndarray) -> bool:
+            return switch_valves_reference(self.model, v_n, q_new, segs, g, C)
+
         q, v, a, r = newmark_step_reference(asm, self.q, self.v, self.a, u, np.zeros(self.model.n),
-                                            self.free, pres, qp, vp, ap, self.settings)
+                                            self.free, pres, qp, vp, ap, self.settings, correct,
+                                            MAX_VALVE_PASSES)
         self.q[:], self.v[:], self.a[:], self.reaction[:] = q, v, a, r
         return bool(np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
 
     def _update_signals(self) -> None:
-        P_vol, D_vol = self.groups[2 * Kind.VOLUME], self.groups[2 * Kind.VOLUME + 1]
         t = self.signals
-        evaluate_signals(self.t, self.q, self.v, self.reaction, self.u, P_vol, D_vol, t.kind, t.i,
-                         t.j, t.a, t.b, self.sig, self.qe)
+        pn = self.work.ws[11]
+        node_pressures(self.groups, self.q, pn, self.qe)
+        evaluate_signals(self.t, self.q, self.v, self.reaction, self.u, pn, t.kind, t.i, t.j, t.a,
+                         t.b, t.c, self.sig)
 
     def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None
              ) -> np.ndarray:
@@ -351,7 +371,7 @@ class Simulation:
                                   self.pump_flow, self.qp, self.vp, self.ap, s.dt_s, s.beta,
                                   s.gamma, self.work.ws, self.work.le, self.reaction,
                                   self.work.f, self.t + s.dt_s, self.sig, t.kind, t.i, t.j, t.a,
-                                  t.b, self.qe)
+                                  t.b, t.c)
         self.t += s.dt_s
         if not ok:
             raise SimulationDiverged(f"solver diverged at t = {self.t:.4f} s")
@@ -389,12 +409,10 @@ class Simulation:
                 data[n + 1] = self.sig
             return Trace(self.signals.names, data)
         s, t = self.settings, self.signals
-        P_vol, D_vol = self.groups[2 * Kind.VOLUME], self.groups[2 * Kind.VOLUME + 1]
         done = _run_loop(self.groups, self.pat, self.q, self.v, self.a, self.t, n_steps, cyc_t,
                          cyc_u, motor_col, self.motor_k, self.pump_k, self.pump_flow, self.qp,
                          self.vp, self.ap, s.dt_s, s.beta, s.gamma,
                          self.work.ws, self.work.le, self.reaction, self.work.f, self.u, self.sig,
-                         P_vol,
-                         D_vol, t.kind, t.i, t.j, t.a, t.b, self.qe, data[1:])
+                         t.kind, t.i, t.j, t.a, t.b, t.c, data[1:])
         self.t += done * dt
         return Trace(self.signals.names, data[: done + 1], completed=done == n_steps)
