@@ -33,24 +33,21 @@ SWING_ANGLE_RAD = math.pi / 2
 # Lever schedules: (time at which the ramp to the new level starts [s], lever fraction).
 # + extends the cylinder (boom up, arm in, bucket curl), - retracts it. All start and end at 0.
 BOOM = [
-    # dig: ~20 % modulating
-    (0.5, 0.20), (1.8, 0.10), (2.8, 0.25), (3.8, 0.10), (4.5, 0.20),
-    # boom up full with the loaded swing
-    (5.0, 1.00), (7.4, 0.30), (8.6, 0.00),
-    # boom down 60 % with the return swing
-    (11.2, -0.60), (15.2, 0.00),
+    (0.5, 0.20), (1.8, 0.10), (2.8, 0.25), (3.8, 0.10), (4.5, 0.20),  # dig: boom modulating
+    (5.0, 1.00), (6.8, 0.30), (8.0, 0.00),  # boom-up swing: full, then easing off
+    (11.2, -0.40), (12.6, 0.00),  # return swing: boom down 40 %
 ]  # fmt: skip
 ARM = [
-    (0.0, 1.00), (4.6, 0.00),  # dig: arm in full
+    (0.0, 0.70), (4.0, 0.00),  # dig: arm in 70 %
+    (5.5, -0.80), (7.5, 0.00),  # boom-up swing: arm out to reach over the truck
     (9.0, -0.50), (10.7, 0.00),  # dump: arm out 50 %
+    (11.2, -0.40), (12.4, 0.00),  # return swing: arm out to the next digging reach
 ]  # fmt: skip
 BUCKET = [
-    (0.5, 0.70), (2.5, 1.00), (4.6, 0.00),  # dig: curl 70 % then 100 %
+    (0.5, 0.50), (2.5, 0.70), (4.2, 0.00),  # dig: curl 50 % then 70 %
     (9.0, -1.00), (10.6, 0.00),  # dump: bucket open full
+    (12.0, 0.80), (13.2, 0.00),  # return swing: curl back to the digging angle
 ]  # fmt: skip
-# Swing speed of the upper structure: break points (t [s], omega [rad/s]); + = left (CCW).
-# Forward: accelerate 5.5-7.5 s, counter-lever 7.5-9.0 s, peak pi/3.5 rad/s (8.57 rpm).
-# Return:  accelerate 11.2-13.4 s, counter-lever 13.4-14.9 s, peak pi/3.7 rad/s (8.11 rpm).
 W_FWD = SWING_ANGLE_RAD / ((9.0 - 5.5) / 2)
 W_RET = SWING_ANGLE_RAD / ((14.9 - 11.2) / 2)
 SWING = [

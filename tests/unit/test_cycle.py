@@ -84,13 +84,13 @@ def test_shipped_pilots_within_full_stroke(shipped: Cycle) -> None:
     assert pilots.max() == pytest.approx(3.2e6) and pilots.min() == pytest.approx(-3.2e6)
     np.testing.assert_array_equal(shipped.values[0], 0.0)
     np.testing.assert_array_equal(shipped.values[-1], 0.0)
-    # dig: arm in full; dump: bucket open full; return: boom down
+    # dig: arm in 70 %; boom-up swing: boom up full; dump: bucket open full; return: boom down
     arm, bucket, boom = (
         shipped.column(n) for n in ("arm_pilot_Pa", "bucket_pilot_Pa", "boom_pilot_Pa")
     )
-    assert shipped.at(2.0)[1] == pytest.approx(3.2e6) == arm[200]
+    assert shipped.at(2.0)[1] == pytest.approx(0.6e6 + 0.7 * 2.6e6) == arm[200]
     assert bucket[1000] == pytest.approx(-3.2e6)
-    assert boom[1300] < -1e6 and boom[600] == pytest.approx(3.2e6)
+    assert boom[1200] < -1e6 and boom[600] == pytest.approx(3.2e6)
 
 
 # --- Cycle object --------------------------------------------------------------------------------

@@ -234,7 +234,7 @@ def test_static_hold_cylinder_force_signal_balances_gravity(hold) -> None:
     """Signal <c>_cylinder_force_N = A_h p_h - A_r p_r vs gravity dV/ds: 1 % (brief).
 
     It lands at -0.4 .. -0.6 %: the signal omits the p^2/(2 kappa) term of the element's
-    energy-consistent piston force (see the xfail test below).
+    energy-consistent piston force (see the test below).
     """
     m, sim, _ = hold
     grav = linkage_force(_state(m, sim), np.zeros(4), np.zeros(4), m.geo)

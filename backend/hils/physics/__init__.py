@@ -33,7 +33,7 @@ def _configure_numba_cache() -> None:
     try:
         import numba
 
-        numba.config.CACHE_DIR = path
+        numba.config.CACHE_DIR = path  # type: ignore[attr-defined]
     except ImportError:  # pragma: no cover - numba is a hard dependency
         pass
 

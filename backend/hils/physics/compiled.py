@@ -19,10 +19,10 @@ from .kernels_hydraulic import (
     PWD_FROM,
     PWD_TO,
     line_kernel,
-    pwd_law,
-    pwd_segment_of_pressure,
     orifice_kernel,
     pwd_kernel,
+    pwd_law,
+    pwd_segment_of_pressure,
     volume_kernel,
     volume_pressure,
 )

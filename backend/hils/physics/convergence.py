@@ -30,8 +30,9 @@ DEFAULT_DTS = (0.010, 0.004, 0.002, 0.001, 0.0005)
 GRID_S = 1e-3  # the reference is sampled on this grid; every compared dt is a multiple of it
 
 
-def start_state(machine: Machine, cycle: Cycle, t_start: float, start_dt: float = 2.5e-4
-                ) -> tuple[np.ndarray, np.ndarray]:
+def start_state(
+    machine: Machine, cycle: Cycle, t_start: float, start_dt: float = 2.5e-4
+) -> tuple[np.ndarray, np.ndarray]:
     """Global (q, v) at ``t_start``: a Simulation after reset, advanced by Newmark at
     ``start_dt`` when ``t_start > 0``."""
     sim = Simulation(machine, NewmarkSettings(start_dt), cycle=cycle)
@@ -42,9 +43,16 @@ def start_state(machine: Machine, cycle: Cycle, t_start: float, start_dt: float 
     return sim.q.copy(), sim.v.copy()
 
 
-def newmark_run(machine: Machine, cycle: Cycle, dt: float, t_start: float, t_end: float,
-                q0: np.ndarray | None = None, v0: np.ndarray | None = None,
-                a0: np.ndarray | None = None) -> Trace:
+def newmark_run(
+    machine: Machine,
+    cycle: Cycle,
+    dt: float,
+    t_start: float,
+    t_end: float,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
+    a0: np.ndarray | None = None,
+) -> Trace:
     """Newmark at ``dt`` on ``[t_start, t_end]``, from ``(q0, v0, a0)`` (default: its reset)."""
     sim = Simulation(machine, NewmarkSettings(dt), cycle=cycle)
     if q0 is not None:
@@ -83,9 +91,14 @@ class Study:
         return out
 
 
-def _errors(tr: Trace, ref: dict[str, np.ndarray], t_ref: np.ndarray, t_start: float,
-            signals: tuple[str, ...], ranges: dict[str, float]
-            ) -> tuple[dict[str, float], dict[str, float], bool]:
+def _errors(
+    tr: Trace,
+    ref: dict[str, np.ndarray],
+    t_ref: np.ndarray,
+    t_start: float,
+    signals: tuple[str, ...],
+    ranges: dict[str, float],
+) -> tuple[dict[str, float], dict[str, float], bool]:
     t = tr["time_s"]
     k = np.rint((t - t_start) / GRID_S)
     on_grid = (np.abs((t - t_start) / GRID_S - k) < 1e-6) & (t > t_start + 0.5 * GRID_S)
@@ -108,11 +121,18 @@ def _errors(tr: Trace, ref: dict[str, np.ndarray], t_ref: np.ndarray, t_start: f
     return mx, rms, finite
 
 
-def convergence_study(machine: Machine, cycle: Cycle, t_start: float = 0.0,
-                      t_end: float | None = None, dts: tuple[float, ...] = DEFAULT_DTS,
-                      extra_dts: tuple[float, ...] = (), signals: tuple[str, ...] = COMPARED,
-                      rtol: float = 1e-8, start_dt: float = 2.5e-4,
-                      consistent_start: bool = True) -> Study:
+def convergence_study(
+    machine: Machine,
+    cycle: Cycle,
+    t_start: float = 0.0,
+    t_end: float | None = None,
+    dts: tuple[float, ...] = DEFAULT_DTS,
+    extra_dts: tuple[float, ...] = (),
+    signals: tuple[str, ...] = COMPARED,
+    rtol: float = 1e-8,
+    start_dt: float = 2.5e-4,
+    consistent_start: bool = True,
+) -> Study:
     """Reference once, Newmark at every dt (and ``extra_dts``, not used for the order).
 
     ``consistent_start=False`` starts Newmark with the massive accelerations of the reset
@@ -152,8 +172,11 @@ def convergence_rows(study: Study) -> list[dict[str, float | str]]:
             row[f"{s} rms %"] = 100.0 * study.rms_err[dt][s]
             if prev is not None and dt in study.dts and prev in study.dts:
                 e1, e2 = study.max_err[prev][s], study.max_err[dt][s]
-                row[f"{s} order"] = (math.log(e1 / e2) / math.log(prev / dt)
-                                     if e1 > 0 and e2 > 0 and math.isfinite(e1) else math.nan)
+                row[f"{s} order"] = (
+                    math.log(e1 / e2) / math.log(prev / dt)
+                    if e1 > 0 and e2 > 0 and math.isfinite(e1)
+                    else math.nan
+                )
             else:
                 row[f"{s} order"] = ""
         rows.append(row)
@@ -176,15 +199,20 @@ def format_table(study: Study) -> str:
         cells = [f"{row['dt_ms']:g}"]
         for s in study.signals:
             o = row[f"{s} order"]
-            cells += [f"{row[f'{s} max %']:.3g}", f"{row[f'{s} rms %']:.3g}",
-                      f"{o:.2f}" if isinstance(o, float) else o]
+            cells += [
+                f"{row[f'{s} max %']:.3g}",
+                f"{row[f'{s} rms %']:.3g}",
+                f"{o:.2f}" if isinstance(o, float) else o,
+            ]
         lines.append("| " + " | ".join(cells) + " |")
     st = study.ref_stats
     lines.append("")
-    lines.append(f"Window {study.t_start:g}-{study.t_end:g} s; errors relative to each signal's "
-                 f"range over the window. Reference: Radau, {st.wall_s:.1f} s wall, "
-                 f"{st.n_rhs} rhs calls, {st.n_jac} Jacobians, {st.n_lu} LU; Newton "
-                 f"{st.newton_mean:.2f} iterations per call (max {st.newton_max}).")
+    lines.append(
+        f"Window {study.t_start:g}-{study.t_end:g} s; errors relative to each signal's "
+        f"range over the window. Reference: Radau, {st.wall_s:.1f} s wall, "
+        f"{st.n_rhs} rhs calls, {st.n_jac} Jacobians, {st.n_lu} LU; Newton "
+        f"{st.newton_mean:.2f} iterations per call (max {st.newton_max})."
+    )
     return "\n".join(lines)
 
 
@@ -196,6 +224,7 @@ if __name__ == "__main__":  # pragma: no cover - manual study
 
     t0 = float(sys.argv[1]) if len(sys.argv) > 1 else 0.0
     t1 = float(sys.argv[2]) if len(sys.argv) > 2 else 16.0
-    st = convergence_study(load_machine("excavator-20t"), load_cycle("digging-90deg"), t0, t1,
-                           extra_dts=(0.015,))
+    st = convergence_study(
+        load_machine("excavator-20t"), load_cycle("digging-90deg"), t0, t1, extra_dts=(0.015,)
+    )
     print(format_table(st))

@@ -49,7 +49,7 @@ def volume_compressed(p, qe):
     for i in range(int(p[VOL_NPORTS])):
         e += p[VOL_LAM0 + i] * qe[1 + i]
     V = p[VOL_V_BASE] + p[VOL_V_SLOPE] * qe[0]
-    if V < p[VOL_V_MIN]:
+    if p[VOL_V_MIN] > V:
         V = p[VOL_V_MIN]
     return e, V
 

@@ -37,9 +37,9 @@ from scipy.integrate import solve_ivp
 
 from .compiled import Workspace, assemble
 from .cycle import Cycle
+from .linsolve import solve_scaled
 from .machine import Machine
 from .newmark import NewmarkSettings
-from .linsolve import solve_scaled
 from .simulation import Simulation, _interp_row
 
 NEWTON_ABS_TOL = 1e-14  # [m^3/s] flow increment of the massless-branch Newton iteration
@@ -90,8 +90,23 @@ def _speed_slope(ts, s, t):
 
 
 @njit(cache=True)
-def _set_prescribed(t, q, v, u, row, cyc_t, cyc_u, motor_col, motor_cum, motor_i, theta_ref,
-                    pump_i, pump_q0, pump_flow, t0):
+def _set_prescribed(
+    t,
+    q,
+    v,
+    u,
+    row,
+    cyc_t,
+    cyc_u,
+    motor_col,
+    motor_cum,
+    motor_i,
+    theta_ref,
+    pump_i,
+    pump_q0,
+    pump_flow,
+    t0,
+):
     """Inputs u(t) and the prescribed motion at t (pumps linear, motor angle = integral)."""
     _interp_row(cyc_t, cyc_u, t, row)
     for j in range(u.shape[0]):
@@ -132,16 +147,58 @@ def _solve_massless(groups, q, v, a, u, ws, le, light, stats):
 
 
 @njit(cache=True)
-def _state(t, y, groups, q, v, a, u, row, ws, le, free, heavy, light, cyc_t, cyc_u, motor_col,
-           motor_cum, motor_i, theta_ref, pump_i, pump_q0, pump_flow, t0, Mmm, bm, scale, stats):
+def _state(
+    t,
+    y,
+    groups,
+    q,
+    v,
+    a,
+    u,
+    row,
+    ws,
+    le,
+    free,
+    heavy,
+    light,
+    cyc_t,
+    cyc_u,
+    motor_col,
+    motor_cum,
+    motor_i,
+    theta_ref,
+    pump_i,
+    pump_q0,
+    pump_flow,
+    t0,
+    Mmm,
+    bm,
+    scale,
+    stats,
+):
     """Full state at (t, y): prescribed motion, massless flows, massive accelerations in ``a``.
 
     Returns False if the Newton iteration or the mass solve failed.
     """
     nf = free.shape[0]
     nh = heavy.shape[0]
-    _set_prescribed(t, q, v, u, row, cyc_t, cyc_u, motor_col, motor_cum, motor_i, theta_ref,
-                    pump_i, pump_q0, pump_flow, t0)
+    _set_prescribed(
+        t,
+        q,
+        v,
+        u,
+        row,
+        cyc_t,
+        cyc_u,
+        motor_col,
+        motor_cum,
+        motor_i,
+        theta_ref,
+        pump_i,
+        pump_q0,
+        pump_flow,
+        t0,
+    )
     for k in range(nf):
         q[free[k]] = y[k]
     for k in range(nh):
@@ -165,14 +222,67 @@ def _state(t, y, groups, q, v, a, u, row, ws, le, free, heavy, light, cyc_t, cyc
 
 
 @njit(cache=True)
-def _rhs(t, y, groups, q, v, a, u, row, ws, le, free, heavy, light, cyc_t, cyc_u, motor_col,
-         motor_cum, motor_i, theta_ref, pump_i, pump_q0, pump_flow, t0, Mmm, bm, scale, stats):
+def _rhs(
+    t,
+    y,
+    groups,
+    q,
+    v,
+    a,
+    u,
+    row,
+    ws,
+    le,
+    free,
+    heavy,
+    light,
+    cyc_t,
+    cyc_u,
+    motor_col,
+    motor_cum,
+    motor_i,
+    theta_ref,
+    pump_i,
+    pump_q0,
+    pump_flow,
+    t0,
+    Mmm,
+    bm,
+    scale,
+    stats,
+):
     """``dy/dt = [v_free, a_massive]`` at (t, y)."""
     nf = free.shape[0]
     nh = heavy.shape[0]
-    ok = _state(t, y, groups, q, v, a, u, row, ws, le, free, heavy, light, cyc_t, cyc_u,
-                motor_col, motor_cum, motor_i, theta_ref, pump_i, pump_q0, pump_flow, t0, Mmm, bm,
-                scale, stats)
+    ok = _state(
+        t,
+        y,
+        groups,
+        q,
+        v,
+        a,
+        u,
+        row,
+        ws,
+        le,
+        free,
+        heavy,
+        light,
+        cyc_t,
+        cyc_u,
+        motor_col,
+        motor_cum,
+        motor_i,
+        theta_ref,
+        pump_i,
+        pump_q0,
+        pump_flow,
+        t0,
+        Mmm,
+        bm,
+        scale,
+        stats,
+    )
     dy = np.empty(nf + nh)
     if not ok:
         dy[:] = np.nan
@@ -185,8 +295,35 @@ def _rhs(t, y, groups, q, v, a, u, row, ws, le, free, heavy, light, cyc_t, cyc_u
 
 
 @njit(cache=True)
-def _jac(t, y, groups, q, v, a, u, row, ws, le, free, heavy, light, cyc_t, cyc_u, motor_col,
-         motor_cum, motor_i, theta_ref, pump_i, pump_q0, pump_flow, t0, Mmm, bm, scale, stats):
+def _jac(
+    t,
+    y,
+    groups,
+    q,
+    v,
+    a,
+    u,
+    row,
+    ws,
+    le,
+    free,
+    heavy,
+    light,
+    cyc_t,
+    cyc_u,
+    motor_col,
+    motor_cum,
+    motor_i,
+    theta_ref,
+    pump_i,
+    pump_q0,
+    pump_flow,
+    t0,
+    Mmm,
+    bm,
+    scale,
+    stats,
+):
     """Analytic ``d(dy/dt)/dy`` from the assembled C and K (re-assembled with the solved a, so
     the linkage's dM/dq a term is in K)."""
     nf = free.shape[0]
@@ -194,9 +331,35 @@ def _jac(t, y, groups, q, v, a, u, row, ws, le, free, heavy, light, cyc_t, cyc_u
     nl = light.shape[0]
     n = nf + nh
     J = np.zeros((n, n))
-    ok = _state(t, y, groups, q, v, a, u, row, ws, le, free, heavy, light, cyc_t, cyc_u,
-                motor_col, motor_cum, motor_i, theta_ref, pump_i, pump_q0, pump_flow, t0, Mmm, bm,
-                scale, stats)
+    ok = _state(
+        t,
+        y,
+        groups,
+        q,
+        v,
+        a,
+        u,
+        row,
+        ws,
+        le,
+        free,
+        heavy,
+        light,
+        cyc_t,
+        cyc_u,
+        motor_col,
+        motor_cum,
+        motor_i,
+        theta_ref,
+        pump_i,
+        pump_q0,
+        pump_flow,
+        t0,
+        Mmm,
+        bm,
+        scale,
+        stats,
+    )
     if not ok:
         J[:, :] = np.nan
         return J
@@ -286,9 +449,15 @@ class ReferenceODE:
         init_dt: Newmark step of that Simulation's pre-roll [s].
     """
 
-    def __init__(self, machine: Machine, cycle: Cycle, t0: float = 0.0,
-                 q0: np.ndarray | None = None, v0: np.ndarray | None = None,
-                 init_dt: float = 1e-3) -> None:
+    def __init__(
+        self,
+        machine: Machine,
+        cycle: Cycle,
+        t0: float = 0.0,
+        q0: np.ndarray | None = None,
+        v0: np.ndarray | None = None,
+        init_dt: float = 1e-3,
+    ) -> None:
         sim = Simulation(machine, NewmarkSettings(init_dt), cycle=cycle)
         self.sim = sim
         self.model = model = machine.model
@@ -308,17 +477,31 @@ class ReferenceODE:
         self.motor_cum = _cumulative_integral(cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]))
         self.free, self.pres = model.free_and_prescribed()
         self.motor_i = model.index("theta_m")
-        _, ang0 = _speed_and_angle(cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]),
-                                   self.motor_cum, self.t0)
+        _, ang0 = _speed_and_angle(
+            cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]), self.motor_cum, self.t0
+        )
         self.theta_ref = float(self.q[self.motor_i] - ang0)
-        self.pump_i = np.array([model.index(d) for d in machine.pump_flows_m3_per_s],
-                               dtype=np.int64)
+        self.pump_i = np.array(
+            [model.index(d) for d in machine.pump_flows_m3_per_s], dtype=np.int64
+        )
         self.pump_flow = np.array(list(machine.pump_flows_m3_per_s.values()))
         self.pump_q0 = self.q[self.pump_i].copy()
         # massive / massless split of the free DOFs from the M rows at the initial state
         ws = self.work.ws
-        assemble(self.groups, self.q, self.v, self.a, self.u, ws[0], ws[1], ws[2], ws[3],
-                 self.work.le, ws[11], ws[12])
+        assemble(
+            self.groups,
+            self.q,
+            self.v,
+            self.a,
+            self.u,
+            ws[0],
+            ws[1],
+            ws[2],
+            ws[3],
+            self.work.le,
+            ws[11],
+            ws[12],
+        )
         M, C = ws[1], ws[2]
         heavy = [i for i in self.free if np.any(M[i, :] != 0.0)]
         light = [i for i in self.free if i not in set(heavy)]
@@ -327,8 +510,10 @@ class ReferenceODE:
         for i in light:
             others = np.flatnonzero(C[i, self.light] != 0.0)
             if len(others) != 1 or C[i, i] <= 0.0:
-                raise ValueError(f"massless DOF {model.dof_names[i]!r}: its row must depend on "
-                                 "the massless flows through its own flow only (C_ii > 0)")
+                raise ValueError(
+                    f"massless DOF {model.dof_names[i]!r}: its row must depend on "
+                    "the massless flows through its own flow only (C_ii > 0)"
+                )
         nh = len(heavy)
         self.Mmm = np.zeros((nh, nh))
         self.bm = np.zeros(nh)
@@ -340,11 +525,33 @@ class ReferenceODE:
 
     # ------------------------------------------------------------------ compiled calls
     def _args(self) -> tuple:
-        return (self.groups, self.q, self.v, self.a, self.u, self.row, self.work.ws,
-                self.work.le, self.free, self.heavy, self.light, self.cyc_t, self.cyc_u,
-                self.motor_col, self.motor_cum, self.motor_i, self.theta_ref, self.pump_i,
-                self.pump_q0, self.pump_flow, self.t0, self.Mmm, self.bm, self.scale,
-                self.stats_arr)
+        return (
+            self.groups,
+            self.q,
+            self.v,
+            self.a,
+            self.u,
+            self.row,
+            self.work.ws,
+            self.work.le,
+            self.free,
+            self.heavy,
+            self.light,
+            self.cyc_t,
+            self.cyc_u,
+            self.motor_col,
+            self.motor_cum,
+            self.motor_i,
+            self.theta_ref,
+            self.pump_i,
+            self.pump_q0,
+            self.pump_flow,
+            self.t0,
+            self.Mmm,
+            self.bm,
+            self.scale,
+            self.stats_arr,
+        )
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         return _rhs(t, y, *self._args())
@@ -352,7 +559,7 @@ class ReferenceODE:
     def jac(self, t: float, y: np.ndarray) -> np.ndarray:
         return _jac(t, y, *self._args())
 
-    def make_rhs(self):  # noqa: ANN201 (a closure with the arguments bound once)
+    def make_rhs(self):
         args = self._args()
 
         def f(t: float, y: np.ndarray) -> np.ndarray:
@@ -360,7 +567,7 @@ class ReferenceODE:
 
         return f
 
-    def make_jac(self):  # noqa: ANN201
+    def make_jac(self):
         args = self._args()
 
         def j(t: float, y: np.ndarray) -> np.ndarray:
@@ -387,9 +594,22 @@ class ReferenceODE:
     def signals_at(self, t: float, y: np.ndarray) -> np.ndarray:
         """The Simulation's signal vector at (t, y) (reactions from the prescribed rows)."""
         self.state_at(t, y)
-        _reaction(t, self.groups, self.q, self.v, self.a, self.u, self.work.ws, self.work.le,
-                  self.pres, self.cyc_t, self.cyc_u, self.motor_col, self.motor_i,
-                  self.reaction)
+        _reaction(
+            t,
+            self.groups,
+            self.q,
+            self.v,
+            self.a,
+            self.u,
+            self.work.ws,
+            self.work.le,
+            self.pres,
+            self.cyc_t,
+            self.cyc_u,
+            self.motor_col,
+            self.motor_i,
+            self.reaction,
+        )
         # the Simulation's own signal evaluation on the reference state (same table, same code)
         sim = self.sim
         sim.t = t
@@ -400,10 +620,17 @@ class ReferenceODE:
         return sim.sig.copy()
 
     # ------------------------------------------------------------------ solve
-    def solve(self, t_end: float, t_eval: np.ndarray | None = None, rtol: float = 1e-8,
-              atol: float | np.ndarray | None = None, method: str = "Radau",
-              use_jac: bool = True, first_step: float | None = 1e-6,
-              max_step: float = np.inf) -> tuple[dict[str, np.ndarray], ReferenceStats]:
+    def solve(
+        self,
+        t_end: float,
+        t_eval: np.ndarray | None = None,
+        rtol: float = 1e-8,
+        atol: float | np.ndarray | None = None,
+        method: str = "Radau",
+        use_jac: bool = True,
+        first_step: float | None = 1e-6,
+        max_step: float = np.inf,
+    ) -> tuple[dict[str, np.ndarray], ReferenceStats]:
         """Integrate from ``t0`` to ``t_end``; signals at ``t_eval`` (default: every 1 ms)."""
         if t_eval is None:
             n = int(round((t_end - self.t0) / 1e-3))
@@ -419,16 +646,27 @@ class ReferenceODE:
         if use_jac and method in ("Radau", "BDF", "LSODA"):
             opts["jac"] = self.make_jac()
         w0 = time.perf_counter()
-        res = solve_ivp(fun, (self.t0, float(t_end)), self.y0.copy(), method=method,
-                        t_eval=t_eval, **opts)
+        res = solve_ivp(
+            fun, (self.t0, float(t_end)), self.y0.copy(), method=method, t_eval=t_eval, **opts
+        )
         wall = time.perf_counter() - w0
         if not res.success:
-            raise ReferenceFailed(f"solve_ivp: {res.message} (t = {res.t[-1] if len(res.t) else self.t0})")
+            raise ReferenceFailed(
+                f"solve_ivp: {res.message} (t = {res.t[-1] if len(res.t) else self.t0})"
+            )
         st = self.stats_arr
-        stats = ReferenceStats(wall_s=wall, n_rhs=int(res.nfev), n_jac=int(res.njev),
-                               n_lu=int(res.nlu), n_steps=0, newton_iterations=int(st[1]),
-                               newton_max=int(st[2]), newton_failures=int(st[3]),
-                               message=str(res.message), n_state_evals=int(st[0]))
+        stats = ReferenceStats(
+            wall_s=wall,
+            n_rhs=int(res.nfev),
+            n_jac=int(res.njev),
+            n_lu=int(res.nlu),
+            n_steps=0,
+            newton_iterations=int(st[1]),
+            newton_max=int(st[2]),
+            newton_failures=int(st[3]),
+            message=str(res.message),
+            n_state_evals=int(st[0]),
+        )
         data = np.zeros((len(res.t), len(self.names)))
         for k, t in enumerate(res.t):
             data[k] = self.signals_at(float(t), res.y[:, k])
@@ -436,11 +674,19 @@ class ReferenceODE:
         return out, stats
 
 
-def solve_reference(machine: Machine, cycle: Cycle, t_end: float,
-                    t_eval: np.ndarray | None = None, rtol: float = 1e-8,
-                    atol: float | np.ndarray | None = None, t_start: float = 0.0,
-                    q0: np.ndarray | None = None, v0: np.ndarray | None = None,
-                    init_dt: float = 1e-3, **kwargs) -> dict[str, np.ndarray]:
+def solve_reference(
+    machine: Machine,
+    cycle: Cycle,
+    t_end: float,
+    t_eval: np.ndarray | None = None,
+    rtol: float = 1e-8,
+    atol: float | np.ndarray | None = None,
+    t_start: float = 0.0,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
+    init_dt: float = 1e-3,
+    **kwargs,
+) -> dict[str, np.ndarray]:
     """Reference signals (same names as ``Simulation``) on ``[t_start, t_end]`` at ``t_eval``.
 
     The initial state is a Simulation's after reset (``init_dt`` pre-roll) unless ``q0, v0`` at

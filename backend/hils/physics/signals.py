@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-
 SIG_TIME = 0  # t
 SIG_Q = 1  # q[i] * a
 SIG_V = 2  # v[i] * a

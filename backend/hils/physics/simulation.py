@@ -22,17 +22,23 @@ from numba import njit
 from . import kernels_hydraulic as kh
 from .assembly import (
     assemble_reference,
-    node_pressures as node_pressures_reference,
     switch_valves_reference,
     valve_segments,
 )
-from .compiled import MAX_VALVE_PASSES, Workspace, newmark_step, node_pressures, pack
+from .assembly import node_pressures as node_pressures_reference
+from .compiled import (
+    MAX_VALVE_PASSES,
+    Workspace,
+    assemble,
+    newmark_step,
+    node_pressures,
+    pack,
+)
 from .cycle import Cycle
 from .element import Kind
 from .linkage import linkage_force
 from .machine import CYLINDERS, Machine
 from .newmark import NewmarkSettings, newmark_step_reference
-from .sparsity import build_pattern
 from .signals import (
     SIG_FORCE,
     SIG_INPUT,
@@ -44,6 +50,7 @@ from .signals import (
     SignalTable,
     evaluate_signals,
 )
+from .sparsity import build_pattern
 
 PRE_ROLL_S = 0.3
 
@@ -266,6 +273,35 @@ class Simulation:
         self.t = -PRE_ROLL_S
         self._pre_roll()
         self.t = 0.0
+        self._consistent_accelerations()
+        self._update_signals()
+
+    def _consistent_accelerations(self) -> None:
+        """Accelerations of the DOFs with mass that satisfy the equation at the current state.
+
+        ``M_mm a_m = f_m - r_m(q, v)`` with ``r = g(q, v, 0)``, prescribed accelerations zero.
+        Starting Newmark from a = 0 instead would cost a first-order error in the first step.
+        """
+        n = self.model.n
+        g, M, C, K = (np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)))
+        a0 = self.a.copy()
+        a0[self.free] = 0.0
+        ws = self.work.ws
+        assemble(self.groups, self.q, self.v, a0, self.u, g, M, C, K, self.work.le, ws[11],
+                 ws[12])
+        heavy = np.array([i for i in self.free if M[i, i] > 0.0], dtype=np.int64)
+        r = g - M @ a0
+        self.a[heavy] = np.linalg.solve(M[np.ix_(heavy, heavy)], self.work.f[heavy] - r[heavy])
+
+    def set_state(self, t: float, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                  reaction: np.ndarray | None = None, u: np.ndarray | None = None) -> None:
+        """Put the simulation in a given state (e.g. a reference solution) and update signals."""
+        self.t = float(t)
+        self.q[:], self.v[:], self.a[:] = q, v, a
+        if reaction is not None:
+            self.reaction[:] = reaction
+        if u is not None:
+            self.u[:] = u
         self._update_signals()
 
     def _set_split(self) -> None:

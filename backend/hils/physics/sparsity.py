@@ -92,8 +92,8 @@ def build_pattern(model: Model, free_unordered: np.ndarray, pres: np.ndarray) ->
     for k in range(nf):
         below = np.flatnonzero(filled[k + 1 :, k]) + k + 1
         right = np.flatnonzero(filled[k, k + 1 :]) + k + 1
-        for i in below:
-            filled[i, right] = True
+        for r in below:
+            filled[r, right] = True
     l_ptr = np.zeros(nf + 1, dtype=np.int64)
     u_ptr = np.zeros(nf + 1, dtype=np.int64)
     l_row: list[int] = []

@@ -1,0 +1,110 @@
+"""Newmark against an independent Radau reference of the same element forces (DESIGN.md 2.1).
+
+One reference solve (scipy Radau, rtol 1e-8, first-order form, ``reference_ode.py``) over the
+whole 16 s digging cycle (dig, boom-up swing, dump, return swing), then Newmark at 10, 4, 2, 1,
+0.5 ms (and 15 ms, reported only) from the same initial state. Errors are the max norm over the
+1 ms grid, relative to each signal's range over the cycle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hils.physics.compiled import assemble
+from hils.physics.convergence import COMPARED, convergence_rows, convergence_study, format_table
+from hils.physics.cycle import load_cycle
+from hils.physics.machine import load_machine
+from hils.physics.reference_ode import ReferenceODE
+
+ORDER_DTS = (0.004, 0.002, 0.001, 0.0005)
+STROKES = COMPARED[:3]
+TORQUE = "shaft_torque_Nm"
+
+
+@pytest.fixture(scope="module")
+def study():
+    st = convergence_study(
+        load_machine("excavator-20t"),
+        load_cycle("digging-90deg"),
+        0.0,
+        16.0,
+        dts=ORDER_DTS,
+        extra_dts=(0.010, 0.015),
+    )
+    print("\n" + format_table(st))
+    return st
+
+
+def fitted_order(st, signal: str) -> float:
+    x = np.log(np.array(st.dts))
+    y = np.log(np.array([st.max_err[d][signal] for d in st.dts]))
+    return float(np.polyfit(x, y, 1)[0])
+
+
+@pytest.mark.slow
+def test_reference_is_cheap_and_newton_converges(study):
+    s = study.ref_stats
+    assert s.newton_failures == 0
+    assert s.newton_max <= 12  # warm-started Newton on the massless flows: a few iterations
+    assert s.newton_mean < 4.0
+    assert s.n_rhs > 0 and s.wall_s < 120.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signal", COMPARED)
+def test_second_order_convergence(study, signal):
+    orders = study.order(signal)
+    # no order reduction anywhere: every halving of dt gains at least a factor 3
+    assert all(o > 1.6 for o in orders), (signal, orders)
+    if signal == TORQUE:
+        assert all(o < 2.4 for o in orders), (signal, orders)
+    # Strokes: a single ratio may exceed 3 where the max error of one dt happens to cancel
+    # (measured 3.3 between 4 and 2 ms on the boom), and the 4 ms error is still pre-asymptotic
+    # (the bucket's slope fitted over 4 .. 0.5 ms is 2.7, its last ratio 2.3): at least second
+    # order, and not suspiciously high (an error that vanishes would show > 3).
+    assert 1.8 < fitted_order(study, signal) < 3.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dt", [0.001, 0.010])
+def test_within_four_percent_at_1_and_10_ms(study, dt):
+    assert study.finite[dt]
+    for s in COMPARED:
+        assert study.max_err[dt][s] < 0.04, (dt, s, study.max_err[dt][s])
+
+
+@pytest.mark.slow
+def test_fifteen_ms_is_reported(study):
+    # the paper's monolithic solver degrades to ~35 % at 15 ms; here only "it runs" is asserted
+    rows = {r["dt_ms"]: r for r in convergence_rows(study)}
+    assert 15.0 in rows
+    if study.finite[0.015]:
+        assert all(math.isfinite(study.max_err[0.015][s]) for s in COMPARED)
+
+
+def test_reference_rhs_and_jacobian():
+    """The analytic Jacobian matches central differences; the massless rows are satisfied."""
+    ode = ReferenceODE(load_machine("excavator-20t"), load_cycle("digging-90deg"))
+    t = 0.7
+    y = ode.y0.copy()
+    f = ode.make_rhs()
+    f0 = f(t, y)
+    assert np.all(np.isfinite(f0))
+    J = ode.jac(t, y)
+    for k in range(0, len(y), 5):
+        h = 1e-7 * max(abs(y[k]), 1e-6)
+        yp, ym = y.copy(), y.copy()
+        yp[k] += h
+        ym[k] -= h
+        col = (f(t, yp) - f(t, ym)) / (2 * h)
+        scale = np.abs(J).max(axis=1) + 1e-300
+        assert np.all(np.abs(J[:, k] - col) <= 1e-4 * scale + 1e-9 * np.abs(col)), k
+    q, v, a = ode.state_at(t, y)
+    ws = ode.work.ws
+    assemble(ode.groups, q, v, a, ode.u, ws[0], ws[1], ws[2], ws[3], ode.work.le, ws[11], ws[12])
+    g, C = ws[0], ws[2]
+    for i in ode.light:  # residual of each massless row worth less than its Newton tolerance
+        assert abs(g[i]) <= C[i, i] * max(1e-14, 1e-12 * abs(v[i])), ode.model.dof_names[i]
