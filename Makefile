@@ -19,7 +19,7 @@ run: $(STAMP)
 	$(BIN)/hils simulate excavator-20t digging-90deg --dt 0.001 --out data/demo-digging.parquet
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2 tests --ignore=tests/benchmarks
+	$(BIN)/python -m pytest -n 2 --dist loadfile tests --ignore=tests/benchmarks
 
 bench: $(STAMP)
 	$(BIN)/python -m tests.benchmarks.run_all

@@ -10,8 +10,9 @@ import numpy as np
 SUFFIXES = (".parquet", ".csv")
 
 
-def write_trace(path: str | Path, columns: Mapping[str, np.ndarray],
-                metadata: Mapping[str, str] | None = None) -> Path:
+def write_trace(
+    path: str | Path, columns: Mapping[str, np.ndarray], metadata: Mapping[str, str] | None = None
+) -> Path:
     """Write named columns (equal length) to ``path``; the format follows the suffix."""
     import pyarrow as pa
 

@@ -70,23 +70,43 @@ def main() -> None:
     s = hils_step_times(1e-3, n)[100:]
     ref = hils_step_times(1e-3, 300 if args.quick else 1000, compiled=False)[20:]
     rows = []
-    for name, x in (("compiled (numba), Simulation.step", s),
-                    ("reference (numpy), Simulation.step", ref)):
-        rows.append([name, f"{np.median(x):.1f}", f"{np.percentile(x, 99):.1f}",
-                     f"{x.max():.0f}", f"{1000.0 / np.mean(x):.0f}x",
-                     f"{np.median(x) / np.median(s):.1f}"])
-    table("HILS step, full model, motor speed prescribed, dt = 1 ms "
-          f"({len(s)} steps of the digging cycle)",
-          ["path", "median us", "p99 us", "max us", "real time at 1 ms", "ratio to compiled"],
-          rows)
+    for name, x in (
+        ("compiled (numba), Simulation.step", s),
+        ("reference (numpy), Simulation.step", ref),
+    ):
+        rows.append(
+            [
+                name,
+                f"{np.median(x):.1f}",
+                f"{np.percentile(x, 99):.1f}",
+                f"{x.max():.0f}",
+                f"{1000.0 / np.mean(x):.0f}x",
+                f"{np.median(x) / np.median(s):.1f}",
+            ]
+        )
+    table(
+        "HILS step, full model, motor speed prescribed, dt = 1 ms "
+        f"({len(s)} steps of the digging cycle)",
+        ["path", "median us", "p99 us", "max us", "real time at 1 ms", "ratio to compiled"],
+        rows,
+    )
     rows = []
     for dt in (1e-3, 2e-3, 1e-2):
         w = offline_wall(dt, 3 if args.quick else 5)
         steps = 16.0 / dt
-        rows.append([f"{dt * 1e3:g} ms", f"{w * 1e3 / 16.0:.1f}", f"{16.0 / w:.0f}x",
-                     f"{w / steps * 1e6:.1f}"])
-    table("Offline simulation of the 16 s digging cycle (compiled loop, signals recorded)",
-          ["dt", "wall ms per simulated s", "real-time factor", "us per step"], rows)
+        rows.append(
+            [
+                f"{dt * 1e3:g} ms",
+                f"{w * 1e3 / 16.0:.1f}",
+                f"{16.0 / w:.0f}x",
+                f"{w / steps * 1e6:.1f}",
+            ]
+        )
+    table(
+        "Offline simulation of the 16 s digging cycle (compiled loop, signals recorded)",
+        ["dt", "wall ms per simulated s", "real-time factor", "us per step"],
+        rows,
+    )
 
 
 if __name__ == "__main__":

@@ -13,16 +13,38 @@ from click.testing import CliRunner
 from hils.cli import main
 from hils.traces import read_trace
 
-REQUIRED = ["time_s", "boom_stroke_m", "arm_stroke_m", "bucket_stroke_m", "swing_angle_rad",
-            "swing_speed_rad_per_s", "shaft_torque_Nm", "boom_head_pressure_Pa",
-            "pump1_flow_m3_per_s", "p1_main_relief_flow_m3_per_s", "boom_cylinder_force_N"]
+REQUIRED = [
+    "time_s",
+    "boom_stroke_m",
+    "arm_stroke_m",
+    "bucket_stroke_m",
+    "swing_angle_rad",
+    "swing_speed_rad_per_s",
+    "shaft_torque_Nm",
+    "boom_head_pressure_Pa",
+    "pump1_flow_m3_per_s",
+    "p1_main_relief_flow_m3_per_s",
+    "boom_cylinder_force_N",
+]
 
 
 @pytest.mark.parametrize("suffix", [".parquet", ".csv"])
 def test_simulate_writes_trace_and_summary(tmp_path: Path, suffix: str) -> None:
     out = tmp_path / f"trace{suffix}"
-    r = CliRunner().invoke(main, ["simulate", "excavator-20t", "digging-90deg", "--dt", "0.002",
-                                  "--duration", "7", "--out", str(out)])
+    r = CliRunner().invoke(
+        main,
+        [
+            "simulate",
+            "excavator-20t",
+            "digging-90deg",
+            "--dt",
+            "0.002",
+            "--duration",
+            "7",
+            "--out",
+            str(out),
+        ],
+    )
     assert r.exit_code == 0, r.output
     assert "shaft_torque_peak_Nm" in r.output and "swing_energy_recovered_J" in r.output
     tr = read_trace(out)
@@ -36,8 +58,9 @@ def test_simulate_writes_trace_and_summary(tmp_path: Path, suffix: str) -> None:
 
 
 def test_simulate_rejects_bad_input_with_named_field(tmp_path: Path) -> None:
-    r = CliRunner().invoke(main, ["simulate", "excavator-20t", "digging-90deg", "--out",
-                                  str(tmp_path / "x.txt")])
+    r = CliRunner().invoke(
+        main, ["simulate", "excavator-20t", "digging-90deg", "--out", str(tmp_path / "x.txt")]
+    )
     assert r.exit_code == 2 and "--out" in r.output
     r = CliRunner().invoke(main, ["simulate", "excavator-20t", "digging-90deg", "--dt", "1"])
     assert r.exit_code == 2 and "--dt" in r.output

@@ -97,8 +97,6 @@ def test_compiled_assembly_covers_all_valve_segments(machine) -> None:
     assert seen == {kh.SEG_CLOSED, kh.SEG_OPEN, kh.SEG_REVERSE}
 
 
-
-
 def test_compiled_and_reference_simulation_agree_on_digging_cycle(machine) -> None:
     """First 0.3 s of the digging cycle at dt = 1 ms (plus the 0.3 s pre-roll of each).
 

@@ -232,8 +232,6 @@ def test_line_kernel_loss_is_blasius_plus_fittings_when_turbulent(machine: Machi
     assert M[0, 0] == pytest.approx(860.0 * 5.0 / (math.pi * 0.025**2 / 4), rel=1e-12)
 
 
-
-
 def test_line_loss_at_200_lpm_within_5_percent_of_formula(machine: Machine) -> None:
     el = machine.model.element("boom_A_line_line")
     p = el.params

@@ -270,8 +270,6 @@ def test_static_hold_element_forces_balance_gravity(hold) -> None:
         assert piston == pytest.approx(grav[i] + seal, rel=1e-4), c
 
 
-
-
 def test_static_hold_force_signal_is_the_applied_piston_force(hold) -> None:
     m, sim, _ = hold
     for c in CYLINDERS:

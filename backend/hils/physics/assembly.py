@@ -131,7 +131,11 @@ def valve_segments(model: Model, pn: np.ndarray) -> dict[str, int]:
 
 
 def switch_valves_reference(
-    model: Model, v_n: np.ndarray, q_new: np.ndarray, segs: dict[str, int], g: np.ndarray,
+    model: Model,
+    v_n: np.ndarray,
+    q_new: np.ndarray,
+    segs: dict[str, int],
+    g: np.ndarray,
     C: np.ndarray,
 ) -> bool:
     """Readable twin of ``compiled.switch_valve_segments``: re-linearize valves (at step n's

@@ -214,13 +214,16 @@ def newmark_step(
         vn[i] = v[i]
         an[i] = a[i]
     add_elements(groups, q, v, a, u_next, g, M, C, K, le, pn, ctx, seg)
-    ok = linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a)
+    ok = linear_update(
+        pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a
+    )
     for k in range(MAX_VALVE_PASSES + 1):
         node_pressures(groups, q, pn, le[0])
         if k == MAX_VALVE_PASSES or not ok or not switch_valve_segments(groups, vn, g, C, ws):
             break
-        ok = linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws,
-                           q, v, a)
+        ok = linear_update(
+            pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a
+        )
     pres = pat[3]
     for k in range(pres.shape[0]):
         i = pres[k]

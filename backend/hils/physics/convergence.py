@@ -7,9 +7,10 @@ relative to the signal's range over the window, observed order from successive m
 the README and ``make bench``; ``format_table`` prints them.
 
 Same initial state for every run: the reference's state at ``t_start`` (the massless flows
-re-solved, the massive accelerations consistent with the equation), copied into each
-Simulation after its reset. Starting mid-cycle takes the state of a fine Newmark run at
-``t_start`` (``start_dt``).
+re-solved), copied into each Simulation after its reset (``Simulation.set_state``), with the
+massive accelerations of the Simulation that gave the state: at ``t_start = 0`` the consistent
+ones of its reset (``Simulation.reset``), mid-cycle those of a fine Newmark run at ``t_start``
+(``start_dt``).
 """
 
 from __future__ import annotations
@@ -32,15 +33,15 @@ GRID_S = 1e-3  # the reference is sampled on this grid; every compared dt is a m
 
 def start_state(
     machine: Machine, cycle: Cycle, t_start: float, start_dt: float = 2.5e-4
-) -> tuple[np.ndarray, np.ndarray]:
-    """Global (q, v) at ``t_start``: a Simulation after reset, advanced by Newmark at
-    ``start_dt`` when ``t_start > 0``."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Global (q, v, a) at ``t_start``: a Simulation after reset (consistent accelerations of
+    the DOFs with mass), advanced by Newmark at ``start_dt`` when ``t_start > 0``."""
     sim = Simulation(machine, NewmarkSettings(start_dt), cycle=cycle)
     if t_start > 0.0:
         tr = sim.run(t_start)
         if not tr.completed:
             raise RuntimeError("Newmark diverged before the window")
-    return sim.q.copy(), sim.v.copy()
+    return sim.q.copy(), sim.v.copy(), sim.a.copy()
 
 
 def newmark_run(
@@ -55,14 +56,12 @@ def newmark_run(
 ) -> Trace:
     """Newmark at ``dt`` on ``[t_start, t_end]``, from ``(q0, v0, a0)`` (default: its reset)."""
     sim = Simulation(machine, NewmarkSettings(dt), cycle=cycle)
-    if q0 is not None:
-        sim.q[:] = q0
-    if v0 is not None:
-        sim.v[:] = v0
-    if a0 is not None:
-        sim.a[:] = a0
-    sim.t = t_start
-    sim._update_signals()
+    sim.set_state(
+        t_start,
+        sim.q if q0 is None else q0,
+        sim.v if v0 is None else v0,
+        sim.a if a0 is None else a0,
+    )
     return sim.run(t_end - t_start)
 
 
@@ -135,18 +134,21 @@ def convergence_study(
 ) -> Study:
     """Reference once, Newmark at every dt (and ``extra_dts``, not used for the order).
 
-    ``consistent_start=False`` starts Newmark with the massive accelerations of the reset
-    (zero) instead of the consistent ones, to show what an inconsistent a0 costs.
+    ``consistent_start=False`` starts Newmark with zero accelerations instead of the
+    Simulation's consistent ones, to show what an inconsistent a0 costs.
     """
     t_end = cycle.duration_s if t_end is None else t_end
     if t_start > 0.0:
-        q0, v0 = start_state(machine, cycle, t_start, start_dt)
+        q0, v0, a_sim = start_state(machine, cycle, t_start, start_dt)
+        ode = ReferenceODE(machine, cycle, t0=t_start, q0=q0, v0=v0)
     else:
-        q0, v0 = None, None
-    ode = ReferenceODE(machine, cycle, t0=t_start, q0=q0, v0=v0)
-    q, v, a = ode.state_at(t_start, ode.y0)
-    if not consistent_start:
-        a = np.zeros_like(a)
+        ode = ReferenceODE(machine, cycle)  # starts from its Simulation's reset
+        a_sim = ode.sim.a.copy()
+    q, v, _ = ode.state_at(t_start, ode.y0)  # massless flows re-solved at t_start
+    # accelerations of the DOFs with mass from the Simulation (zero elsewhere, as the reference)
+    a = np.zeros_like(a_sim)
+    if consistent_start:
+        a[ode.heavy] = a_sim[ode.heavy]
     n = int(round((t_end - t_start) / GRID_S))
     t_ref = t_start + GRID_S * np.arange(n + 1)
     ref, stats = ode.solve(t_end, t_ref, rtol=rtol)

@@ -29,8 +29,15 @@ P_THROTTLING = 4  # hydraulic losses [W]
 P_FRICTION = 5  # mechanical friction [W]
 P_SOIL = 6  # soil cutting [W]
 N_TERMS = 7
-TERM_NAMES = ("kinetic_J", "gravity_J", "hydraulic_J", "elastic_J", "throttling_W", "friction_W",
-              "soil_W")
+TERM_NAMES = (
+    "kinetic_J",
+    "gravity_J",
+    "hydraulic_J",
+    "elastic_J",
+    "throttling_W",
+    "friction_W",
+    "soil_W",
+)
 
 
 @njit(cache=True)

@@ -18,13 +18,27 @@ from .params import Param
 FLUID_PARAMS = [
     Param("density", "kg_per_m3", "oil density", positive=True),
     Param("bulk_modulus", "Pa", "effective bulk modulus (oil + hoses + air)", positive=True),
-    Param("kinematic_viscosity", "m2_per_s", "kinematic viscosity at working temperature",
-          positive=True),
+    Param(
+        "kinematic_viscosity",
+        "m2_per_s",
+        "kinematic viscosity at working temperature",
+        positive=True,
+    ),
     Param("discharge_coefficient", "1", "orifice discharge coefficient Cd", 0.7, 0.1, 1.0),
-    Param("orifice_laminar_pressure", "Pa", "pressure drop below which orifice flow is laminar",
-          2.0e4, positive=True),
-    Param("critical_reynolds", "1", "pipe laminar/turbulent transition Reynolds number", 2300.0,
-          positive=True),
+    Param(
+        "orifice_laminar_pressure",
+        "Pa",
+        "pressure drop below which orifice flow is laminar",
+        2.0e4,
+        positive=True,
+    ),
+    Param(
+        "critical_reynolds",
+        "1",
+        "pipe laminar/turbulent transition Reynolds number",
+        2300.0,
+        positive=True,
+    ),
 ]
 
 NODE_PARAMS = [Param("volume", "m3", "volume of the node (passages + hose share)", positive=True)]
@@ -32,31 +46,47 @@ NODE_PARAMS = [Param("volume", "m3", "volume of the node (passages + hose share)
 LINE_PARAMS = [
     Param("length", "m", "pipe or hose length", positive=True),
     Param("diameter", "m", "inner diameter", positive=True),
-    Param("loss_coefficient", "1", "sum of local loss coefficients zeta (bends, fittings)", 0.0,
-          minimum=0.0),
+    Param(
+        "loss_coefficient",
+        "1",
+        "sum of local loss coefficients zeta (bends, fittings)",
+        0.0,
+        minimum=0.0,
+    ),
 ]
 
 ORIFICE_PARAMS = [Param("area", "m2", "orifice area", positive=True)]
 
 CHECK_PARAMS = [
     Param("cracking_pressure", "Pa", "pressure drop at which the check opens", minimum=0.0),
-    Param("open_pressure_drop", "Pa", "extra pressure drop at rated flow when open",
-          positive=True),
+    Param("open_pressure_drop", "Pa", "extra pressure drop at rated flow when open", positive=True),
     Param("rated_flow", "m3_per_s", "flow at which open_pressure_drop is reached", positive=True),
-    Param("leakage_conductance", "m3_per_s_Pa", "closed leakage flow per pascal", 1e-13,
-          positive=True),
+    Param(
+        "leakage_conductance", "m3_per_s_Pa", "closed leakage flow per pascal", 1e-13, positive=True
+    ),
 ]
 
 RELIEF_PARAMS = [
     Param("set_pressure", "Pa", "cracking (set) pressure", positive=True),
     Param("override_pressure", "Pa", "pressure rise above set at rated flow", positive=True),
     Param("rated_flow", "m3_per_s", "flow at which the override is reached", positive=True),
-    Param("leakage_conductance", "m3_per_s_Pa", "closed leakage flow per pascal", 1e-13,
-          positive=True),
-    Param("makeup_cracking_pressure", "Pa", "reverse (anti-cavitation) opening pressure; 0: none",
-          0.0, minimum=0.0),
-    Param("makeup_pressure_drop", "Pa", "reverse pressure drop at rated flow when open", 3e5,
-          positive=True),
+    Param(
+        "leakage_conductance", "m3_per_s_Pa", "closed leakage flow per pascal", 1e-13, positive=True
+    ),
+    Param(
+        "makeup_cracking_pressure",
+        "Pa",
+        "reverse (anti-cavitation) opening pressure; 0: none",
+        0.0,
+        minimum=0.0,
+    ),
+    Param(
+        "makeup_pressure_drop",
+        "Pa",
+        "reverse pressure drop at rated flow when open",
+        3e5,
+        positive=True,
+    ),
 ]
 
 
@@ -108,8 +138,10 @@ def pack_line(fluid: dict[str, float], line: dict[str, float]) -> np.ndarray:
 
 
 def pack_orifice(
-    fluid: dict[str, float], area_m2: float | None = None,
-    table: tuple[list[float], list[float]] | None = None, input_index: int = -1,
+    fluid: dict[str, float],
+    area_m2: float | None = None,
+    table: tuple[list[float], list[float]] | None = None,
+    input_index: int = -1,
 ) -> np.ndarray:
     """Fixed orifice (``area_m2``) or spool land (``table`` of signed pilot [Pa] -> area [m^2])."""
     p = np.zeros(kh.ORI_NPAR)
@@ -153,6 +185,8 @@ def pack_relief(v: dict[str, float]) -> np.ndarray:
     p[kh.PWD_R_OPEN] = v["override_pressure"] / v["rated_flow"]
     mk = v["makeup_cracking_pressure"]
     p[kh.PWD_P_REV] = mk if mk > 0.0 else kh.NEVER_OPENS_PA
-    p[kh.PWD_R_REV] = v["makeup_pressure_drop"] / v["rated_flow"] if mk > 0.0 else p[kh.PWD_R_CLOSED]
+    p[kh.PWD_R_REV] = (
+        v["makeup_pressure_drop"] / v["rated_flow"] if mk > 0.0 else p[kh.PWD_R_CLOSED]
+    )
     p[kh.PWD_FROM] = p[kh.PWD_TO] = -1  # set by the netlist builder
     return p

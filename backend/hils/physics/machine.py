@@ -49,8 +49,20 @@ from .params import read_params
 
 CYLINDERS = ("boom", "arm", "bucket")
 MECH_DOFS = ("xi_boom", "xi_arm", "xi_bucket", "psi", "theta_m")
-SECTIONS = ("meta", "fluid", "engine", "pumps", "cylinders", "linkage", "reducer", "bearing",
-            "soil", "initial_pose", "hydraulics", "valves")
+SECTIONS = (
+    "meta",
+    "fluid",
+    "engine",
+    "pumps",
+    "cylinders",
+    "linkage",
+    "reducer",
+    "bearing",
+    "soil",
+    "initial_pose",
+    "hydraulics",
+    "valves",
+)
 
 
 def default_models_dir() -> Path:
@@ -134,19 +146,23 @@ def load_machine(name_or_path: str | Path, models_dir: Path | None = None) -> Ma
         cyl_vals[c] = v
     for k in cyl_t:
         if k not in CYLINDERS:
-            raise ModelFileError(file, f"cylinders.{k}", "unknown cylinder (known: "
-                                 + ", ".join(CYLINDERS) + ")")
+            raise ModelFileError(
+                file, f"cylinders.{k}", "unknown cylinder (known: " + ", ".join(CYLINDERS) + ")"
+            )
     reducer = read_params(_section(doc, "reducer", file), REDUCER_PARAMS, file, "reducer")
     bearing = read_params(_section(doc, "bearing", file), BEARING_PARAMS, file, "bearing")
     soil = read_params(_section(doc, "soil", file), SOIL_PARAMS, file, "soil")
-    pose = read_params(_section(doc, "initial_pose", file), INITIAL_POSE_PARAMS, file,
-                       "initial_pose")
+    pose = read_params(
+        _section(doc, "initial_pose", file), INITIAL_POSE_PARAMS, file, "initial_pose"
+    )
     for i, c in enumerate(CYLINDERS):
         if pose[f"{c}_stroke"] > strokes[i]:
-            raise ModelFileError(file, f"initial_pose.{c}_stroke_m",
-                                 f"exceeds the stroke {strokes[i]:g} m")
-    net = read_netlist(_section(doc, "hydraulics", file), doc.get("valves", {}),
-                       set(CYLINDERS), file)
+            raise ModelFileError(
+                file, f"initial_pose.{c}_stroke_m", f"exceeds the stroke {strokes[i]:g} m"
+            )
+    net = read_netlist(
+        _section(doc, "hydraulics", file), doc.get("valves", {}), set(CYLINDERS), file
+    )
     pumps_t = _section(doc, "pumps", file)
     model = Model(input_names=[net.valve_inputs[v] for v in net.valves])
     for d in MECH_DOFS:
@@ -162,8 +178,9 @@ def load_machine(name_or_path: str | Path, models_dir: Path | None = None) -> Ma
             raise ModelFileError(file, key + ".node", f"unknown node {node!r}")
         v = read_params(pt, PUMP_PARAMS, file, key, extra_keys=("node", "description"))
         dof = f"q_{pname}"
-        pump_flows[dof] = v["displacement"] * engine["speed"] / (2 * math.pi) * \
-            v["volumetric_efficiency"]
+        pump_flows[dof] = (
+            v["displacement"] * engine["speed"] / (2 * math.pi) * v["volumetric_efficiency"]
+        )
         pump_branches[pname] = (TANK, str(node))
     for b in net.branches:
         model.add_dof(f"q_{b}")
@@ -171,8 +188,19 @@ def load_machine(name_or_path: str | Path, models_dir: Path | None = None) -> Ma
         model.add_dof(f"q_{pname}")
         model.prescribe(f"q_{pname}")
 
-    machine = Machine(str(doc.get("meta", {}).get("name", path.parent.name)), path, model, geo,
-                      fluid, cylinders, pump_flows, reducer["ratio"], pose, net, raw=doc)
+    machine = Machine(
+        str(doc.get("meta", {}).get("name", path.parent.name)),
+        path,
+        model,
+        geo,
+        fluid,
+        cylinders,
+        pump_flows,
+        reducer["ratio"],
+        pose,
+        net,
+        raw=doc,
+    )
     _add_mechanics(machine, cyl_vals, reducer, bearing, soil)
     _add_hydraulics(machine, pump_branches, file)
     model.prescribe("theta_m")
@@ -226,8 +254,9 @@ def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file:
         if not ports:
             raise ModelFileError(file, f"hydraulics.nodes.{nname}", "node has no branch")
         if len(ports) > kh.MAX_PORTS:
-            raise ModelFileError(file, f"hydraulics.nodes.{nname}",
-                                 f"more than {kh.MAX_PORTS} branches")
+            raise ModelFileError(
+                file, f"hydraulics.nodes.{nname}", f"more than {kh.MAX_PORTS} branches"
+            )
         piston: str | None = None
         if node.cylinder is not None:
             c = m.cylinders[node.cylinder]
@@ -240,8 +269,11 @@ def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file:
             v_base, v_slope = node.volume_m3, 0.0
         params = pack_volume(kappa, v_base, v_slope, 0.0, [lam for _, lam in ports])
         params[kh.VOL_V_MIN] = 0.2 * node.volume_m3
-        model.add(Element(f"node_{nname}", Kind.VOLUME, (piston, *[d for d, _ in ports]), params,
-                          role="node"))
+        model.add(
+            Element(
+                f"node_{nname}", Kind.VOLUME, (piston, *[d for d, _ in ports]), params, role="node"
+            )
+        )
         m.node_elements[nname] = f"node_{nname}"
     inputs = model.input_names
     vol_row = {n: k for k, n in enumerate(net.nodes)}  # volume elements were added in this order
@@ -258,18 +290,29 @@ def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file:
             if typ == "line":
                 model.add(Element(ename, Kind.LINE, dof, pack_line(fluid, val), role="line"))
             elif typ == "orifice":
-                model.add(Element(ename, Kind.ORIFICE, dof, pack_orifice(fluid, val["area"]),
-                                  role="orifice"))
+                model.add(
+                    Element(
+                        ename, Kind.ORIFICE, dof, pack_orifice(fluid, val["area"]), role="orifice"
+                    )
+                )
             elif typ == "land":
                 vname, lname = val
                 t = net.valves[vname][lname]
                 idx = inputs.index(net.valve_inputs[vname])
-                model.add(Element(ename, Kind.ORIFICE, dof,
-                                  pack_orifice(fluid, table=(t.pilot_Pa, t.area_m2),
-                                               input_index=idx), role="land"))
+                model.add(
+                    Element(
+                        ename,
+                        Kind.ORIFICE,
+                        dof,
+                        pack_orifice(fluid, table=(t.pilot_Pa, t.area_m2), input_index=idx),
+                        role="land",
+                    )
+                )
             elif typ == "check":
-                model.add(Element(ename, Kind.VALVE_PWL, dof, valve(pack_check(val), b),
-                                  role="check"))
+                model.add(
+                    Element(ename, Kind.VALVE_PWL, dof, valve(pack_check(val), b), role="check")
+                )
             elif typ == "relief":
-                model.add(Element(ename, Kind.VALVE_PWL, dof, valve(pack_relief(val), b),
-                                  role="relief"))
+                model.add(
+                    Element(ename, Kind.VALVE_PWL, dof, valve(pack_relief(val), b), role="relief")
+                )

@@ -44,8 +44,9 @@ from .params import Param, read_params
 
 TANK = "tank"
 SERIES_TYPES = ("line", "orifice", "land", "check", "relief")
-CHAMBER_PARAMS = [Param("dead_volume", "m3", "chamber volume at the end of its stroke (+ hose)",
-                        positive=True)]
+CHAMBER_PARAMS = [
+    Param("dead_volume", "m3", "chamber volume at the end of its stroke (+ hose)", positive=True)
+]
 
 
 @dataclass
@@ -104,7 +105,9 @@ def read_valves(tables: Mapping[str, Any], file: str) -> tuple[dict, dict]:
             lt = _table(lt, file, lkey)
             for k in lt:
                 if k not in ("pilot_Pa", "area_m2"):
-                    raise ModelFileError(file, f"{lkey}.{k}", "unknown key (known: pilot_Pa, area_m2)")
+                    raise ModelFileError(
+                        file, f"{lkey}.{k}", "unknown key (known: pilot_Pa, area_m2)"
+                    )
             xs, ys = lt.get("pilot_Pa"), lt.get("area_m2")
             if not isinstance(xs, list) or not isinstance(ys, list):
                 raise ModelFileError(file, lkey, "needs lists pilot_Pa and area_m2")
@@ -115,14 +118,16 @@ def read_valves(tables: Mapping[str, Any], file: str) -> tuple[dict, dict]:
             if any(b <= a for a, b in zip(xs, xs[1:], strict=False)):
                 raise ModelFileError(file, lkey + ".pilot_Pa", "must be strictly increasing")
             if any(y <= 0 for y in ys):
-                raise ModelFileError(file, lkey + ".area_m2", "must be > 0 (a closed land keeps "
-                                     "its leakage area)")
+                raise ModelFileError(
+                    file, lkey + ".area_m2", "must be > 0 (a closed land keeps its leakage area)"
+                )
             valves[vname][lname] = LandTable(xs, ys)
     return valves, inputs
 
 
-def read_netlist(h: Mapping[str, Any], valves_t: Mapping[str, Any], cylinders: set[str],
-                 file: str) -> Netlist:
+def read_netlist(
+    h: Mapping[str, Any], valves_t: Mapping[str, Any], cylinders: set[str], file: str
+) -> Netlist:
     """Validate the ``[hydraulics]`` and ``[valves]`` tables into a Netlist."""
     valves, inputs = read_valves(valves_t, file)
     nodes: dict[str, NodeSpec] = {}
@@ -134,8 +139,11 @@ def read_netlist(h: Mapping[str, Any], valves_t: Mapping[str, Any], cylinders: s
         if "cylinder" in nt:
             cyl, side = nt.get("cylinder"), nt.get("side")
             if cyl not in cylinders:
-                raise ModelFileError(file, key + ".cylinder", f"unknown cylinder {cyl!r} "
-                                     f"(known: {', '.join(sorted(cylinders))})")
+                raise ModelFileError(
+                    file,
+                    key + ".cylinder",
+                    f"unknown cylinder {cyl!r} (known: {', '.join(sorted(cylinders))})",
+                )
             if side not in ("head", "rod"):
                 raise ModelFileError(file, key + ".side", "must be 'head' or 'rod'")
             v = read_params(nt, CHAMBER_PARAMS, file, key, extra_keys=("cylinder", "side"))
@@ -143,8 +151,12 @@ def read_netlist(h: Mapping[str, Any], valves_t: Mapping[str, Any], cylinders: s
         else:
             v = read_params(nt, NODE_PARAMS, file, key)
             nodes[nname] = NodeSpec(nname, v["volume"])
-    decl: dict[str, list[Param]] = {"line": LINE_PARAMS, "orifice": ORIFICE_PARAMS,
-                                    "check": CHECK_PARAMS, "relief": RELIEF_PARAMS}
+    decl: dict[str, list[Param]] = {
+        "line": LINE_PARAMS,
+        "orifice": ORIFICE_PARAMS,
+        "check": CHECK_PARAMS,
+        "relief": RELIEF_PARAMS,
+    }
     branches: dict[str, BranchSpec] = {}
     for bname, bt in _table(h.get("branches", {}), file, "hydraulics.branches").items():
         key = f"hydraulics.branches.{bname}"
@@ -164,20 +176,26 @@ def read_netlist(h: Mapping[str, Any], valves_t: Mapping[str, Any], cylinders: s
             if k in ("from", "to", "description"):
                 continue
             if k not in SERIES_TYPES:
-                raise ModelFileError(file, f"{key}.{k}", "unknown element type (known: "
-                                     + ", ".join(SERIES_TYPES) + ")")
+                raise ModelFileError(
+                    file,
+                    f"{key}.{k}",
+                    "unknown element type (known: " + ", ".join(SERIES_TYPES) + ")",
+                )
             sub = _table(val, file, f"{key}.{k}")
             if k == "land":
                 vn, ln = sub.get("valve"), sub.get("land")
                 if vn not in valves:
                     raise ModelFileError(file, f"{key}.land.valve", f"unknown valve {vn!r}")
                 if ln not in valves[vn]:
-                    raise ModelFileError(file, f"{key}.land.land", f"valve {vn!r} has no land {ln!r}")
+                    raise ModelFileError(
+                        file, f"{key}.land.land", f"valve {vn!r} has no land {ln!r}"
+                    )
                 spec.series[k] = (vn, ln)
             else:
                 spec.series[k] = read_params(sub, decl[k], file, f"{key}.{k}")
         if not spec.series:
-            raise ModelFileError(file, key, "a branch needs at least one element (" +
-                                 ", ".join(SERIES_TYPES) + ")")
+            raise ModelFileError(
+                file, key, "a branch needs at least one element (" + ", ".join(SERIES_TYPES) + ")"
+            )
         branches[bname] = spec
     return Netlist(nodes, branches, valves, inputs)

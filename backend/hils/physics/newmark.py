@@ -45,7 +45,9 @@ class NewmarkSettings:
         if not self.dt_s > 0.0:
             raise ValueError(f"dt_s must be > 0 (got {self.dt_s})")
         if not (0.0 < self.beta <= 0.5 and 0.0 < self.gamma <= 1.0):
-            raise ValueError(f"beta in (0, 0.5] and gamma in (0, 1] (got {self.beta}, {self.gamma})")
+            raise ValueError(
+                f"beta in (0, 0.5] and gamma in (0, 1] (got {self.beta}, {self.gamma})"
+            )
 
 
 Assembler = Callable[

@@ -21,9 +21,9 @@ State ``y = [q_free, v_massive]``, ``dy/dt = [v_free, a_massive]``. Inputs ``u(t
 pressures) are interpolated from the cycle continuously; the Newmark step evaluates the elements
 at state n with the inputs of step n+1, which agrees as dt -> 0.
 
-The right-hand side and its Jacobian run compiled (numba); the Python overhead per call is the
-dispatch only. ``solve_reference`` returns the same signal names as ``Simulation`` (via the
-Simulation's signal table and ``evaluate_signals``).
+The right-hand side and its Jacobian run compiled (numba, ``reference_rhs.py``); the Python
+overhead per call is the dispatch only. ``solve_reference`` returns the same signal names as
+``Simulation`` (via the Simulation's signal table and ``evaluate_signals``).
 """
 
 from __future__ import annotations
@@ -32,389 +32,20 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 from scipy.integrate import solve_ivp
 
+from . import reference_rhs as kr
 from .compiled import Workspace, assemble
 from .cycle import Cycle
-from .linsolve import solve_scaled
 from .machine import Machine
 from .newmark import NewmarkSettings
-from .simulation import Simulation, _interp_row
-
-NEWTON_ABS_TOL = 1e-14  # [m^3/s] flow increment of the massless-branch Newton iteration
-NEWTON_REL_TOL = 1e-12  # relative to the flow
-NEWTON_MAX_IT = 60
+from .simulation import Simulation
 
 
 class ReferenceFailed(RuntimeError):
     """The reference integration or its massless-branch Newton iteration failed."""
 
 
-# ---------------------------------------------------------------- compiled pieces
-@njit(cache=True)
-def _cumulative_integral(ts, s):
-    """Exact integral of the piecewise-linear ``s(t)`` at every sample time (from ts[0])."""
-    out = np.zeros(ts.shape[0])
-    for k in range(1, ts.shape[0]):
-        out[k] = out[k - 1] + 0.5 * (ts[k] - ts[k - 1]) * (s[k] + s[k - 1])
-    return out
-
-
-@njit(cache=True)
-def _speed_and_angle(ts, s, cum, t):
-    """Motor speed at t (linear interpolation, ends held) and its integral from ts[0]."""
-    n = ts.shape[0]
-    if t <= ts[0]:
-        return s[0], (t - ts[0]) * s[0]
-    if t >= ts[n - 1]:
-        return s[n - 1], cum[n - 1] + (t - ts[n - 1]) * s[n - 1]
-    k = np.searchsorted(ts, t) - 1
-    if k < 0:
-        k = 0
-    w = (t - ts[k]) / (ts[k + 1] - ts[k])
-    sp = (1.0 - w) * s[k] + w * s[k + 1]
-    return sp, cum[k] + 0.5 * (t - ts[k]) * (s[k] + sp)
-
-
-@njit(cache=True)
-def _speed_slope(ts, s, t):
-    """d speed / dt at t (right-sided at the samples; 0 outside the cycle)."""
-    n = ts.shape[0]
-    if t < ts[0] or t >= ts[n - 1]:
-        return 0.0
-    k = np.searchsorted(ts, t, side="right") - 1
-    if k > n - 2:
-        k = n - 2
-    return (s[k + 1] - s[k]) / (ts[k + 1] - ts[k])
-
-
-@njit(cache=True)
-def _set_prescribed(
-    t,
-    q,
-    v,
-    u,
-    row,
-    cyc_t,
-    cyc_u,
-    motor_col,
-    motor_cum,
-    motor_i,
-    theta_ref,
-    pump_i,
-    pump_q0,
-    pump_flow,
-    t0,
-):
-    """Inputs u(t) and the prescribed motion at t (pumps linear, motor angle = integral)."""
-    _interp_row(cyc_t, cyc_u, t, row)
-    for j in range(u.shape[0]):
-        u[j] = row[j]
-    for m in range(pump_i.shape[0]):
-        i = pump_i[m]
-        q[i] = pump_q0[m] + pump_flow[m] * (t - t0)
-        v[i] = pump_flow[m]
-    sp, ang = _speed_and_angle(cyc_t, cyc_u[:, motor_col], motor_cum, t)
-    q[motor_i] = theta_ref + ang
-    v[motor_i] = sp
-
-
-@njit(cache=True)
-def _solve_massless(groups, q, v, a, u, ws, le, light, stats):
-    """Newton on every massless branch row ``r_l(q, v_l) = 0`` (diagonal C); warm start in v.
-
-    Leaves ``g, M, C, K`` assembled at the final flows (the last increment is below tolerance).
-    Returns the number of iterations, or -1 if it did not converge.
-    """
-    g, M, C, K = ws[0], ws[1], ws[2], ws[3]
-    pn, ctx = ws[11], ws[12]
-    for it in range(NEWTON_MAX_IT):
-        assemble(groups, q, v, a, u, g, M, C, K, le, pn, ctx)
-        done = True
-        for k in range(light.shape[0]):
-            i = light[k]
-            dv = -g[i] / C[i, i]
-            v[i] += dv
-            if abs(dv) > NEWTON_ABS_TOL and abs(dv) > NEWTON_REL_TOL * abs(v[i]):
-                done = False
-        if done:
-            stats[1] += it + 1
-            if it + 1 > stats[2]:
-                stats[2] = it + 1
-            return it + 1
-    return -1
-
-
-@njit(cache=True)
-def _state(
-    t,
-    y,
-    groups,
-    q,
-    v,
-    a,
-    u,
-    row,
-    ws,
-    le,
-    free,
-    heavy,
-    light,
-    cyc_t,
-    cyc_u,
-    motor_col,
-    motor_cum,
-    motor_i,
-    theta_ref,
-    pump_i,
-    pump_q0,
-    pump_flow,
-    t0,
-    Mmm,
-    bm,
-    scale,
-    stats,
-):
-    """Full state at (t, y): prescribed motion, massless flows, massive accelerations in ``a``.
-
-    Returns False if the Newton iteration or the mass solve failed.
-    """
-    nf = free.shape[0]
-    nh = heavy.shape[0]
-    _set_prescribed(
-        t,
-        q,
-        v,
-        u,
-        row,
-        cyc_t,
-        cyc_u,
-        motor_col,
-        motor_cum,
-        motor_i,
-        theta_ref,
-        pump_i,
-        pump_q0,
-        pump_flow,
-        t0,
-    )
-    for k in range(nf):
-        q[free[k]] = y[k]
-    for k in range(nh):
-        v[heavy[k]] = y[nf + k]
-    for i in range(a.shape[0]):
-        a[i] = 0.0
-    stats[0] += 1
-    if _solve_massless(groups, q, v, a, u, ws, le, light, stats) < 0:
-        stats[3] += 1
-        return False
-    g, M = ws[0], ws[1]
-    for ii in range(nh):
-        i = heavy[ii]
-        bm[ii] = -g[i]
-        for jj in range(nh):
-            Mmm[ii, jj] = M[i, heavy[jj]]
-    ok = solve_scaled(Mmm, bm, scale)
-    for ii in range(nh):
-        a[heavy[ii]] = bm[ii]
-    return ok
-
-
-@njit(cache=True)
-def _rhs(
-    t,
-    y,
-    groups,
-    q,
-    v,
-    a,
-    u,
-    row,
-    ws,
-    le,
-    free,
-    heavy,
-    light,
-    cyc_t,
-    cyc_u,
-    motor_col,
-    motor_cum,
-    motor_i,
-    theta_ref,
-    pump_i,
-    pump_q0,
-    pump_flow,
-    t0,
-    Mmm,
-    bm,
-    scale,
-    stats,
-):
-    """``dy/dt = [v_free, a_massive]`` at (t, y)."""
-    nf = free.shape[0]
-    nh = heavy.shape[0]
-    ok = _state(
-        t,
-        y,
-        groups,
-        q,
-        v,
-        a,
-        u,
-        row,
-        ws,
-        le,
-        free,
-        heavy,
-        light,
-        cyc_t,
-        cyc_u,
-        motor_col,
-        motor_cum,
-        motor_i,
-        theta_ref,
-        pump_i,
-        pump_q0,
-        pump_flow,
-        t0,
-        Mmm,
-        bm,
-        scale,
-        stats,
-    )
-    dy = np.empty(nf + nh)
-    if not ok:
-        dy[:] = np.nan
-        return dy
-    for k in range(nf):
-        dy[k] = v[free[k]]
-    for k in range(nh):
-        dy[nf + k] = a[heavy[k]]
-    return dy
-
-
-@njit(cache=True)
-def _jac(
-    t,
-    y,
-    groups,
-    q,
-    v,
-    a,
-    u,
-    row,
-    ws,
-    le,
-    free,
-    heavy,
-    light,
-    cyc_t,
-    cyc_u,
-    motor_col,
-    motor_cum,
-    motor_i,
-    theta_ref,
-    pump_i,
-    pump_q0,
-    pump_flow,
-    t0,
-    Mmm,
-    bm,
-    scale,
-    stats,
-):
-    """Analytic ``d(dy/dt)/dy`` from the assembled C and K (re-assembled with the solved a, so
-    the linkage's dM/dq a term is in K)."""
-    nf = free.shape[0]
-    nh = heavy.shape[0]
-    nl = light.shape[0]
-    n = nf + nh
-    J = np.zeros((n, n))
-    ok = _state(
-        t,
-        y,
-        groups,
-        q,
-        v,
-        a,
-        u,
-        row,
-        ws,
-        le,
-        free,
-        heavy,
-        light,
-        cyc_t,
-        cyc_u,
-        motor_col,
-        motor_cum,
-        motor_i,
-        theta_ref,
-        pump_i,
-        pump_q0,
-        pump_flow,
-        t0,
-        Mmm,
-        bm,
-        scale,
-        stats,
-    )
-    if not ok:
-        J[:, :] = np.nan
-        return J
-    g, M, C, K = ws[0], ws[1], ws[2], ws[3]
-    assemble(groups, q, v, a, u, g, M, C, K, le, ws[11], ws[12])
-    stats[4] += 1
-    pos = np.full(q.shape[0], -1, dtype=np.int64)
-    for k in range(nf):
-        pos[free[k]] = k
-    # massless flows: dv_l/dy = -(dr_l/dy) / C_ll  (dr_l/dq = K, dr_l/dv_heavy = C)
-    D = np.zeros((nl, n))
-    for ll in range(nl):
-        i = light[ll]
-        c = C[i, i]
-        for k in range(nf):
-            D[ll, k] = -K[i, free[k]] / c
-        for h in range(nh):
-            D[ll, nf + h] = -C[i, heavy[h]] / c
-        for k in range(n):
-            J[pos[i], k] = D[ll, k]
-    for h in range(nh):
-        J[pos[heavy[h]], nf + h] = 1.0
-    # massive accelerations: M_mm da = -(dr_m/dy) with dr_m/dq = K + C_ml dv_l/dq
-    R = np.zeros((nh, n))
-    for hh in range(nh):
-        i = heavy[hh]
-        for k in range(nf):
-            R[hh, k] = -K[i, free[k]]
-        for h in range(nh):
-            R[hh, nf + h] = -C[i, heavy[h]]
-        for ll in range(nl):
-            cl = C[i, light[ll]]
-            if cl != 0.0:
-                for k in range(n):
-                    R[hh, k] -= cl * D[ll, k]
-        for jj in range(nh):
-            Mmm[hh, jj] = M[i, heavy[jj]]
-    X = np.linalg.solve(Mmm, R)
-    for hh in range(nh):
-        for k in range(n):
-            J[nf + hh, k] = X[hh, k]
-    return J
-
-
-@njit(cache=True)
-def _reaction(t, groups, q, v, a, u, ws, le, pres, cyc_t, cyc_u, motor_col, motor_i, reaction):
-    """Prescribed rows of g at the solved state (free rows are satisfied): the reactions."""
-    a[motor_i] = _speed_slope(cyc_t, cyc_u[:, motor_col], t)
-    g, M, C, K = ws[0], ws[1], ws[2], ws[3]
-    assemble(groups, q, v, a, u, g, M, C, K, le, ws[11], ws[12])
-    for k in range(pres.shape[0]):
-        reaction[k] = g[pres[k]]
-
-
-# ---------------------------------------------------------------- the problem
 @dataclass
 class ReferenceStats:
     """Cost of a reference solve."""
@@ -474,10 +105,10 @@ class ReferenceODE:
         cyc_t, cyc_u, motor_col = sim._cycle_arrays()
         self.cyc_t, self.cyc_u, self.motor_col = cyc_t, cyc_u, motor_col
         self.row = np.zeros(cyc_u.shape[1])
-        self.motor_cum = _cumulative_integral(cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]))
+        self.motor_cum = kr.cumulative_integral(cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]))
         self.free, self.pres = model.free_and_prescribed()
         self.motor_i = model.index("theta_m")
-        _, ang0 = _speed_and_angle(
+        _, ang0 = kr.speed_and_angle(
             cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]), self.motor_cum, self.t0
         )
         self.theta_ref = float(self.q[self.motor_i] - ang0)
@@ -554,16 +185,16 @@ class ReferenceODE:
         )
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        return _rhs(t, y, *self._args())
+        return kr.rhs(t, y, *self._args())
 
     def jac(self, t: float, y: np.ndarray) -> np.ndarray:
-        return _jac(t, y, *self._args())
+        return kr.jac(t, y, *self._args())
 
     def make_rhs(self):
         args = self._args()
 
         def f(t: float, y: np.ndarray) -> np.ndarray:
-            return _rhs(t, y, *args)
+            return kr.rhs(t, y, *args)
 
         return f
 
@@ -571,7 +202,7 @@ class ReferenceODE:
         args = self._args()
 
         def j(t: float, y: np.ndarray) -> np.ndarray:
-            return _jac(t, y, *args)
+            return kr.jac(t, y, *args)
 
         return j
 
@@ -586,7 +217,7 @@ class ReferenceODE:
 
     def state_at(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Global (q, v, a) at (t, y): massless flows solved, prescribed motion set."""
-        ok = _state(t, np.ascontiguousarray(y), *self._args())
+        ok = kr.full_state(t, np.ascontiguousarray(y), *self._args())
         if not ok:
             raise ReferenceFailed(f"massless-branch Newton failed at t = {t:.6f} s")
         return self.q.copy(), self.v.copy(), self.a.copy()
@@ -594,7 +225,7 @@ class ReferenceODE:
     def signals_at(self, t: float, y: np.ndarray) -> np.ndarray:
         """The Simulation's signal vector at (t, y) (reactions from the prescribed rows)."""
         self.state_at(t, y)
-        _reaction(
+        kr.reactions(
             t,
             self.groups,
             self.q,
@@ -612,11 +243,7 @@ class ReferenceODE:
         )
         # the Simulation's own signal evaluation on the reference state (same table, same code)
         sim = self.sim
-        sim.t = t
-        sim.q[:], sim.v[:], sim.a[:] = self.q, self.v, self.a
-        sim.u[:] = self.u
-        sim.reaction[:] = self.reaction
-        sim._update_signals()
+        sim.set_state(t, self.q, self.v, self.a, reaction=self.reaction, u=self.u)
         return sim.sig.copy()
 
     # ------------------------------------------------------------------ solve

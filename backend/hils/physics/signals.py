@@ -33,8 +33,9 @@ class SignalTable:
     c: np.ndarray
 
     @classmethod
-    def build(cls, rows: list[tuple[str, int, int, int, float, float]], c: float = 0.0
-              ) -> SignalTable:
+    def build(
+        cls, rows: list[tuple[str, int, int, int, float, float]], c: float = 0.0
+    ) -> SignalTable:
         """Rows ``(name, kind, i, j, a, b)``; ``c`` is the bulk modulus used by SIG_FORCE."""
         return cls(
             [r[0] for r in rows],

@@ -60,8 +60,28 @@ class SimulationDiverged(RuntimeError):
 
 
 @njit(cache=True)
-def _advance(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, qp, vp, ap, dt,
-             beta, gamma, ws, le, reaction, f):
+def _advance(
+    groups,
+    pat,
+    q,
+    v,
+    a,
+    u,
+    motor_speed,
+    motor_k,
+    pump_k,
+    pump_flow,
+    qp,
+    vp,
+    ap,
+    dt,
+    beta,
+    gamma,
+    ws,
+    le,
+    reaction,
+    f,
+):
     """Set the prescribed motion of step n+1 and take one Newmark step."""
     pres = pat[3]
     for k in range(pres.shape[0]):
@@ -83,12 +103,59 @@ def _advance(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, q
 
 
 @njit(cache=True)
-def _advance_and_signals(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, qp, vp,
-                         ap, dt, beta, gamma, ws, le, reaction, f, t_next, sig, kind, ii, jj, aa,
-                         bb, cc):
+def _advance_and_signals(
+    groups,
+    pat,
+    q,
+    v,
+    a,
+    u,
+    motor_speed,
+    motor_k,
+    pump_k,
+    pump_flow,
+    qp,
+    vp,
+    ap,
+    dt,
+    beta,
+    gamma,
+    ws,
+    le,
+    reaction,
+    f,
+    t_next,
+    sig,
+    kind,
+    ii,
+    jj,
+    aa,
+    bb,
+    cc,
+):
     """One live step and its signals in a single compiled call (the HILS hot path)."""
-    ok = _advance(groups, pat, q, v, a, u, motor_speed, motor_k, pump_k, pump_flow, qp, vp, ap,
-                  dt, beta, gamma, ws, le, reaction, f)
+    ok = _advance(
+        groups,
+        pat,
+        q,
+        v,
+        a,
+        u,
+        motor_speed,
+        motor_k,
+        pump_k,
+        pump_flow,
+        qp,
+        vp,
+        ap,
+        dt,
+        beta,
+        gamma,
+        ws,
+        le,
+        reaction,
+        f,
+    )
     evaluate_signals(t_next, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
     return ok
 
@@ -109,9 +176,40 @@ def _interp_row(ts, vals, t, out):
 
 
 @njit(cache=True)
-def _run_loop(groups, pat, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_k, pump_k,
-              pump_flow, qp, vp, ap, dt, beta, gamma, ws, le, reaction, f, u, sig, kind, ii, jj,
-              aa, bb, cc, trace):
+def _run_loop(
+    groups,
+    pat,
+    q,
+    v,
+    a,
+    t0,
+    n_steps,
+    cyc_t,
+    cyc_u,
+    cyc_motor,
+    motor_k,
+    pump_k,
+    pump_flow,
+    qp,
+    vp,
+    ap,
+    dt,
+    beta,
+    gamma,
+    ws,
+    le,
+    reaction,
+    f,
+    u,
+    sig,
+    kind,
+    ii,
+    jj,
+    aa,
+    bb,
+    cc,
+    trace,
+):
     """Offline loop: inputs interpolated from the cycle, signals written row by row."""
     row = np.zeros(cyc_u.shape[1])
     for n in range(n_steps):
@@ -120,8 +218,28 @@ def _run_loop(groups, pat, q, v, a, t0, n_steps, cyc_t, cyc_u, cyc_motor, motor_
         for j in range(u.shape[0]):
             u[j] = row[j]
         speed = row[cyc_motor]
-        ok = _advance(groups, pat, q, v, a, u, speed, motor_k, pump_k, pump_flow, qp, vp, ap, dt,
-                      beta, gamma, ws, le, reaction, f)
+        ok = _advance(
+            groups,
+            pat,
+            q,
+            v,
+            a,
+            u,
+            speed,
+            motor_k,
+            pump_k,
+            pump_flow,
+            qp,
+            vp,
+            ap,
+            dt,
+            beta,
+            gamma,
+            ws,
+            le,
+            reaction,
+            f,
+        )
         if not ok:
             return n
         evaluate_signals(t, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
@@ -155,8 +273,13 @@ class Simulation:
         compiled: use the numba path (default) or the readable numpy reference path.
     """
 
-    def __init__(self, machine: Machine, settings: NewmarkSettings | None = None,
-                 cycle: Cycle | None = None, compiled: bool = True) -> None:
+    def __init__(
+        self,
+        machine: Machine,
+        settings: NewmarkSettings | None = None,
+        cycle: Cycle | None = None,
+        compiled: bool = True,
+    ) -> None:
         self.machine = machine
         self.model = machine.model
         self.settings = settings or NewmarkSettings()
@@ -189,8 +312,16 @@ class Simulation:
         rows.append(("shaft_torque_Nm", SIG_REACTION, pres_names.index("theta_m"), 0, 1.0, 0.0))
         for c in CYLINDERS:
             cs = m.cylinders[c]
-            rows.append((f"{c}_cylinder_force_N", SIG_FORCE, vols.index(f"node_{c}_head"),
-                         vols.index(f"node_{c}_rod"), cs.head_area_m2, cs.rod_area_m2))
+            rows.append(
+                (
+                    f"{c}_cylinder_force_N",
+                    SIG_FORCE,
+                    vols.index(f"node_{c}_head"),
+                    vols.index(f"node_{c}_rod"),
+                    cs.head_area_m2,
+                    cs.rod_area_m2,
+                )
+            )
         for node in m.netlist.nodes:
             rows.append((f"{node}_pressure_Pa", SIG_PRESSURE, vols.index(f"node_{node}"), 0, 1, 0))
         for dof in m.pump_flows_m3_per_s:
@@ -208,8 +339,9 @@ class Simulation:
         """Chamber pressures holding the initial pose against gravity; lines follow chambers."""
         m = self.machine
         pose = m.initial_pose
-        s = np.array([pose["boom_stroke"], pose["arm_stroke"], pose["bucket_stroke"],
-                      pose["swing_angle"]])
+        s = np.array(
+            [pose["boom_stroke"], pose["arm_stroke"], pose["bucket_stroke"], pose["swing_angle"]]
+        )
         grav = linkage_force(s, np.zeros(4), np.zeros(4), m.geo)
         base = pose["hold_pressure"]
         kappa = m.fluid["bulk_modulus"]
@@ -255,11 +387,14 @@ class Simulation:
             e = model.element(f"node_{node}")
             xi = self.q[model.index(e.dofs[0])] if e.dofs[0] is not None else 0.0
             V = e.params[kh.VOL_V_BASE] + e.params[kh.VOL_V_SLOPE] * xi
-            e.params[kh.VOL_C0] = p0.get(node, 0.0) * V / e.params[kh.VOL_KAPPA] + \
-                e.params[kh.VOL_V_SLOPE] * xi
+            e.params[kh.VOL_C0] = (
+                p0.get(node, 0.0) * V / e.params[kh.VOL_KAPPA] + e.params[kh.VOL_V_SLOPE] * xi
+            )
         self.groups = pack(model)
         self._set_split()
-        self.pump_k = np.array([model.prescribed.index(d) for d in m.pump_flows_m3_per_s], dtype=np.int64)
+        self.pump_k = np.array(
+            [model.prescribed.index(d) for d in m.pump_flows_m3_per_s], dtype=np.int64
+        )
         self.pump_flow = np.array(list(m.pump_flows_m3_per_s.values()))
         self.motor_k = model.prescribed.index("theta_m")
         self.work = Workspace(n)
@@ -287,14 +422,20 @@ class Simulation:
         a0 = self.a.copy()
         a0[self.free] = 0.0
         ws = self.work.ws
-        assemble(self.groups, self.q, self.v, a0, self.u, g, M, C, K, self.work.le, ws[11],
-                 ws[12])
+        assemble(self.groups, self.q, self.v, a0, self.u, g, M, C, K, self.work.le, ws[11], ws[12])
         heavy = np.array([i for i in self.free if M[i, i] > 0.0], dtype=np.int64)
         r = g - M @ a0
         self.a[heavy] = np.linalg.solve(M[np.ix_(heavy, heavy)], self.work.f[heavy] - r[heavy])
 
-    def set_state(self, t: float, q: np.ndarray, v: np.ndarray, a: np.ndarray,
-                  reaction: np.ndarray | None = None, u: np.ndarray | None = None) -> None:
+    def set_state(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        reaction: np.ndarray | None = None,
+        u: np.ndarray | None = None,
+    ) -> None:
         """Put the simulation in a given state (e.g. a reference solution) and update signals."""
         self.t = float(t)
         self.q[:], self.v[:], self.a[:] = q, v, a
@@ -325,8 +466,9 @@ class Simulation:
         self.qp, self.vp, self.ap = np.zeros(npres), np.zeros(npres), np.zeros(npres)
         self.reaction = np.zeros(npres)
         pump_k = self.pump_k
-        self.pump_k = np.array([model.prescribed.index(d) for d in self.machine.pump_flows_m3_per_s],
-                               dtype=np.int64)
+        self.pump_k = np.array(
+            [model.prescribed.index(d) for d in self.machine.pump_flows_m3_per_s], dtype=np.int64
+        )
         motor_k = self.motor_k
         self.motor_k = model.prescribed.index("theta_m")
         try:
@@ -347,10 +489,28 @@ class Simulation:
     def _step(self, motor_speed: float, u: np.ndarray) -> None:
         s = self.settings
         if self.compiled:
-            ok = _advance(self.groups, self.pat, self.q, self.v, self.a, u, float(motor_speed),
-                          self.motor_k, self.pump_k, self.pump_flow, self.qp, self.vp, self.ap,
-                          s.dt_s, s.beta, s.gamma, self.work.ws, self.work.le, self.reaction,
-                          self.work.f)
+            ok = _advance(
+                self.groups,
+                self.pat,
+                self.q,
+                self.v,
+                self.a,
+                u,
+                float(motor_speed),
+                self.motor_k,
+                self.pump_k,
+                self.pump_flow,
+                self.qp,
+                self.vp,
+                self.ap,
+                s.dt_s,
+                s.beta,
+                s.gamma,
+                self.work.ws,
+                self.work.le,
+                self.reaction,
+                self.work.f,
+            )
         else:
             ok = self._step_reference(float(motor_speed), u)
         self.t += s.dt_s
@@ -379,9 +539,22 @@ class Simulation:
         def correct(q_new: np.ndarray, g: np.ndarray, C: np.ndarray) -> bool:
             return switch_valves_reference(self.model, v_n, q_new, segs, g, C)
 
-        q, v, a, r = newmark_step_reference(asm, self.q, self.v, self.a, u, np.zeros(self.model.n),
-                                            self.free, pres, qp, vp, ap, self.settings, correct,
-                                            MAX_VALVE_PASSES)
+        q, v, a, r = newmark_step_reference(
+            asm,
+            self.q,
+            self.v,
+            self.a,
+            u,
+            np.zeros(self.model.n),
+            self.free,
+            pres,
+            qp,
+            vp,
+            ap,
+            self.settings,
+            correct,
+            MAX_VALVE_PASSES,
+        )
         self.q[:], self.v[:], self.a[:], self.reaction[:] = q, v, a, r
         return bool(np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
 
@@ -389,11 +562,23 @@ class Simulation:
         t = self.signals
         pn = self.work.ws[11]
         node_pressures(self.groups, self.q, pn, self.qe)
-        evaluate_signals(self.t, self.q, self.v, self.reaction, self.u, pn, t.kind, t.i, t.j, t.a,
-                         t.b, t.c, self.sig)
+        evaluate_signals(
+            self.t,
+            self.q,
+            self.v,
+            self.reaction,
+            self.u,
+            pn,
+            t.kind,
+            t.i,
+            t.j,
+            t.a,
+            t.b,
+            t.c,
+            self.sig,
+        )
 
-    def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None
-             ) -> np.ndarray:
+    def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None) -> np.ndarray:
         """Advance one step with the live inputs; returns the signal vector (a view, reused)."""
         if pilots_Pa is not None:
             self.u[:] = pilots_Pa
@@ -402,12 +587,36 @@ class Simulation:
             self._update_signals()
             return self.sig
         s, t = self.settings, self.signals
-        ok = _advance_and_signals(self.groups, self.pat, self.q, self.v, self.a, self.u,
-                                  float(motor_speed_rad_per_s), self.motor_k, self.pump_k,
-                                  self.pump_flow, self.qp, self.vp, self.ap, s.dt_s, s.beta,
-                                  s.gamma, self.work.ws, self.work.le, self.reaction,
-                                  self.work.f, self.t + s.dt_s, self.sig, t.kind, t.i, t.j, t.a,
-                                  t.b, t.c)
+        ok = _advance_and_signals(
+            self.groups,
+            self.pat,
+            self.q,
+            self.v,
+            self.a,
+            self.u,
+            float(motor_speed_rad_per_s),
+            self.motor_k,
+            self.pump_k,
+            self.pump_flow,
+            self.qp,
+            self.vp,
+            self.ap,
+            s.dt_s,
+            s.beta,
+            s.gamma,
+            self.work.ws,
+            self.work.le,
+            self.reaction,
+            self.work.f,
+            self.t + s.dt_s,
+            self.sig,
+            t.kind,
+            t.i,
+            t.j,
+            t.a,
+            t.b,
+            t.c,
+        )
         self.t += s.dt_s
         if not ok:
             raise SimulationDiverged(f"solver diverged at t = {self.t:.4f} s")
@@ -445,10 +654,39 @@ class Simulation:
                 data[n + 1] = self.sig
             return Trace(self.signals.names, data)
         s, t = self.settings, self.signals
-        done = _run_loop(self.groups, self.pat, self.q, self.v, self.a, self.t, n_steps, cyc_t,
-                         cyc_u, motor_col, self.motor_k, self.pump_k, self.pump_flow, self.qp,
-                         self.vp, self.ap, s.dt_s, s.beta, s.gamma,
-                         self.work.ws, self.work.le, self.reaction, self.work.f, self.u, self.sig,
-                         t.kind, t.i, t.j, t.a, t.b, t.c, data[1:])
+        done = _run_loop(
+            self.groups,
+            self.pat,
+            self.q,
+            self.v,
+            self.a,
+            self.t,
+            n_steps,
+            cyc_t,
+            cyc_u,
+            motor_col,
+            self.motor_k,
+            self.pump_k,
+            self.pump_flow,
+            self.qp,
+            self.vp,
+            self.ap,
+            s.dt_s,
+            s.beta,
+            s.gamma,
+            self.work.ws,
+            self.work.le,
+            self.reaction,
+            self.work.f,
+            self.u,
+            self.sig,
+            t.kind,
+            t.i,
+            t.j,
+            t.a,
+            t.b,
+            t.c,
+            data[1:],
+        )
         self.t += done * dt
         return Trace(self.signals.names, data[: done + 1], completed=done == n_steps)

@@ -103,6 +103,14 @@ def build_pattern(model: Model, free_unordered: np.ndarray, pres: np.ndarray) ->
         u_col += (np.flatnonzero(filled[k, k + 1 :]) + k + 1).tolist()
         l_ptr[k + 1] = len(l_row)
         u_ptr[k + 1] = len(u_col)
-    return Pattern(row_ptr, np.array(cols, dtype=np.int64), np.array(order, dtype=np.int64),
-                   np.asarray(pres, dtype=np.int64), pos, l_ptr,
-                   np.array(l_row, dtype=np.int64), u_ptr, np.array(u_col, dtype=np.int64))
+    return Pattern(
+        row_ptr,
+        np.array(cols, dtype=np.int64),
+        np.array(order, dtype=np.int64),
+        np.asarray(pres, dtype=np.int64),
+        pos,
+        l_ptr,
+        np.array(l_row, dtype=np.int64),
+        u_ptr,
+        np.array(u_col, dtype=np.int64),
+    )
