@@ -17,7 +17,8 @@ File format (``[hydraulics]`` of machine.toml)::
     [hydraulics.branches.p1_main_relief]
     from = "p1"
     to = "tank"
-    relief = { set_pressure_Pa = 34.3e6, override_pressure_Pa = 1.5e6, rated_flow_m3_per_s = 3.6e-3 }
+    relief = { set_pressure_Pa = 34.3e6, override_pressure_Pa = 1.5e6,
+               rated_flow_m3_per_s = 3.6e-3 }
     [hydraulics.branches.boom_P_A]
     from = "boom_supply"
     to = "boom_A"
@@ -28,6 +29,7 @@ Valves (``[valves.<name>]``) give each land a table of the signed pilot pressure
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -115,7 +117,7 @@ def read_valves(tables: Mapping[str, Any], file: str) -> tuple[dict, dict]:
                 raise ModelFileError(file, lkey, "pilot_Pa and area_m2 need the same length >= 2")
             xs = [float(x) for x in xs]
             ys = [float(y) for y in ys]
-            if any(b <= a for a, b in zip(xs, xs[1:], strict=False)):
+            if any(b <= a for a, b in itertools.pairwise(xs)):
                 raise ModelFileError(file, lkey + ".pilot_Pa", "must be strictly increasing")
             if any(y <= 0 for y in ys):
                 raise ModelFileError(
