@@ -17,9 +17,11 @@ File format (``[hydraulics]`` of machine.toml)::
     [hydraulics.branches.p1_main_relief]
     from = "p1"
     to = "tank"
-    relief = { set_pressure_Pa = 34.3e6, override_pressure_Pa = 1.5e6,
-               rated_flow_m3_per_s = 3.6e-3 }
-    [hydraulics.branches.boom_P_A]
+    [hydraulics.branches.p1_main_relief.relief]
+    set_pressure_Pa = 34.3e6
+    override_pressure_Pa = 1.5e6
+    rated_flow_m3_per_s = 3.6e-3
+    [hydraulics.branches.boom_P_A]          # (inline tables work too)
     from = "boom_supply"
     to = "boom_A"
     land = { valve = "boom", land = "P_A" }
