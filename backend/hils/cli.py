@@ -35,10 +35,25 @@ def main() -> None:
     show_default=True,
     help="hils-plant: motor speed prescribed from the cycle target",
 )
+@click.option(
+    "--scheme",
+    type=click.Choice(["monolithic", "cosim"]),
+    default="monolithic",
+    show_default=True,
+    help="monolithic: one equation, one solve per step; cosim: the conventional baseline "
+    "(rigid body and hydraulics solved separately, exchanging every step)",
+)
 def simulate(
-    machine: str, cycle: str, dt_s: float, duration_s: float | None, out: Path | None, mode: str
+    machine: str,
+    cycle: str,
+    dt_s: float,
+    duration_s: float | None,
+    out: Path | None,
+    mode: str,
+    scheme: str,
 ) -> None:
     """Run MACHINE over duty CYCLE offline (names under models/ or file paths)."""
+    from .physics.cosim import CoSimulation
     from .physics.cycle import load_cycle
     from .physics.machine import load_machine
     from .physics.newmark import NewmarkSettings
@@ -56,13 +71,19 @@ def simulate(
     except ModelFileError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(2)
-    sim = Simulation(m, NewmarkSettings(dt_s=dt_s), cycle=c)
+    sim: Simulation | CoSimulation
+    if scheme == "cosim":
+        sim = CoSimulation(m, NewmarkSettings(dt_s=dt_s), cycle=c)
+    else:
+        sim = Simulation(m, NewmarkSettings(dt_s=dt_s), cycle=c)
     t0 = time.perf_counter()
     trace = sim.run(duration_s)
     wall = time.perf_counter() - t0
     sig = trace.as_dict()
     summary = summarize(sig)
-    click.echo(f"machine {m.name}  cycle {c.name}  mode {mode}  dt {dt_s * 1e3:g} ms")
+    click.echo(
+        f"machine {m.name}  cycle {c.name}  mode {mode}  scheme {scheme}  dt {dt_s * 1e3:g} ms"
+    )
     click.echo(
         f"simulated {summary['duration_s']:.3f} s in {wall:.3f} s wall "
         f"({summary['duration_s'] / max(wall, 1e-9):.0f}x real time)"
@@ -72,10 +93,91 @@ def simulate(
     for k, v in summary.items():
         click.echo(f"  {k:40s} {v: .6g}")
     if out is not None:
-        write_trace(out, sig, {"machine": m.name, "cycle": c.name, "dt_s": str(dt_s), "mode": mode})
+        write_trace(
+            out,
+            sig,
+            {
+                "machine": m.name,
+                "cycle": c.name,
+                "dt_s": str(dt_s),
+                "mode": mode,
+                "scheme": scheme,
+            },
+        )
         click.echo(f"trace written to {out}")
     if not trace.completed:
         sys.exit(1)
+
+
+@main.group()
+def study() -> None:
+    """Numerical studies of the solver (the paper's comparisons)."""
+
+
+def _dt_list(ctx: click.Context, param: click.Parameter, value: str) -> tuple[float, ...]:
+    try:
+        dts = tuple(float(x) * 1e-3 for x in value.split(",") if x.strip())
+    except ValueError as exc:
+        raise click.BadParameter("comma-separated steps in ms, e.g. 0.1,1,10,15") from exc
+    if not dts or any(not 1e-5 <= d <= 0.05 for d in dts):
+        raise click.BadParameter("each step must be between 0.01 and 50 ms")
+    return dts
+
+
+@study.command("stability")
+@click.argument("machine")
+@click.argument("cycle")
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("data/stability"),
+    show_default=True,
+    help="directory for stability.csv, stability.md, stability.png",
+)
+@click.option(
+    "--dt-ms",
+    "dts",
+    default="0.1,1,10,15",
+    show_default=True,
+    callback=_dt_list,
+    help="steps [ms], comma-separated; each a multiple of the 0.05 ms reference",
+)
+@click.option("--duration", "duration_s", type=float, default=None, help="simulated time [s]")
+@click.option(
+    "--coupling",
+    type=click.Choice(["jacobi", "gauss-seidel"]),
+    default="jacobi",
+    show_default=True,
+    help="co-simulation exchange order",
+)
+def stability(
+    machine: str,
+    cycle: str,
+    out_dir: Path,
+    dts: tuple[float, ...],
+    duration_s: float | None,
+    coupling: str,
+) -> None:
+    """Monolithic vs co-simulation over step sizes, against a fine reference (paper 2.2)."""
+    from .physics.cycle import load_cycle
+    from .physics.machine import load_machine
+    from .physics.study import format_markdown, stability_study, write_study
+
+    try:
+        m = load_machine(machine)
+        c = load_cycle(cycle)
+    except ModelFileError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    try:
+        st = stability_study(m, c, dts, duration_s=duration_s, coupling=coupling)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--dt-ms") from exc
+    paths = write_study(st, out_dir)
+    click.echo(format_markdown(st))
+    for p in paths.values():
+        click.echo(f"written {p}")
 
 
 if __name__ == "__main__":

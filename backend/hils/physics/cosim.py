@@ -49,9 +49,7 @@ from .signals import evaluate_signals
 from .simulation import Simulation, SimulationDiverged, Trace, _interp_row
 from .sparsity import build_pattern
 
-MECH_KINDS = frozenset(
-    {Kind.LINKAGE, Kind.CYLINDER_MECH, Kind.REDUCER, Kind.BEARING, Kind.SOIL}
-)
+MECH_KINDS = frozenset({Kind.LINKAGE, Kind.CYLINDER_MECH, Kind.REDUCER, Kind.BEARING, Kind.SOIL})
 HYD_KINDS = frozenset({Kind.VOLUME, Kind.LINE, Kind.ORIFICE, Kind.VALVE_PWL})
 COUPLINGS = ("jacobi", "gauss-seidel")
 STROKE_RUNAWAY = 2.0  # a stroke beyond this many stroke ranges (either sign) is divergence
@@ -147,10 +145,9 @@ def _macro_step(mech, hyd, cpl, u, motor_speed, dt, beta, gamma, force, xi0, xv0
             qph[pump_k[k]] = qh[presh[pump_k[k]]] + dth * pump_flow[k]
             vph[pump_k[k]] = pump_flow[k]
         for c in range(nx):
-            if gs:  # follow the mechanical side's new strokes, linearly in time
-                vel = (qm[m_xi[c]] - xi0[c]) / dt
-            else:  # ZOH on velocity: extrapolate from t_n
-                vel = xv0[c]
+            # Gauss-Seidel: follow the mechanical side's new strokes, linearly in time;
+            # Jacobi: zero-order hold on the velocity received at t_n (extrapolated stroke)
+            vel = (qm[m_xi[c]] - xi0[c]) / dt if gs else xv0[c]
             qph[h_xi_k[c]] = xi0[c] + s * dth * vel
             vph[h_xi_k[c]] = vel
         ok = newmark_step(gh, ph, qh, vh, ah, u, fh, qph, vph, aph, dth, beta, gamma, wsh, leh, rh)
@@ -178,10 +175,10 @@ def _combine(mech, hyd, comb, q, v, a, reaction, xi_max):
     for i in range(q.shape[0]):
         if not (np.isfinite(q[i]) and np.isfinite(v[i])):
             return False
+    runaway = False
     for c in range(nx):
-        if abs(q[mech_glob[c]]) > xi_max[c]:
-            return False
-    return True
+        runaway = runaway or abs(q[mech_glob[c]]) > xi_max[c]
+    return not runaway
 
 
 @njit(cache=True)
@@ -351,9 +348,15 @@ class CoSimulation:
         if pilots_Pa is not None:
             self.u[:] = pilots_Pa
         s = self.settings
-        ok = _cosim_step(
-            *self._args(), self.t + s.dt_s, float(motor_speed_rad_per_s), s.dt_s, s.beta, s.gamma
+        args = (
+            *self._args(),
+            self.t + s.dt_s,
+            float(motor_speed_rad_per_s),
+            s.dt_s,
+            s.beta,
+            s.gamma,
         )
+        ok = _cosim_step(*args)
         self.t += s.dt_s
         if not ok:
             raise SimulationDiverged(f"co-simulation diverged at t = {self.t:.4f} s")
@@ -376,7 +379,7 @@ class CoSimulation:
         n_steps = int(round(dur / s.dt_s))
         data = np.zeros((n_steps + 1, len(self.signals.names)))
         data[0] = self.sig
-        done = _cosim_loop(
+        args = (
             *self._args(),
             self.t,
             n_steps,
@@ -388,5 +391,6 @@ class CoSimulation:
             s.gamma,
             data[1:],
         )
+        done = _cosim_loop(*args)
         self.t += done * s.dt_s
         return Trace(self.signals.names, data[: done + 1], completed=done == n_steps)
