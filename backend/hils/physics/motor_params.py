@@ -1,0 +1,180 @@
+"""Parameter declarations of the ``[motor]`` and ``[inverter]`` tables and the packed rows of
+the swing PMSM and inverter-control elements (``kernels_motor``).
+
+dq scaling: amplitude-invariant (peak phase quantities; see ``kernels_motor``).
+
+Elements built from these rows (DOF names are the caller's; the local order is fixed)::
+
+    Element("swing_motor",  Kind.MOTOR,      (Q_q, Q_cq, theta_m),     pack_motor(m))
+    Element("speed_pi",     Kind.SPEED_PI,   (z_w, theta_m),           pack_speed_pi(...))
+    Element("current_pi",   Kind.CURRENT_PI, (z_i, Q_q, z_w, theta_m), pack_current_pi(...))
+
+``read_motor(table, file)`` / ``read_inverter(table, file)`` validate the tables with
+``params.read_params``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from . import kernels_motor as kmo
+from .params import Param, read_params
+
+MOTOR_PARAMS = [
+    Param("pole_pairs", "1", "pole pairs P_n", positive=True),
+    Param("flux_linkage", "Wb", "PM flux linkage Psi_a (peak, per phase)", positive=True),
+    Param("d_inductance", "H", "d-axis inductance L_d", positive=True),
+    Param("q_inductance", "H", "q-axis inductance L_q", positive=True),
+    Param("armature_resistance", "ohm", "stator resistance R_a per phase", positive=True),
+    Param("iron_loss_resistance", "ohm", "equivalent iron-loss resistance R_c", positive=True),
+    Param(
+        "current_phase",
+        "deg",
+        "current lead angle beta of the ideal current-phase control, i_d = -i_q tan(beta)",
+        0.0,
+        minimum=0.0,
+        maximum=60.0,
+    ),
+    Param("rotor_inertia", "kg_m2", "rotor inertia J_m", positive=True),
+    Param("viscous_coefficient", "N_m_s_per_rad", "rotor viscous friction C_m", 0.0, minimum=0.0),
+]
+
+INVERTER_PARAMS = [
+    Param("dc_link_voltage", "V", "DC-link voltage V_dc", positive=True),
+    Param("voltage_drop", "V", "conduction voltage drop V_l0 (IGBT + diode)", 0.0, minimum=0.0),
+    Param(
+        "drop_smoothing_current",
+        "A",
+        "current over which the drop changes sign, V_l = V_l0 tanh(i_q / i_s)",
+        5.0,
+        positive=True,
+    ),
+    Param("torque_limit", "N_m", "peak torque; sets the q-current limit", positive=True),
+    Param("speed_limit", "rad_per_s", "limit of the motor-speed reference", positive=True),
+    Param("speed_gain", "A_s_per_rad", "speed PI proportional gain K_pw", positive=True),
+    Param("speed_integral_gain", "A_per_rad", "speed PI integral gain K_iw", positive=True),
+    Param("speed_tracking_time", "s", "speed PI back-calculation time T_tw", positive=True),
+    Param("current_gain", "V_per_A", "current PI proportional gain K_pi", positive=True),
+    Param("current_integral_gain", "V_per_A_s", "current PI integral gain K_ii", positive=True),
+    Param("current_tracking_time", "s", "current PI back-calculation time T_ti", positive=True),
+    Param(
+        "emf_feedforward",
+        "1",
+        "fraction of the back-EMF P_n Psi_a thetad_m fed forward to V_q",
+        1.0,
+        0.0,
+        1.0,
+    ),
+]
+
+
+def read_motor(table: Mapping[str, Any], file: str) -> dict[str, float]:
+    """Validated ``[motor]`` table, keyed by parameter name."""
+    return read_params(table, MOTOR_PARAMS, file, "motor")
+
+
+def read_inverter(table: Mapping[str, Any], file: str) -> dict[str, float]:
+    """Validated ``[inverter]`` table, keyed by parameter name."""
+    return read_params(table, INVERTER_PARAMS, file, "inverter")
+
+
+def pack_motor(motor: Mapping[str, float], inverter: Mapping[str, float]) -> np.ndarray:
+    """Row of ``kernels_motor.motor_kernel`` (layout ``MOT_*``); the drop V_l is the inverter's."""
+    p = np.zeros(kmo.MOT_NPAR)
+    p[kmo.MOT_PN] = motor["pole_pairs"]
+    p[kmo.MOT_PSI] = motor["flux_linkage"]
+    p[kmo.MOT_LD] = motor["d_inductance"]
+    p[kmo.MOT_LQ] = motor["q_inductance"]
+    p[kmo.MOT_RA] = motor["armature_resistance"]
+    p[kmo.MOT_RC] = motor["iron_loss_resistance"]
+    p[kmo.MOT_TANB] = math.tan(math.radians(motor["current_phase"]))
+    p[kmo.MOT_VL0] = inverter["voltage_drop"]
+    p[kmo.MOT_IS] = inverter["drop_smoothing_current"]
+    p[kmo.MOT_JM] = motor["rotor_inertia"]
+    p[kmo.MOT_CM] = motor["viscous_coefficient"]
+    return p
+
+
+def torque_constant(motor: Mapping[str, float]) -> float:
+    """Small-current torque constant ``3/2 P_n Psi_a`` [N m/A]."""
+    return kmo.DQ_POWER * motor["pole_pairs"] * motor["flux_linkage"]
+
+
+def torque_of_current(motor: Mapping[str, float], iq: float) -> float:
+    """``T_e`` [N m] at q current ``iq`` (no iron-loss current, ``i_d = -|i_q| tan(beta)``,
+    without the kernel's smoothing of ``|i_q|``, i.e. for ``|i_q| >> i_s``)."""
+    tb = math.tan(math.radians(motor["current_phase"]))
+    dl = motor["q_inductance"] - motor["d_inductance"]
+    return (torque_constant(motor) + kmo.DQ_POWER * motor["pole_pairs"] * dl * tb * abs(iq)) * iq
+
+
+def current_for_torque(motor: Mapping[str, float], torque: float) -> float:
+    """q current [A] giving ``torque`` (>= 0): root of ``a i^2 + b i = T``."""
+    tb = math.tan(math.radians(motor["current_phase"]))
+    a = kmo.DQ_POWER * motor["pole_pairs"] * (motor["q_inductance"] - motor["d_inductance"]) * tb
+    b = torque_constant(motor)
+    if abs(a) < 1e-15 * b:
+        return torque / b
+    return (-b + math.sqrt(b * b + 4.0 * a * torque)) / (2.0 * a)
+
+
+def mtpa_phase_deg(motor: Mapping[str, float], current: float) -> float:
+    """Current phase beta [deg] of maximum torque per ampere at current magnitude ``current``."""
+    psi = motor["flux_linkage"]
+    dl = motor["q_inductance"] - motor["d_inductance"]
+    if dl <= 0.0:
+        return 0.0
+    s = (-psi + math.sqrt(psi * psi + 8.0 * dl * dl * current * current)) / (4.0 * dl * current)
+    return math.degrees(math.asin(s))
+
+
+def pack_speed_pi(
+    motor: Mapping[str, float],
+    inverter: Mapping[str, float],
+    omega_ref_index: int,
+    reference_scale: float = 1.0,
+) -> np.ndarray:
+    """Row of ``speed_pi_kernel`` (layout ``SPI_*``).
+
+    ``omega_ref_index`` is the index in the input vector ``u`` of the speed reference; the motor
+    speed reference is ``reference_scale * u[index]`` (1 if u holds the motor speed [rad/s], the
+    reducer ratio if it holds the swing speed). The current limit is the q current of the
+    declared peak torque.
+    """
+    p = np.zeros(kmo.SPI_NPAR)
+    p[kmo.SPI_KP] = inverter["speed_gain"]
+    p[kmo.SPI_KI] = inverter["speed_integral_gain"]
+    p[kmo.SPI_IMAX] = current_for_torque(motor, inverter["torque_limit"])
+    p[kmo.SPI_TT] = inverter["speed_tracking_time"]
+    p[kmo.SPI_WREF] = float(omega_ref_index)
+    p[kmo.SPI_WSCALE] = reference_scale
+    p[kmo.SPI_WMAX] = inverter["speed_limit"]
+    return p
+
+
+def pack_current_pi(
+    motor: Mapping[str, float],
+    inverter: Mapping[str, float],
+    omega_ref_index: int,
+    reference_scale: float = 1.0,
+    current_ref_index: int = -1,
+) -> np.ndarray:
+    """Row of ``current_pi_kernel`` (layout ``CPI_*``, headed by the speed-PI block).
+
+    ``current_ref_index >= 0`` takes the current reference [A] from ``u`` instead of the speed
+    loop (torque mode; the ``z_w`` and speed slots are then unused). The voltage limit is the
+    SVPWM linear range ``V_dc / sqrt(3)`` (amplitude-invariant peak phase voltage).
+    """
+    p = np.zeros(kmo.CPI_NPAR)
+    p[: kmo.SPI_NPAR] = pack_speed_pi(motor, inverter, omega_ref_index, reference_scale)
+    p[kmo.CPI_KP] = inverter["current_gain"]
+    p[kmo.CPI_KI] = inverter["current_integral_gain"]
+    p[kmo.CPI_VMAX] = inverter["dc_link_voltage"] / math.sqrt(3.0)
+    p[kmo.CPI_TT] = inverter["current_tracking_time"]
+    p[kmo.CPI_KFF] = inverter["emf_feedforward"] * motor["pole_pairs"] * motor["flux_linkage"]
+    p[kmo.CPI_IREF_INPUT] = float(current_ref_index)
+    return p
