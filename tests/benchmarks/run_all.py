@@ -108,6 +108,10 @@ def main() -> None:
         rows,
     )
 
+    from tests.benchmarks import peers  # solver peers (CVODE, scipy) and the convergence table
+
+    peers.print_section(table, args.quick)
+
 
 if __name__ == "__main__":
     main()
