@@ -30,10 +30,12 @@ def main() -> None:
 )
 @click.option(
     "--mode",
-    type=click.Choice(["hils-plant"]),
-    default="hils-plant",
+    type=click.Choice(["simulation", "hils-plant"]),
+    default="simulation",
     show_default=True,
-    help="hils-plant: motor speed prescribed from the cycle target",
+    help="simulation: every domain simulated, the motor follows the cycle's speed target "
+    "through its inverter; hils-plant: the motor speed is prescribed (what the real-time worker "
+    "runs against the bench) and the load torque on the shaft is the output",
 )
 @click.option(
     "--scheme",
@@ -65,8 +67,13 @@ def simulate(
         raise click.BadParameter("must end in .parquet or .csv", param_hint="--out")
     if not 1e-5 <= dt_s <= 0.05:
         raise click.BadParameter("must be between 1e-5 and 0.05 s", param_hint="--dt")
+    if scheme == "cosim" and mode != "hils-plant":
+        raise click.BadParameter(
+            "the co-simulation baseline runs the HILS plant only: use --mode hils-plant",
+            param_hint="--scheme",
+        )
     try:
-        m = load_machine(machine)
+        m = load_machine(machine, mode=mode)
         c = load_cycle(cycle)
     except ModelFileError as exc:
         click.echo(f"error: {exc}", err=True)

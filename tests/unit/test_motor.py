@@ -23,7 +23,7 @@ from hils.physics import motor_params as mp
 from hils.physics.errors import ModelFileError
 from hils.physics.newmark import NewmarkSettings, newmark_step_reference
 
-FRAGMENT = Path(__file__).resolve().parents[2] / "models/machines/excavator-20t/motor.fragment.toml"
+FRAGMENT = Path(__file__).resolve().parents[2] / "models/machines/excavator-20t/machine.toml"
 J_REFLECTED = 0.15 + 1.2e5 / 150.0**2  # rotor + upper structure through the 150:1 reducer [kg m2]
 FD_REL = 1e-6
 
@@ -70,12 +70,9 @@ class LocalModel:
 
     def corrector(self, s: NewmarkSettings):
         """Limiter switch pass for ``newmark_step_reference(correct=...)``."""
-        dt, beta, gamma = s.dt_s, s.beta, s.gamma
 
-        def correct(q_new, g, C):
-            q, v, a, u, K = self.state
-            qs = q + dt * v + dt * dt * (0.5 - beta) * a
-            v_new = v + dt * (1.0 - gamma) * a + gamma / (beta * dt) * (q_new - qs)
+        def correct(q_new, v_new, g, C, K):
+            q, v, a, u, _ = self.state
             changed = False
             for k, (_, idx, p, lim) in enumerate(self.els):
                 if lim is None:

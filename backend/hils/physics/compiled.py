@@ -28,6 +28,17 @@ from .kernels_hydraulic import (
 )
 from .kernels_linkage import linkage_kernel
 from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
+from .kernels_motor import (
+    current_pi_kernel,
+    current_pi_segment,
+    limiter_segment,
+    motor_kernel,
+    segment_linear,
+    segment_toward,
+    speed_pi_kernel,
+    speed_pi_segment,
+    switch_delta,
+)
 from .kernels_soil import soil_kernel
 from .linsolve import solve_sparse_static
 
@@ -118,17 +129,18 @@ def assemble(groups, q, v, a, u, g, M, C, K, le, pn, ctx):
     C[:, :] = 0.0
     K[:, :] = 0.0
     seg = np.zeros(groups[8].shape[0], dtype=np.int64)
-    add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg)
+    lseg = np.zeros(groups[20].shape[0] + groups[22].shape[0], dtype=np.int64)
+    add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg)
 
 
 @njit(cache=True)
-def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg):
+def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg):
     """Add every element group into ``g, M, C, K``, in ``Kind`` order.
 
     One explicit loop per kind (numba cannot cache a function that receives kernels as
     first-class function values). ``pn`` receives every node's pressure at step n, which the
     check and relief valves read (through ``ctx``) to know their segment; ``seg`` receives the
-    segment each valve used.
+    segment each valve used, ``lseg`` the limiter segments of the inverter controllers.
     """
     qe, ve, ae, ge, Me, Ce, Ke = le
     P, D = groups[0], groups[1]
@@ -179,6 +191,24 @@ def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg):
         gather_local(D, e, q, v, a, le, False, True, True)
         soil_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, True)
+    P, D = groups[18], groups[19]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le, True, True, False)
+        motor_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K, True, True, False)
+    P, D = groups[20], groups[21]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le, False, True, True)
+        lseg[e] = speed_pi_segment(P[e], qe, ve, u)
+        speed_pi_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K, False, True, True)
+    ns = groups[20].shape[0]
+    P, D = groups[22], groups[23]
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le, False, True, True)
+        lseg[ns + e] = current_pi_segment(P[e], qe, ve, u)
+        current_pi_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K, False, True, True)
 
 
 @njit(cache=True)
@@ -198,9 +228,10 @@ def newmark_step(
     valve's row changed, is solved again: at most ``MAX_VALVE_PASSES`` extra solves, and only on
     the steps where a valve switches (no re-assembly). Without this, a valve that sits at its
     cracking pressure between two stiff small volumes alternates between its closed and open
-    lines every step and passes spurious reverse flow.
+    lines every step and passes spurious reverse flow. The current and voltage limiters of the
+    inverter controllers (simulation mode) are switched the same way, one segment at a time.
     """
-    g, M, C, K, fbar, w, z, y, A, b, scale, pn, ctx, seg, qn, vn, an = ws
+    g, M, C, K, fbar, w, z, y, A, b, scale, pn, ctx, seg, qn, vn, an, lseg = ws
     row_ptr, col = pat[0], pat[1]
     n = q.shape[0]
     g[:] = 0.0
@@ -213,13 +244,19 @@ def newmark_step(
         qn[i] = q[i]
         vn[i] = v[i]
         an[i] = a[i]
-    add_elements(groups, q, v, a, u_next, g, M, C, K, le, pn, ctx, seg)
+    add_elements(groups, q, v, a, u_next, g, M, C, K, le, pn, ctx, seg, lseg)
     ok = linear_update(
         pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a
     )
     for k in range(MAX_VALVE_PASSES + 1):
         node_pressures(groups, q, pn, le[0])
-        if k == MAX_VALVE_PASSES or not ok or not switch_valve_segments(groups, vn, g, C, ws):
+        if k == MAX_VALVE_PASSES or not ok:
+            break
+        switched_valves = switch_valve_segments(groups, vn, g, C, ws)
+        switched_limiters = switch_limiter_segments(
+            groups, qn, vn, an, q, v, u_next, g, C, K, le, lseg, k
+        )
+        if not (switched_valves or switched_limiters):
             break
         ok = linear_update(
             pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a
@@ -238,7 +275,7 @@ def newmark_step(
     return ok
 
 
-MAX_VALVE_PASSES = 2
+MAX_VALVE_PASSES = 4
 
 
 @njit(cache=True)
@@ -273,6 +310,44 @@ def switch_valve_segments(groups, vn, g, C, ws):
             seg[e] = s1
             changed = True
     return changed
+
+
+@njit(cache=True)
+def _switch_limiter_group(P, D, is_cur, off, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass):
+    """Limiters of one controller group whose state at n+1 lies in another segment: move them
+    one segment toward it on the first pass, onto the linear segment on later passes
+    (``kernels_motor.segment_toward`` / ``segment_linear``), re-linearized at step n."""
+    qe, ve, ae, ge, Me, Ce, Ke = le
+    changed = False
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, an, le, False, False, False)  # state n+1
+        new = limiter_segment(is_cur, P[e], qe, ve, u)
+        old = lseg[off + e]
+        if new == old:
+            continue
+        if k_pass == 0:
+            new = segment_toward(is_cur, old, new)
+        else:
+            new = segment_linear(is_cur, old, new)
+        gather_local(D, e, qn, vn, an, le, False, True, True)  # state n, outputs zeroed
+        switch_delta(is_cur, P[e], qe, ve, ae, u, old, new, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, C, C, K, False, True, True)  # M slot unused
+        lseg[off + e] = new
+        changed = True
+    return changed
+
+
+@njit(cache=True)
+def switch_limiter_segments(groups, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass):
+    """The inverter controllers' twin of ``switch_valve_segments`` (speed PI, then current PI)."""
+    a = _switch_limiter_group(
+        groups[20], groups[21], False, 0, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass
+    )
+    b = _switch_limiter_group(
+        groups[22], groups[23], True, groups[20].shape[0], qn, vn, an, q, v, u, g, C, K, le,
+        lseg, k_pass,
+    )
+    return a or b
 
 
 @njit(cache=True)
@@ -356,6 +431,7 @@ class Workspace:
             np.zeros(n),  # q, v, a at step n
             np.zeros(n),
             np.zeros(n),
+            np.zeros(n, dtype=np.int64),  # limiter segments of the inverter controllers
         )
         self.f = np.zeros(n)  # external forces at n+1 (none in the excavator model)
         self.le = (

@@ -21,6 +21,7 @@ import numpy as np
 from .kernels_hydraulic import line_kernel, orifice_kernel, pwd_kernel, volume_kernel
 from .kernels_linkage import linkage_kernel
 from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
+from .kernels_motor import current_pi_kernel, motor_kernel, speed_pi_kernel
 from .kernels_soil import soil_kernel
 
 
@@ -36,6 +37,9 @@ class Kind(IntEnum):
     REDUCER = 6
     BEARING = 7
     SOIL = 8
+    MOTOR = 9  # PMSM q-axis circuit + rotor (simulation mode only)
+    SPEED_PI = 10  # inverter speed loop (limiter segments switched like the valves)
+    CURRENT_PI = 11  # inverter current loop
 
 
 KERNELS = {
@@ -48,6 +52,9 @@ KERNELS = {
     Kind.REDUCER: reducer_kernel,
     Kind.BEARING: bearing_kernel,
     Kind.SOIL: soil_kernel,
+    Kind.MOTOR: motor_kernel,
+    Kind.SPEED_PI: speed_pi_kernel,
+    Kind.CURRENT_PI: current_pi_kernel,
 }
 
 

@@ -466,6 +466,22 @@ def segment_toward(kind_is_current, old, new):
 
 
 @njit(cache=True)
+def segment_linear(kind_is_current, old, new):
+    """The segment code with every limiter that wants to switch put on its linear segment.
+
+    Used from the second switching pass of a step on: when the speed and current limiters
+    flip together (the reference leaves one limit while the voltage saturates), moving each one
+    segment toward its wish can cycle between two inconsistent assignments (measured at 10 ms
+    when a swing starts braking); the linear lines between them are the consistent middle.
+    """
+    if not kind_is_current:
+        return 0 if new != old else old
+    oi, ov = old // 3, old % 3
+    ni, nv = new // 3, new % 3
+    return 3 * (1 if ni != oi else oi) + (1 if nv != ov else ov)
+
+
+@njit(cache=True)
 def switch_delta(kind_is_current, p, qe, ve, ae, u, old, new, ge, Me, Ce, Ke):
     """Add ``(line on segment new) - (line on segment old)`` at the local state ``qe, ve``.
 

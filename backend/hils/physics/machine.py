@@ -44,12 +44,24 @@ from .machine_params import (
     REDUCER_PARAMS,
     SOIL_PARAMS,
 )
+from .motor_params import (
+    pack_current_pi,
+    pack_motor,
+    pack_speed_pi,
+    read_inverter,
+    read_motor,
+)
 from .netlist import TANK, BranchSpec, Netlist, read_netlist
 from .params import read_params
 
 CYLINDERS = ("boom", "arm", "bucket")
+MODES = ("hils-plant", "simulation")
+MOTOR_DOFS = ("Q_q", "Q_cq", "z_w", "z_i")
+MOTOR_SPEED_INPUT = "motor_speed_target_rad_per_s"
 MECH_DOFS = ("xi_boom", "xi_arm", "xi_bucket", "psi", "theta_m")
 SECTIONS = (
+    "motor",
+    "inverter",
     "meta",
     "fluid",
     "engine",
@@ -102,6 +114,9 @@ class Machine:
     netlist: Netlist
     node_elements: dict[str, str] = field(default_factory=dict)  # node -> volume element name
     raw: dict[str, Any] = field(default_factory=dict)
+    mode: str = "hils-plant"
+    motor: dict[str, float] = field(default_factory=dict)
+    inverter: dict[str, float] = field(default_factory=dict)
 
     @property
     def input_names(self) -> list[str]:
@@ -115,8 +130,18 @@ def _section(doc: Mapping[str, Any], name: str, file: str) -> Mapping[str, Any]:
     return t
 
 
-def load_machine(name_or_path: str | Path, models_dir: Path | None = None) -> Machine:
-    """Read and validate a machine file and build its Model."""
+def load_machine(
+    name_or_path: str | Path, models_dir: Path | None = None, mode: str = "hils-plant"
+) -> Machine:
+    """Read and validate a machine file and build its Model for a mode.
+
+    ``mode="hils-plant"``: the motor shaft ``theta_m`` is prescribed (the speed measured on the
+    bench); its reaction is the load torque. ``mode="simulation"``: the PMSM and its inverter
+    controls are elements too (DOFs ``Q_q, Q_cq`` [C] and the controller states ``z_w`` [rad],
+    ``z_i`` [C]); the motor follows the input ``motor_speed_target_rad_per_s``.
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)} (got {mode!r})")
     path = resolve_machine(name_or_path, models_dir)
     file = str(path)
     if not path.is_file():
@@ -203,8 +228,29 @@ def load_machine(name_or_path: str | Path, models_dir: Path | None = None) -> Ma
     )
     _add_mechanics(machine, cyl_vals, reducer, bearing, soil)
     _add_hydraulics(machine, pump_branches, file)
-    model.prescribe("theta_m")
+    machine.motor = read_motor(_section(doc, "motor", file), file)
+    machine.inverter = read_inverter(_section(doc, "inverter", file), file)
+    machine.mode = mode
+    if mode == "simulation":
+        _add_motor(machine)
+    else:
+        model.prescribe("theta_m")
     return machine
+
+
+def _add_motor(m: Machine) -> None:
+    """The swing PMSM and its inverter's speed and current loops (kernels_motor.py)."""
+    model = m.model
+    for d in MOTOR_DOFS:
+        model.add_dof(d)
+    model.input_names.append(MOTOR_SPEED_INPUT)
+    k = model.input_names.index(MOTOR_SPEED_INPUT)
+    model.add(Element("swing_motor", Kind.MOTOR, ("Q_q", "Q_cq", "theta_m"),
+                      pack_motor(m.motor, m.inverter)))
+    model.add(Element("inverter_speed_pi", Kind.SPEED_PI, ("z_w", "theta_m"),
+                      pack_speed_pi(m.motor, m.inverter, k)))
+    model.add(Element("inverter_current_pi", Kind.CURRENT_PI, ("z_i", "Q_q", "z_w", "theta_m"),
+                      pack_current_pi(m.motor, m.inverter, k)))
 
 
 def _add_mechanics(m: Machine, cyl_vals: dict, reducer: dict, bearing: dict, soil: dict) -> None:

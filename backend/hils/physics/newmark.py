@@ -69,16 +69,17 @@ def newmark_step_reference(
     vp: np.ndarray,
     ap: np.ndarray,
     settings: NewmarkSettings,
-    correct: Callable[[np.ndarray, np.ndarray, np.ndarray], bool] | None = None,
+    correct: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], bool]
+    | None = None,
     max_passes: int = 2,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One step; returns ``(q, v, a, reaction)`` at n+1 (inputs are not modified).
 
     ``assemble(q, v, a, u)`` gives the global ``g, M, C, K``; elements are evaluated at the state
-    of step n with the inputs of step n+1. ``correct(q_new, g, C)``, if given, may change the
-    linearization of piecewise-linear elements whose segment at n+1 differs from the one used
-    (it edits ``g`` and ``C`` in place and returns True); the same system is then solved again,
-    at most ``max_passes`` times (see ``compiled.newmark_step``).
+    of step n with the inputs of step n+1. ``correct(q_new, v_new, g, C, K)``, if given, may
+    change the linearization of piecewise-linear elements (valves, limiters) whose segment at
+    n+1 differs from the one used (it edits ``g, C, K`` in place and returns True); the same
+    system is then solved again, at most ``max_passes`` times (see ``compiled.newmark_step``).
     """
     dt, beta, gamma = settings.dt_s, settings.beta, settings.gamma
     g, M, C, K = assemble(q, v, a, u_next)
@@ -103,7 +104,7 @@ def newmark_step_reference(
 
     q_new, v_new, a_new, fbar = solve()
     for _ in range(max_passes):
-        if correct is None or not correct(q_new, g, C):
+        if correct is None or not correct(q_new, v_new, g, C, K):
             break
         q_new, v_new, a_new, fbar = solve()
     reaction = (M @ a_new + C @ v_new + K @ q_new + fbar - f_next)[pres]

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from . import kernels_motor as kmo
+from .linkage import swing_inertia
+
 SIG_TIME = 0  # t
 SIG_Q = 1  # q[i] * a
 SIG_V = 2  # v[i] * a
@@ -20,6 +23,31 @@ SIG_PRESSURE = 3  # pressure of volume element i (row i of the volume group, fro
 SIG_REACTION = 4  # reaction[i] * a
 SIG_INPUT = 5  # u[i]
 SIG_FORCE = 6  # net hydraulic force of a cylinder, head node i (area a), rod node j (area b)
+SIG_TWIST = 7  # a (c q[i] - q[j]) + b (c v[i] - v[j]): reducer torque at the motor shaft
+SIG_MOTOR = 8  # motor quantity i (MOTOR_*), from the motor and current-PI elements
+SIG_SWING_KE = 9  # 1/2 J_psi(s) psid^2 of the upper structure with the attachment [J]
+
+# SIG_MOTOR quantities (kernels_motor.py; amplitude-invariant dq, powers are three-phase)
+MOTOR_TORQUE = 0  # electromagnetic torque T_e [N m]
+MOTOR_IQ = 1  # q-axis terminal current [A]
+MOTOR_ID = 2  # d-axis current [A]
+MOTOR_VQ = 3  # inverter q voltage V_q [V]
+MOTOR_POWER = 4  # electrical power drawn 3/2 (v_d i_d + v_q i_q) [W] (d-axis L di_d/dt neglected)
+MOTOR_COPPER = 5  # copper loss [W]
+MOTOR_IRON = 6  # iron loss [W]
+MOTOR_INVERTER = 7  # inverter conduction loss [W]
+MOTOR_FRICTION = 8  # rotor viscous loss [W]
+MOTOR_SIGNALS = (
+    ("motor_torque_Nm", MOTOR_TORQUE),
+    ("motor_q_current_A", MOTOR_IQ),
+    ("motor_d_current_A", MOTOR_ID),
+    ("motor_q_voltage_V", MOTOR_VQ),
+    ("motor_electrical_power_W", MOTOR_POWER),
+    ("motor_copper_loss_W", MOTOR_COPPER),
+    ("motor_iron_loss_W", MOTOR_IRON),
+    ("inverter_loss_W", MOTOR_INVERTER),
+    ("motor_friction_loss_W", MOTOR_FRICTION),
+)
 
 
 @dataclass
@@ -33,10 +61,9 @@ class SignalTable:
     c: np.ndarray
 
     @classmethod
-    def build(
-        cls, rows: list[tuple[str, int, int, int, float, float]], c: float = 0.0
-    ) -> SignalTable:
-        """Rows ``(name, kind, i, j, a, b)``; ``c`` is the bulk modulus used by SIG_FORCE."""
+    def build(cls, rows: list[tuple], c: float = 0.0) -> SignalTable:
+        """Rows ``(name, kind, i, j, a, b[, c])``; ``c`` defaults to the bulk modulus that
+        SIG_FORCE uses."""
         return cls(
             [r[0] for r in rows],
             np.array([r[1] for r in rows], dtype=np.int64),
@@ -44,7 +71,7 @@ class SignalTable:
             np.array([r[3] for r in rows], dtype=np.int64),
             np.array([r[4] for r in rows], dtype=np.float64),
             np.array([r[5] for r in rows], dtype=np.float64),
-            np.full(len(rows), c, dtype=np.float64),
+            np.array([r[6] if len(r) > 6 else c for r in rows], dtype=np.float64),
         )
 
 
@@ -77,3 +104,55 @@ def evaluate_signals(t, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, out):
             out[s] = u[ii[s]]
         elif k == SIG_FORCE:
             out[s] = piston_force(aa[s], pn[ii[s]], cc[s]) - piston_force(bb[s], pn[jj[s]], cc[s])
+        elif k == SIG_TWIST:
+            i, j = ii[s], jj[s]
+            out[s] = aa[s] * (cc[s] * q[i] - q[j]) + bb[s] * (cc[s] * v[i] - v[j])
+
+
+@njit(cache=True)
+def evaluate_motor_signals(groups, q, v, u, kind, ii, out, le):
+    """Fill the rows that need element parameters: SIG_SWING_KE from the linkage (group 0) and
+    SIG_MOTOR from the motor (group 18) and current-PI (group 22) elements."""
+    qe, ve = le[0], le[1]
+    Pl, Dl = groups[0], groups[1]
+    for k in range(4):
+        qe[k] = q[Dl[0, k]]
+    ke = 0.5 * swing_inertia(qe[:4], Pl[0]) * v[Dl[0, 3]] ** 2
+    for s in range(kind.shape[0]):
+        if kind[s] == SIG_SWING_KE:
+            out[s] = ke
+    Pm, Dm, Pc, Dc = groups[18], groups[19], groups[22], groups[23]
+    if Pm.shape[0] == 0:
+        return
+    for k in range(Dm.shape[1]):
+        qe[k] = q[Dm[0, k]]
+        ve[k] = v[Dm[0, k]]
+    p = Pm[0]
+    iq, _, _, i_d = kmo.motor_currents(p, ve)
+    qc, vc = le[2], le[3]
+    for k in range(Dc.shape[1]):
+        qc[k] = q[Dc[0, k]]
+        vc[k] = v[Dc[0, k]]
+    vq = kmo.current_pi_voltage(Pc[0], qc, vc, u)
+    for s in range(kind.shape[0]):
+        if kind[s] != SIG_MOTOR:
+            continue
+        m = ii[s]
+        if m == MOTOR_TORQUE:
+            out[s] = kmo.motor_torque(p, ve)
+        elif m == MOTOR_IQ:
+            out[s] = iq
+        elif m == MOTOR_ID:
+            out[s] = i_d
+        elif m == MOTOR_VQ:
+            out[s] = vq
+        elif m == MOTOR_POWER:
+            out[s] = kmo.motor_electrical_power(p, ve, vq, 0.0)
+        elif m == MOTOR_COPPER:
+            out[s] = kmo.motor_copper_loss(p, ve)
+        elif m == MOTOR_IRON:
+            out[s] = kmo.motor_iron_loss(p, ve)
+        elif m == MOTOR_INVERTER:
+            out[s] = kmo.inverter_loss(p, ve)
+        elif m == MOTOR_FRICTION:
+            out[s] = kmo.motor_friction_loss(p, ve)

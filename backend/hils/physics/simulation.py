@@ -22,6 +22,8 @@ from numba import njit
 from . import kernels_hydraulic as kh
 from .assembly import (
     assemble_reference,
+    limiter_segments,
+    switch_limiters_reference,
     switch_valves_reference,
     valve_segments,
 )
@@ -37,9 +39,15 @@ from .compiled import (
 from .cycle import Cycle
 from .element import Kind
 from .linkage import linkage_force
-from .machine import CYLINDERS, Machine
+from .machine import CYLINDERS, MOTOR_DOFS, MOTOR_SPEED_INPUT, Machine
 from .newmark import NewmarkSettings, newmark_step_reference
+from . import kernels_mech as km
 from .signals import (
+    MOTOR_SIGNALS,
+    SIG_MOTOR,
+    SIG_SWING_KE,
+    SIG_TWIST,
+    evaluate_motor_signals,
     SIG_FORCE,
     SIG_INPUT,
     SIG_PRESSURE,
@@ -157,6 +165,7 @@ def _advance_and_signals(
         f,
     )
     evaluate_signals(t_next, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
+    evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le)
     return ok
 
 
@@ -243,6 +252,7 @@ def _run_loop(
         if not ok:
             return n
         evaluate_signals(t, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
+        evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le)
         trace[n, :] = sig
     return n_steps
 
@@ -309,7 +319,18 @@ class Simulation:
         rows.append(("swing_speed_rad_per_s", SIG_V, model.index("psi"), 0, 1.0, 0.0))
         rows.append(("motor_angle_rad", SIG_Q, model.index("theta_m"), 0, 1.0, 0.0))
         rows.append(("motor_speed_rad_per_s", SIG_V, model.index("theta_m"), 0, 1.0, 0.0))
-        rows.append(("shaft_torque_Nm", SIG_REACTION, pres_names.index("theta_m"), 0, 1.0, 0.0))
+        rows.append(("swing_kinetic_energy_J", SIG_SWING_KE, 0, 0, 0.0, 0.0))
+        if "theta_m" in pres_names:  # HILS plant: the load torque is the reaction on the shaft
+            rows.append(
+                ("shaft_torque_Nm", SIG_REACTION, pres_names.index("theta_m"), 0, 1.0, 0.0)
+            )
+        else:  # simulation: the torque the reducer puts on the motor shaft, T_r / N
+            red = model.element("swing_reducer").params
+            n_red = red[km.RED_N]
+            rows.append(("shaft_torque_Nm", SIG_TWIST, model.index("theta_m"), model.index("psi"),
+                         red[km.RED_K] / n_red, red[km.RED_C] / n_red, 1.0 / n_red))
+            for name, quantity in MOTOR_SIGNALS:
+                rows.append((name, SIG_MOTOR, quantity, 0, 0.0, 0.0))
         for c in CYLINDERS:
             cs = m.cylinders[c]
             rows.append(
@@ -396,7 +417,7 @@ class Simulation:
             [model.prescribed.index(d) for d in m.pump_flows_m3_per_s], dtype=np.int64
         )
         self.pump_flow = np.array(list(m.pump_flows_m3_per_s.values()))
-        self.motor_k = model.prescribed.index("theta_m")
+        self.motor_k = self._motor_k()
         self.work = Workspace(n)
         npres = len(self.pres)
         self.qp, self.vp, self.ap = np.zeros(npres), np.zeros(npres), np.zeros(npres)
@@ -423,7 +444,12 @@ class Simulation:
         a0[self.free] = 0.0
         ws = self.work.ws
         assemble(self.groups, self.q, self.v, a0, self.u, g, M, C, K, self.work.le, ws[11], ws[12])
-        heavy = np.array([i for i in self.free if M[i, i] > 0.0], dtype=np.int64)
+        # the q-axis circuit's inductance block L_q [[1, -1], [-1, 1]] is singular: the motor
+        # starts at rest with zero currents, whose rates are consistent with V_q = 0
+        electrical = {self.model.index(d) for d in MOTOR_DOFS if d in self.model.dof_names}
+        heavy = np.array(
+            [i for i in self.free if M[i, i] > 0.0 and i not in electrical], dtype=np.int64
+        )
         r = g - M @ a0
         self.a[heavy] = np.linalg.solve(M[np.ix_(heavy, heavy)], self.work.f[heavy] - r[heavy])
 
@@ -453,10 +479,17 @@ class Simulation:
         self.free, self.pres = p.free, p.pres
         self.pat = (p.row_ptr, p.col, p.free, p.pres, p.pos, p.l_ptr, p.l_row, p.u_ptr, p.u_col)
 
+    def _motor_k(self) -> int:
+        """Index of theta_m among the prescribed DOFs (-1: the motor is simulated)."""
+        p = self.model.prescribed
+        return p.index("theta_m") if "theta_m" in p else -1
+
     def _pre_roll(self) -> None:
         """Hold the mechanism while the circuit settles (valves neutral, pumps delivering)."""
         model = self.model
         held = ["xi_boom", "xi_arm", "xi_bucket", "psi"]
+        if "theta_m" not in model.prescribed:
+            held.append("theta_m")
         for d in held:
             model.prescribe(d)
         free, pres, pat = self.free, self.pres, self.pat
@@ -470,7 +503,7 @@ class Simulation:
             [model.prescribed.index(d) for d in self.machine.pump_flows_m3_per_s], dtype=np.int64
         )
         motor_k = self.motor_k
-        self.motor_k = model.prescribed.index("theta_m")
+        self.motor_k = self._motor_k()
         try:
             dt = self.settings.dt_s
             for _ in range(int(round(PRE_ROLL_S / dt))):
@@ -525,19 +558,27 @@ class Simulation:
             qp[k] += dt * self.pump_flow[m]
             vp[k] = self.pump_flow[m]
         k = self.motor_k
-        i = pres[k]
-        qp[k] = self.q[i] + 0.5 * dt * (self.v[i] + motor_speed)
-        vp[k] = motor_speed
-        ap[k] = (motor_speed - self.v[i]) / dt
+        if k >= 0:
+            i = pres[k]
+            qp[k] = self.q[i] + 0.5 * dt * (self.v[i] + motor_speed)
+            vp[k] = motor_speed
+            ap[k] = (motor_speed - self.v[i]) / dt
 
         def asm(q, v, a, uu):
             return assemble_reference(self.model, q, v, a, uu)
 
         segs = valve_segments(self.model, node_pressures_reference(self.model, self.q))
-        v_n = self.v.copy()
+        lsegs = limiter_segments(self.model, self.q, self.v, u)
+        q_n, v_n, a_n = self.q.copy(), self.v.copy(), self.a.copy()
+        passes = [0]
 
-        def correct(q_new: np.ndarray, g: np.ndarray, C: np.ndarray) -> bool:
-            return switch_valves_reference(self.model, v_n, q_new, segs, g, C)
+        def correct(q_new, v_new, g, C, K) -> bool:
+            valves = switch_valves_reference(self.model, v_n, q_new, segs, g, C)
+            limiters = switch_limiters_reference(
+                self.model, q_n, v_n, a_n, q_new, v_new, u, lsegs, g, C, K, passes[0]
+            )
+            passes[0] += 1
+            return valves or limiters
 
         q, v, a, r = newmark_step_reference(
             asm,
@@ -577,11 +618,19 @@ class Simulation:
             t.c,
             self.sig,
         )
+        evaluate_motor_signals(self.groups, self.q, self.v, self.u, t.kind, t.i, self.sig,
+                               self.work.le)
 
     def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None) -> np.ndarray:
-        """Advance one step with the live inputs; returns the signal vector (a view, reused)."""
+        """Advance one step with the live inputs; returns the signal vector (a view, reused).
+
+        ``motor_speed_rad_per_s`` is the measured motor speed in HILS-plant mode and the speed
+        target the simulated inverter follows in simulation mode.
+        """
         if pilots_Pa is not None:
-            self.u[:] = pilots_Pa
+            self.u[: len(pilots_Pa)] = pilots_Pa
+        if self.motor_k < 0:
+            self.u[self.model.input_names.index(MOTOR_SPEED_INPUT)] = motor_speed_rad_per_s
         if not self.compiled:
             self._step(motor_speed_rad_per_s, self.u)
             self._update_signals()
