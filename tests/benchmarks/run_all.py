@@ -108,9 +108,54 @@ def main() -> None:
         rows,
     )
 
+    schemes_section(args.quick)
+    simulation_mode_section(args.quick)
+
     from tests.benchmarks import peers  # solver peers (CVODE, scipy) and the convergence table
 
     peers.print_section(table, args.quick)
+
+
+def schemes_section(quick: bool) -> None:
+    """Monolithic vs the co-simulation baseline over the whole cycle: cost per simulated second
+    at the accuracy each reaches (errors against monolithic Newmark at 0.05 ms, the stability
+    study's reference)."""
+    from hils.physics.study import stability_study
+
+    m = load_machine("excavator-20t")
+    c = load_cycle("digging-90deg")
+    dur = 6.0 if quick else 16.0
+    st = stability_study(m, c, {"monolithic": (1e-3, 1e-2), "cosim": (1e-4, 1e-3)}, dur)
+    base = st.result("monolithic", 1e-3).wall_s / dur
+    rows = []
+    for r in st.results:
+        per_s = r.wall_s / r.t_end if r.t_end > 0 else float("nan")
+        rows.append([r.scheme, f"{r.dt * 1e3:g} ms",
+                     "diverged" if r.diverged else f"{100 * r.worst:.3g}",
+                     f"{per_s * 1e3:.1f}", f"{per_s / base:.1f}"])
+    table(f"Schemes over {dur:g} s of the cycle (HILS plant): worst max error of strokes and "
+          "shaft torque vs monolithic 0.05 ms",
+          ["scheme", "dt", "worst max error %", "wall ms per simulated s",
+           "cost ratio to monolithic 1 ms"], rows)
+
+
+def simulation_mode_section(quick: bool) -> None:
+    """The verification model (motor and inverter simulated) offline."""
+    m = load_machine("excavator-20t", mode="simulation")
+    c = load_cycle("digging-90deg")
+    rows = []
+    for dt in (1e-3, 1e-2):
+        walls = []
+        for _ in range(2 if quick else 3):
+            sim = Simulation(m, NewmarkSettings(dt), cycle=c)
+            t0 = time.perf_counter()
+            tr = sim.run()
+            walls.append(time.perf_counter() - t0)
+        w = float(np.median(walls))
+        rows.append([f"{dt * 1e3:g} ms", "yes" if tr.completed else "no",
+                     f"{w * 1e3 / 16.0:.1f}", f"{16.0 / w:.0f}x", f"{w / (16.0 / dt) * 1e6:.1f}"])
+    table("Simulation mode (PMSM + inverter loops in the same equation), 16 s cycle",
+          ["dt", "completed", "wall ms per simulated s", "real-time factor", "us per step"], rows)
 
 
 if __name__ == "__main__":
