@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from . import kernels_hydraulic as kh
 from .assembly import (
@@ -32,229 +31,29 @@ from .compiled import (
     MAX_VALVE_PASSES,
     Workspace,
     assemble,
-    newmark_step,
     node_pressures,
     pack,
 )
 from .cycle import Cycle
-from .element import Kind
 from .linkage import linkage_force
 from .machine import CYLINDERS, MOTOR_DOFS, MOTOR_SPEED_INPUT, Machine
 from .newmark import NewmarkSettings, newmark_step_reference
-from . import kernels_mech as km
+from .signal_table import build_signal_table
 from .signals import (
-    MOTOR_SIGNALS,
-    SIG_MOTOR,
-    SIG_SWING_KE,
-    SIG_TWIST,
-    evaluate_motor_signals,
-    SIG_FORCE,
-    SIG_INPUT,
-    SIG_PRESSURE,
-    SIG_Q,
-    SIG_REACTION,
-    SIG_TIME,
-    SIG_V,
     SignalTable,
+    evaluate_motor_signals,
     evaluate_signals,
 )
 from .sparsity import build_pattern
+from .stepping import advance, advance_and_signals, interp_row, run_loop
+
+_interp_row = interp_row  # kept for modules that imported it from here
 
 PRE_ROLL_S = 0.3
 
 
 class SimulationDiverged(RuntimeError):
     """The step produced a singular system or a non-finite state."""
-
-
-@njit(cache=True)
-def _advance(
-    groups,
-    pat,
-    q,
-    v,
-    a,
-    u,
-    motor_speed,
-    motor_k,
-    pump_k,
-    pump_flow,
-    qp,
-    vp,
-    ap,
-    dt,
-    beta,
-    gamma,
-    ws,
-    le,
-    reaction,
-    f,
-):
-    """Set the prescribed motion of step n+1 and take one Newmark step."""
-    pres = pat[3]
-    for k in range(pres.shape[0]):
-        i = pres[k]
-        qp[k] = q[i]
-        vp[k] = v[i]
-        ap[k] = 0.0
-    for m in range(pump_k.shape[0]):
-        k = pump_k[m]
-        i = pres[k]
-        qp[k] = q[i] + dt * pump_flow[m]
-        vp[k] = pump_flow[m]
-    if motor_k >= 0:
-        i = pres[motor_k]
-        qp[motor_k] = q[i] + 0.5 * dt * (v[i] + motor_speed)
-        vp[motor_k] = motor_speed
-        ap[motor_k] = (motor_speed - v[i]) / dt
-    return newmark_step(groups, pat, q, v, a, u, f, qp, vp, ap, dt, beta, gamma, ws, le, reaction)
-
-
-@njit(cache=True)
-def _advance_and_signals(
-    groups,
-    pat,
-    q,
-    v,
-    a,
-    u,
-    motor_speed,
-    motor_k,
-    pump_k,
-    pump_flow,
-    qp,
-    vp,
-    ap,
-    dt,
-    beta,
-    gamma,
-    ws,
-    le,
-    reaction,
-    f,
-    t_next,
-    sig,
-    kind,
-    ii,
-    jj,
-    aa,
-    bb,
-    cc,
-):
-    """One live step and its signals in a single compiled call (the HILS hot path)."""
-    ok = _advance(
-        groups,
-        pat,
-        q,
-        v,
-        a,
-        u,
-        motor_speed,
-        motor_k,
-        pump_k,
-        pump_flow,
-        qp,
-        vp,
-        ap,
-        dt,
-        beta,
-        gamma,
-        ws,
-        le,
-        reaction,
-        f,
-    )
-    evaluate_signals(t_next, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
-    evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le)
-    return ok
-
-
-@njit(cache=True)
-def _interp_row(ts, vals, t, out):
-    n = ts.shape[0]
-    if t <= ts[0]:
-        out[:] = vals[0]
-        return
-    if t >= ts[n - 1]:
-        out[:] = vals[n - 1]
-        return
-    k = np.searchsorted(ts, t) - 1
-    w = (t - ts[k]) / (ts[k + 1] - ts[k])
-    for j in range(out.shape[0]):
-        out[j] = (1.0 - w) * vals[k, j] + w * vals[k + 1, j]
-
-
-@njit(cache=True)
-def _run_loop(
-    groups,
-    pat,
-    q,
-    v,
-    a,
-    t0,
-    n_steps,
-    cyc_t,
-    cyc_u,
-    cyc_motor,
-    motor_k,
-    pump_k,
-    pump_flow,
-    qp,
-    vp,
-    ap,
-    dt,
-    beta,
-    gamma,
-    ws,
-    le,
-    reaction,
-    f,
-    u,
-    sig,
-    kind,
-    ii,
-    jj,
-    aa,
-    bb,
-    cc,
-    trace,
-):
-    """Offline loop: inputs interpolated from the cycle, signals written row by row."""
-    row = np.zeros(cyc_u.shape[1])
-    for n in range(n_steps):
-        t = t0 + (n + 1) * dt
-        _interp_row(cyc_t, cyc_u, t, row)
-        for j in range(u.shape[0]):
-            u[j] = row[j]
-        speed = row[cyc_motor]
-        ok = _advance(
-            groups,
-            pat,
-            q,
-            v,
-            a,
-            u,
-            speed,
-            motor_k,
-            pump_k,
-            pump_flow,
-            qp,
-            vp,
-            ap,
-            dt,
-            beta,
-            gamma,
-            ws,
-            le,
-            reaction,
-            f,
-        )
-        if not ok:
-            return n
-        evaluate_signals(t, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
-        evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le)
-        trace[n, :] = sig
-    return n_steps
 
 
 @dataclass
@@ -303,58 +102,8 @@ class Simulation:
     def signal_names(self) -> list[str]:
         return self.signals.names
 
-    def _volume_elements(self) -> list[str]:
-        return [e.name for e in self.model.elements if e.kind == Kind.VOLUME]
-
     def _signal_table(self) -> SignalTable:
-        m, model = self.machine, self.model
-        vols = self._volume_elements()
-        pres_names = model.prescribed
-        rows: list[tuple[str, int, int, int, float, float]] = [("time_s", SIG_TIME, 0, 0, 1, 0)]
-        for c in CYLINDERS:
-            i = model.index(f"xi_{c}")
-            rows.append((f"{c}_stroke_m", SIG_Q, i, 0, 1.0, 0.0))
-            rows.append((f"{c}_velocity_m_per_s", SIG_V, i, 0, 1.0, 0.0))
-        rows.append(("swing_angle_rad", SIG_Q, model.index("psi"), 0, 1.0, 0.0))
-        rows.append(("swing_speed_rad_per_s", SIG_V, model.index("psi"), 0, 1.0, 0.0))
-        rows.append(("motor_angle_rad", SIG_Q, model.index("theta_m"), 0, 1.0, 0.0))
-        rows.append(("motor_speed_rad_per_s", SIG_V, model.index("theta_m"), 0, 1.0, 0.0))
-        rows.append(("swing_kinetic_energy_J", SIG_SWING_KE, 0, 0, 0.0, 0.0))
-        if "theta_m" in pres_names:  # HILS plant: the load torque is the reaction on the shaft
-            rows.append(
-                ("shaft_torque_Nm", SIG_REACTION, pres_names.index("theta_m"), 0, 1.0, 0.0)
-            )
-        else:  # simulation: the torque the reducer puts on the motor shaft, T_r / N
-            red = model.element("swing_reducer").params
-            n_red = red[km.RED_N]
-            rows.append(("shaft_torque_Nm", SIG_TWIST, model.index("theta_m"), model.index("psi"),
-                         red[km.RED_K] / n_red, red[km.RED_C] / n_red, 1.0 / n_red))
-            for name, quantity in MOTOR_SIGNALS:
-                rows.append((name, SIG_MOTOR, quantity, 0, 0.0, 0.0))
-        for c in CYLINDERS:
-            cs = m.cylinders[c]
-            rows.append(
-                (
-                    f"{c}_cylinder_force_N",
-                    SIG_FORCE,
-                    vols.index(f"node_{c}_head"),
-                    vols.index(f"node_{c}_rod"),
-                    cs.head_area_m2,
-                    cs.rod_area_m2,
-                )
-            )
-        for node in m.netlist.nodes:
-            rows.append((f"{node}_pressure_Pa", SIG_PRESSURE, vols.index(f"node_{node}"), 0, 1, 0))
-        for dof in m.pump_flows_m3_per_s:
-            pump = dof[2:]
-            rows.append((f"{pump}_flow_m3_per_s", SIG_V, model.index(dof), 0, 1.0, 0.0))
-            rows.append((f"{pump}_pressure_Pa", SIG_REACTION, pres_names.index(dof), 0, 1.0, 0.0))
-        for b, spec in m.netlist.branches.items():
-            if "relief" in spec.series:
-                rows.append((f"{b}_flow_m3_per_s", SIG_V, model.index(f"q_{b}"), 0, 1.0, 0.0))
-        for k, name in enumerate(model.input_names):
-            rows.append((name, SIG_INPUT, k, 0, 0.0, 0.0))
-        return SignalTable.build(rows, m.fluid["bulk_modulus"])
+        return build_signal_table(self.machine)
 
     def _initial_pressures(self) -> dict[str, float]:
         """Chamber pressures holding the initial pose against gravity; lines follow chambers."""
@@ -522,7 +271,7 @@ class Simulation:
     def _step(self, motor_speed: float, u: np.ndarray) -> None:
         s = self.settings
         if self.compiled:
-            ok = _advance(
+            ok = advance(
                 self.groups,
                 self.pat,
                 self.q,
@@ -618,8 +367,9 @@ class Simulation:
             t.c,
             self.sig,
         )
-        evaluate_motor_signals(self.groups, self.q, self.v, self.u, t.kind, t.i, self.sig,
-                               self.work.le)
+        evaluate_motor_signals(
+            self.groups, self.q, self.v, self.u, t.kind, t.i, self.sig, self.work.le
+        )
 
     def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None) -> np.ndarray:
         """Advance one step with the live inputs; returns the signal vector (a view, reused).
@@ -636,7 +386,7 @@ class Simulation:
             self._update_signals()
             return self.sig
         s, t = self.settings, self.signals
-        ok = _advance_and_signals(
+        ok = advance_and_signals(
             self.groups,
             self.pat,
             self.q,
@@ -695,7 +445,7 @@ class Simulation:
         if not self.compiled:
             row = np.zeros(cyc_u.shape[1])
             for n in range(n_steps):
-                _interp_row(cyc_t, cyc_u, self.t + dt, row)
+                interp_row(cyc_t, cyc_u, self.t + dt, row)
                 try:
                     self.step(row[motor_col], row[:motor_col])
                 except SimulationDiverged:
@@ -703,7 +453,7 @@ class Simulation:
                 data[n + 1] = self.sig
             return Trace(self.signals.names, data)
         s, t = self.settings, self.signals
-        done = _run_loop(
+        done = run_loop(
             self.groups,
             self.pat,
             self.q,
