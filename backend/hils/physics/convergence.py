@@ -1,10 +1,11 @@
 """Convergence of the Newmark solver against the Radau reference (``reference_ode.py``).
 
 ``convergence_study`` runs the reference once on a window of the duty cycle and Newmark at a list
-of steps from the same initial state, and compares strokes and the shaft (load) torque at common
-times. ``convergence_rows`` turns the result into table rows (dt, max / RMS error per signal
-relative to the signal's range over the window, observed order from successive max errors) for
-the README and ``make bench``; ``format_table`` prints them.
+of steps from the same initial state, and compares strokes and the shaft (load) torque (and, in
+simulation mode, the motor speed) at common times. ``convergence_rows`` turns the result into
+table rows (dt, max / RMS error per signal relative to the signal's range over the window,
+observed order from successive max errors) for the README and ``make bench``; ``format_table``
+prints them.
 
 Same initial state for every run: the reference's state at ``t_start`` (the massless flows
 re-solved), copied into each Simulation after its reset (``Simulation.set_state``), with the
@@ -21,12 +22,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .cycle import Cycle
-from .machine import Machine
+from .machine import MOTOR_DOFS, Machine
 from .newmark import NewmarkSettings
 from .reference_ode import ReferenceODE, ReferenceStats
 from .simulation import Simulation, Trace
 
 COMPARED = ("boom_stroke_m", "arm_stroke_m", "bucket_stroke_m", "shaft_torque_Nm")
+# simulation mode: the motor follows the cycle's speed target through its inverter
+COMPARED_SIMULATION = (*COMPARED, "motor_speed_rad_per_s")
 DEFAULT_DTS = (0.010, 0.004, 0.002, 0.001, 0.0005)
 GRID_S = 1e-3  # the reference is sampled on this grid; every compared dt is a multiple of it
 
@@ -127,7 +130,7 @@ def convergence_study(
     t_end: float | None = None,
     dts: tuple[float, ...] = DEFAULT_DTS,
     extra_dts: tuple[float, ...] = (),
-    signals: tuple[str, ...] = COMPARED,
+    signals: tuple[str, ...] | None = None,
     rtol: float = 1e-8,
     start_dt: float = 2.5e-4,
     consistent_start: bool = True,
@@ -135,9 +138,17 @@ def convergence_study(
     """Reference once, Newmark at every dt (and ``extra_dts``, not used for the order).
 
     ``consistent_start=False`` starts Newmark with zero accelerations instead of the
-    Simulation's consistent ones, to show what an inconsistent a0 costs.
+    Simulation's consistent ones, to show what an inconsistent a0 costs. ``signals`` defaults to
+    ``COMPARED`` (HILS plant) or ``COMPARED_SIMULATION`` (simulation mode).
+
+    Simulation mode: the reference's state of the q-axis circuit is ``i_oq`` (differential) and
+    ``i_cq`` (algebraic); Newmark needs the rates of both charges and of the controller states.
+    Mid-cycle they come from the fine Newmark run (the motor DOFs' accelerations included: zero
+    would be inconsistent while the motor turns); at ``t_start = 0`` the motor is at rest.
     """
     t_end = cycle.duration_s if t_end is None else t_end
+    if signals is None:
+        signals = COMPARED_SIMULATION if machine.mode == "simulation" else COMPARED
     if t_start > 0.0:
         q0, v0, a_sim = start_state(machine, cycle, t_start, start_dt)
         ode = ReferenceODE(machine, cycle, t0=t_start, q0=q0, v0=v0)
@@ -149,6 +160,9 @@ def convergence_study(
     a = np.zeros_like(a_sim)
     if consistent_start:
         a[ode.heavy] = a_sim[ode.heavy]
+        names = machine.model.dof_names
+        motor = [names.index(d) for d in MOTOR_DOFS if d in names]
+        a[motor] = a_sim[motor]
     n = int(round((t_end - t_start) / GRID_S))
     t_ref = t_start + GRID_S * np.arange(n + 1)
     ref, stats = ode.solve(t_end, t_ref, rtol=rtol)
@@ -188,7 +202,11 @@ def convergence_rows(study: Study) -> list[dict[str, float | str]]:
 
 
 def _short(signal: str) -> str:
-    return signal.replace("_stroke_m", "").replace("shaft_torque_Nm", "torque")
+    return (
+        signal.replace("_stroke_m", "")
+        .replace("shaft_torque_Nm", "torque")
+        .replace("motor_speed_rad_per_s", "motor speed")
+    )
 
 
 def format_table(study: Study) -> str:
@@ -226,7 +244,12 @@ if __name__ == "__main__":  # pragma: no cover - manual study
 
     t0 = float(sys.argv[1]) if len(sys.argv) > 1 else 0.0
     t1 = float(sys.argv[2]) if len(sys.argv) > 2 else 16.0
+    mode = sys.argv[3] if len(sys.argv) > 3 else "hils-plant"
     st = convergence_study(
-        load_machine("excavator-20t"), load_cycle("digging-90deg"), t0, t1, extra_dts=(0.015,)
+        load_machine("excavator-20t", mode=mode),
+        load_cycle("digging-90deg"),
+        t0,
+        t1,
+        extra_dts=(0.015,),
     )
     print(format_table(st))

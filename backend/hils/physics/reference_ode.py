@@ -8,8 +8,8 @@ tolerance, so the Newmark solution can be checked for convergence against it (DE
 First-order form. The global equation ``g(q, qd, qdd) = M(q) qdd + r(q, qd) = 0`` has three kinds
 of DOF:
 
-* prescribed: pump branches ``q = q0 + Q t``, the motor angle ``theta_m`` (speed = the cycle's
-  ``motor_speed_target_rad_per_s`` at t, angle its exact integral);
+* prescribed: pump branches ``q = q0 + Q t``, in HILS-plant mode the motor angle ``theta_m``
+  (speed = the cycle's ``motor_speed_target_rad_per_s`` at t, angle its exact integral);
 * free with mass (``M`` row nonzero): the linkage strokes and swing angle, the hydraulic lines
   with fluid inertance. Their state is ``(q, v)``; ``a = M_mm^{-1} (-r_m)``;
 * free and massless: orifices, spool lands, checks, reliefs. Their row ``r_i(q, v) = 0`` is
@@ -20,6 +20,20 @@ of DOF:
 State ``y = [q_free, v_massive]``, ``dy/dt = [v_free, a_massive]``. Inputs ``u(t)`` (pilot
 pressures) are interpolated from the cycle continuously; the Newmark step evaluates the elements
 at state n with the inputs of step n+1, which agrees as dt -> 0.
+
+Simulation mode (``load_machine(..., mode="simulation")``): ``theta_m`` is free and massive
+(rotor inertia), the speed target is the input ``motor_speed_target_rad_per_s``. The q-axis
+circuit's inductance block ``L_q [[1, -1], [-1, 1]]`` on ``(Q_q, Q_cq)`` is singular, so its
+rates change variables: the y slot of ``Q_q``'s rate holds the differential ``i_oq = i_q - i_cq``
+(its row has the inductance; with ``a_cq = 0`` its acceleration is ``di_oq/dt``), and ``i_cq``
+is algebraic, solved by the Newton iteration on the SUM of the two circuit rows (no inductance:
+``R_a i_q + V_l + R_c i_cq + ... = V_q``) with ``i_q = i_oq + i_cq`` moving along. The
+controller states ``z_w, z_i`` are first-order and massless like the branches (``C_zz = 1``);
+the current PI's row reads ``i_q``, so the massless rows are triangular, not diagonal: they are
+solved in that order (``reference_rhs.solve_massless``) and the Jacobian solves the light block.
+The limiters' segments are chosen by every assembly from the current iterate, so at the
+converged flows they are those of the state (as for the valves); the right-hand side is
+continuous with kinks there, which the adaptive Radau steps resolve.
 
 The right-hand side and its Jacobian run compiled (numba, ``reference_rhs.py``); the Python
 overhead per call is the dispatch only. ``solve_reference`` returns the same signal names as
@@ -37,7 +51,7 @@ from scipy.integrate import solve_ivp
 from . import reference_rhs as kr
 from .compiled import Workspace, assemble
 from .cycle import Cycle
-from .machine import Machine
+from .machine import MOTOR_DOFS, Machine
 from .newmark import NewmarkSettings
 from .simulation import Simulation
 
@@ -107,11 +121,14 @@ class ReferenceODE:
         self.row = np.zeros(cyc_u.shape[1])
         self.motor_cum = kr.cumulative_integral(cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]))
         self.free, self.pres = model.free_and_prescribed()
-        self.motor_i = model.index("theta_m")
-        _, ang0 = kr.speed_and_angle(
-            cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]), self.motor_cum, self.t0
-        )
-        self.theta_ref = float(self.q[self.motor_i] - ang0)
+        # HILS plant: theta_m prescribed from the cycle; simulation mode: free (motor_i = -1)
+        self.motor_i = model.index("theta_m") if "theta_m" in model.prescribed else -1
+        self.theta_ref = 0.0
+        if self.motor_i >= 0:
+            _, ang0 = kr.speed_and_angle(
+                cyc_t, np.ascontiguousarray(cyc_u[:, motor_col]), self.motor_cum, self.t0
+            )
+            self.theta_ref = float(self.q[self.motor_i] - ang0)
         self.pump_i = np.array(
             [model.index(d) for d in machine.pump_flows_m3_per_s], dtype=np.int64
         )
@@ -134,17 +151,68 @@ class ReferenceODE:
             ws[12],
         )
         M, C = ws[1], ws[2]
-        heavy = [i for i in self.free if np.any(M[i, :] != 0.0)]
+        # the q-axis circuit (simulation mode): its inductance block L_q [[1, -1], [-1, 1]] on
+        # (Q_q, Q_cq) is singular. Change of variables: the y slot of Q_q holds the differential
+        # i_oq = i_q - i_cq (mass: the Q_q row, -L_q a_cq dropped with a_cq = 0); Q_cq is
+        # algebraic, its flow i_cq solved from the sum of both rows (no inductance) with
+        # v_q = i_oq + i_cq moving along.
+        names = model.dof_names
+        self.circuit: tuple[int, int] | None = None
+        if "Q_q" in names and "Q_cq" in names:
+            iq, icq = model.index("Q_q"), model.index("Q_cq")
+            if iq in set(self.free) and icq in set(self.free):
+                self.circuit = (iq, icq)
+        alg = {self.circuit[1]} if self.circuit else set()
+        heavy = [i for i in self.free if np.any(M[i, :] != 0.0) and i not in alg]
         light = [i for i in self.free if i not in set(heavy)]
         self.heavy = np.array(heavy, dtype=np.int64)
         self.light = np.array(light, dtype=np.int64)
-        for i in light:
-            others = np.flatnonzero(C[i, self.light] != 0.0)
-            if len(others) != 1 or C[i, i] <= 0.0:
+        nl = len(light)
+        self.ltol = np.full(nl, kr.NEWTON_ABS_TOL)  # [m^3/s] branch flows
+        self.lrow2 = np.full(nl, -1, dtype=np.int64)
+        self.ltied = np.full(nl, -1, dtype=np.int64)
+        self.hadd = np.full(len(heavy), -1, dtype=np.int64)
+        for k, i in enumerate(light):
+            if names[i] in MOTOR_DOFS:  # currents [A], controller rates [rad/s, A]
+                self.ltol[k] = kr.NEWTON_ABS_TOL_MOTOR
+        if self.circuit is not None:
+            iq, icq = self.circuit
+            k = light.index(icq)
+            self.lrow2[k] = iq
+            self.ltied[k] = iq
+            self.hadd[heavy.index(iq)] = icq
+        # the light rows' block dR_l/dv_l (pair summed, tied rates moving along) must be
+        # triangular with a positive diagonal: one ordered sweep is then a full Newton step
+        A = np.zeros((nl, nl))
+        for r, i in enumerate(light):
+            rows = [i] + ([int(self.lrow2[r])] if self.lrow2[r] >= 0 else [])
+            for c, j in enumerate(light):
+                cols = [j] + ([int(self.ltied[c])] if self.ltied[c] >= 0 else [])
+                A[r, c] = sum(C[ri, cj] for ri in rows for cj in cols)
+        for r, i in enumerate(light):
+            if A[r, r] <= 0.0:
                 raise ValueError(
                     f"massless DOF {model.dof_names[i]!r}: its row must depend on "
-                    "the massless flows through its own flow only (C_ii > 0)"
+                    "its own flow (C_ii > 0)"
                 )
+        # triangular order (a row after the flows it reads; stable: HILS mode keeps its order)
+        order: list[int] = []
+        left = list(range(nl))
+        while left:
+            ready = [r for r in left if all(A[r, c] == 0.0 for c in left if c != r)]
+            if not ready:
+                raise ValueError(
+                    "massless DOFs "
+                    + ", ".join(repr(model.dof_names[light[r]]) for r in left)
+                    + ": their rows depend on each other's flows in a loop"
+                )
+            order.append(ready[0])
+            left.remove(ready[0])
+        perm = np.array(order, dtype=np.int64)
+        self.light = self.light[perm]
+        self.ltol = self.ltol[perm]
+        self.lrow2 = self.lrow2[perm]
+        self.ltied = self.ltied[perm]
         nh = len(heavy)
         self.Mmm = np.zeros((nh, nh))
         self.bm = np.zeros(nh)
@@ -152,7 +220,11 @@ class ReferenceODE:
         self.stats_arr = np.zeros(5, dtype=np.int64)  # state evals, newton its, max, fails, jacs
         self.reaction = np.zeros(len(self.pres))
         self.nf = len(self.free)
-        self.y0 = np.concatenate([self.q[self.free], self.v[self.heavy]])
+        vh = self.v[self.heavy].copy()
+        for k, j in enumerate(self.hadd):
+            if j >= 0:
+                vh[k] -= self.v[j]  # i_oq = i_q - i_cq
+        self.y0 = np.concatenate([self.q[self.free], vh])
 
     # ------------------------------------------------------------------ compiled calls
     def _args(self) -> tuple:
@@ -182,6 +254,10 @@ class ReferenceODE:
             self.bm,
             self.scale,
             self.stats_arr,
+            self.ltol,
+            self.lrow2,
+            self.ltied,
+            self.hadd,
         )
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -208,11 +284,16 @@ class ReferenceODE:
 
     def default_atol(self) -> np.ndarray:
         """Absolute tolerances per state: 1e-10 m (rad) on strokes and swing, 1e-15 m^3 on flow
-        volumes (about 1 Pa in a 1 L node), 1e-9 m/s (rad/s) and 1e-13 m^3/s on velocities."""
+        volumes (about 1 Pa in a 1 L node), 1e-9 m/s (rad/s) and 1e-13 m^3/s on velocities.
+        Simulation mode: motor angle 1e-8 rad and speed 1e-7 rad/s, charges 1e-6 C (nothing
+        depends on them), controller states 1e-10 rad (z_w: 4e-7 A of i_ref) and 1e-9 C (z_i:
+        < 1e-7 V of V_q), i_oq 1e-7 A."""
         names = self.model.dof_names
         mech = {"xi_boom", "xi_arm", "xi_bucket", "psi"}
-        aq = [1e-10 if names[i] in mech else 1e-15 for i in self.free]
-        av = [1e-9 if names[i] in mech else 1e-13 for i in self.heavy]
+        tol_q = {"theta_m": 1e-8, "Q_q": 1e-6, "Q_cq": 1e-6, "z_w": 1e-10, "z_i": 1e-9}
+        tol_v = {"theta_m": 1e-7, "Q_q": 1e-7}
+        aq = [tol_q.get(names[i], 1e-10 if names[i] in mech else 1e-15) for i in self.free]
+        av = [tol_v.get(names[i], 1e-9 if names[i] in mech else 1e-13) for i in self.heavy]
         return np.array(aq + av)
 
     def state_at(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

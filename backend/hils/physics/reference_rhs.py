@@ -18,6 +18,7 @@ from .linsolve import solve_scaled
 from .simulation import _interp_row
 
 NEWTON_ABS_TOL = 1e-14  # [m^3/s] flow increment of the massless-branch Newton iteration
+NEWTON_ABS_TOL_MOTOR = 1e-10  # [A], [rad/s]: motor currents and controller rates
 NEWTON_REL_TOL = 1e-12  # relative to the flow
 NEWTON_MAX_IT = 60
 
@@ -77,7 +78,8 @@ def set_prescribed(
     pump_flow,
     t0,
 ):
-    """Inputs u(t) and the prescribed motion at t (pumps linear, motor angle = integral)."""
+    """Inputs u(t) and the prescribed motion at t (pumps linear; motor angle = integral of the
+    cycle's speed if ``motor_i >= 0``, i.e. HILS plant; in simulation mode it is free)."""
     _interp_row(cyc_t, cyc_u, t, row)
     for j in range(u.shape[0]):
         u[j] = row[j]
@@ -85,28 +87,67 @@ def set_prescribed(
         i = pump_i[m]
         q[i] = pump_q0[m] + pump_flow[m] * (t - t0)
         v[i] = pump_flow[m]
-    sp, ang = speed_and_angle(cyc_t, cyc_u[:, motor_col], motor_cum, t)
-    q[motor_i] = theta_ref + ang
-    v[motor_i] = sp
+    if motor_i >= 0:  # HILS plant: the motor shaft follows the cycle's speed
+        sp, ang = speed_and_angle(cyc_t, cyc_u[:, motor_col], motor_cum, t)
+        q[motor_i] = theta_ref + ang
+        v[motor_i] = sp
 
 
 @njit(cache=True)
-def solve_massless(groups, q, v, a, u, ws, le, light, stats):
-    """Newton on every massless branch row ``r_l(q, v_l) = 0`` (diagonal C); warm start in v.
+def solve_massless(groups, q, v, a, u, ws, le, light, stats, ltol, lrow2, ltied):
+    """Newton on every massless row ``r_l(q, v_l) = 0``, one ordered sweep per assembly; warm
+    start in v.
+
+    Light DOF ``l`` solves row ``l`` (plus row ``lrow2[l]`` if >= 0: the algebraic sum of the
+    q-axis circuit rows, in which the inductance cancels) for its flow ``v_l``; a DOF
+    ``ltied[l] >= 0`` moves with it (``v_q = i_oq + v_cq`` at fixed ``i_oq``). The rows may
+    depend on the flows of earlier light DOFs (``light`` is in triangular order: the current
+    PI's row reads ``i_q``): their residual is corrected by the earlier increments within the
+    sweep, so each sweep is a full Newton step. The limiters' and valves' segments are re-chosen
+    by every assembly, so they are consistent with the converged flows. Converged when every
+    increment is below ``ltol[l]`` or ``NEWTON_REL_TOL`` of its flow.
 
     Leaves ``g, M, C, K`` assembled at the final flows (the last increment is below tolerance).
     Returns the number of iterations, or -1 if it did not converge.
     """
     g, M, C, K = ws[0], ws[1], ws[2], ws[3]
     pn, ctx = ws[11], ws[12]
+    nl = light.shape[0]
+    coupled = False
+    for k in range(nl):
+        if ltied[k] >= 0:
+            coupled = True
+    dvs = np.zeros(nl)
     for it in range(NEWTON_MAX_IT):
         assemble(groups, q, v, a, u, g, M, C, K, le, pn, ctx)
         done = True
-        for k in range(light.shape[0]):
+        for k in range(nl):
             i = light[k]
-            dv = -g[i] / C[i, i]
+            i2 = lrow2[k]
+            it2 = ltied[k]
+            r = g[i]
+            c = C[i, i]
+            if it2 >= 0:
+                c += C[i, it2]
+            if i2 >= 0:
+                r += g[i2]
+                c += C[i2, i]
+                if it2 >= 0:
+                    c += C[i2, it2]
+            if coupled:  # (simulation mode) rows after the flows they read: residual moved
+                for l2 in range(k):
+                    if dvs[l2] != 0.0:
+                        j, j2 = light[l2], ltied[l2]
+                        cc = C[i, j] + (C[i, j2] if j2 >= 0 else 0.0)
+                        if i2 >= 0:
+                            cc += C[i2, j] + (C[i2, j2] if j2 >= 0 else 0.0)
+                        r += cc * dvs[l2]
+            dv = -r / c
+            dvs[k] = dv
             v[i] += dv
-            if abs(dv) > NEWTON_ABS_TOL and abs(dv) > NEWTON_REL_TOL * abs(v[i]):
+            if it2 >= 0:
+                v[it2] += dv
+            if abs(dv) > ltol[k] and abs(dv) > NEWTON_REL_TOL * abs(v[i]):
                 done = False
         if done:
             stats[1] += it + 1
@@ -145,10 +186,17 @@ def full_state(
     bm,
     scale,
     stats,
+    ltol,
+    lrow2,
+    ltied,
+    hadd,
 ):
     """Full state at (t, y): prescribed motion, massless flows, massive accelerations in ``a``.
 
-    Returns False if the Newton iteration or the mass solve failed.
+    The y slot of a heavy DOF with ``hadd[k] >= 0`` is the differential part of its rate (the
+    q-axis circuit's ``i_oq``; ``v_q = i_oq + v[hadd[k]]``) and its ``a`` is ``di_oq/dt``
+    (the light ``a`` are zero, so the row's ``-L_q a_cq`` vanishes). Returns False if the
+    Newton iteration or the mass solve failed.
     """
     nf = free.shape[0]
     nh = heavy.shape[0]
@@ -173,10 +221,12 @@ def full_state(
         q[free[k]] = y[k]
     for k in range(nh):
         v[heavy[k]] = y[nf + k]
+        if hadd[k] >= 0:  # v_q = i_oq + i_cq (i_cq warm from the last call)
+            v[heavy[k]] += v[hadd[k]]
     for i in range(a.shape[0]):
         a[i] = 0.0
     stats[0] += 1
-    if solve_massless(groups, q, v, a, u, ws, le, light, stats) < 0:
+    if solve_massless(groups, q, v, a, u, ws, le, light, stats, ltol, lrow2, ltied) < 0:
         stats[3] += 1
         return False
     g, M = ws[0], ws[1]
@@ -220,6 +270,10 @@ def rhs(
     bm,
     scale,
     stats,
+    ltol,
+    lrow2,
+    ltied,
+    hadd,
 ):
     """``dy/dt = [v_free, a_massive]`` at (t, y)."""
     nf = free.shape[0]
@@ -252,6 +306,10 @@ def rhs(
         bm,
         scale,
         stats,
+        ltol,
+        lrow2,
+        ltied,
+        hadd,
     )
     dy = np.empty(nf + nh)
     if not ok:
@@ -293,9 +351,14 @@ def jac(
     bm,
     scale,
     stats,
+    ltol,
+    lrow2,
+    ltied,
+    hadd,
 ):
     """Analytic ``d(dy/dt)/dy`` from the assembled C and K (re-assembled with the solved a, so
-    the linkage's dM/dq a term is in K)."""
+    the linkage's dM/dq a term is in K). The massless flows' sensitivities solve the light
+    block (diagonal in HILS-plant mode; triangular with the motor's circuit and controllers)."""
     nf = free.shape[0]
     nh = heavy.shape[0]
     nl = light.shape[0]
@@ -329,6 +392,10 @@ def jac(
         bm,
         scale,
         stats,
+        ltol,
+        lrow2,
+        ltied,
+        hadd,
     )
     if not ok:
         J[:, :] = np.nan
@@ -339,32 +406,52 @@ def jac(
     pos = np.full(q.shape[0], -1, dtype=np.int64)
     for k in range(nf):
         pos[free[k]] = k
-    # massless flows: dv_l/dy = -(dr_l/dy) / C_ll  (dr_l/dq = K, dr_l/dv_heavy = C)
-    D = np.zeros((nl, n))
+    lpos = np.full(q.shape[0], -1, dtype=np.int64)
     for ll in range(nl):
-        i = light[ll]
-        c = C[i, i]
-        for k in range(nf):
-            D[ll, k] = -K[i, free[k]] / c
-        for h in range(nh):
-            D[ll, nf + h] = -C[i, heavy[h]] / c
+        lpos[light[ll]] = ll
+    # massless flows: A dv_l/dy = -B, A = dR_l/dv_l and B = dR_l/dy at fixed v_l (R_l: the
+    # light rows, the circuit's pair summed; a tied DOF's rate moves with its light flow)
+    A = np.zeros((nl, nl))
+    B = np.zeros((nl, n))
+    for ll in range(nl):
+        for rr in range(2):
+            i = light[ll] if rr == 0 else lrow2[ll]
+            if i < 0:
+                continue
+            for k in range(nf):
+                B[ll, k] += K[i, free[k]]
+            for h in range(nh):
+                B[ll, nf + h] += C[i, heavy[h]]
+            for l2 in range(nl):
+                A[ll, l2] += C[i, light[l2]]
+                if ltied[l2] >= 0:
+                    A[ll, l2] += C[i, ltied[l2]]
+    D = np.linalg.solve(A, -B) if nl > 0 else np.zeros((0, n))
+    # V = d v_free / dy: unit for the heavy slots (plus the light flow added to it), D for light
+    V = np.zeros((nf, n))
+    for ll in range(nl):
         for k in range(n):
-            J[pos[i], k] = D[ll, k]
+            V[pos[light[ll]], k] = D[ll, k]
     for h in range(nh):
-        J[pos[heavy[h]], nf + h] = 1.0
-    # massive accelerations: M_mm da = -(dr_m/dy) with dr_m/dq = K + C_ml dv_l/dq
+        r = pos[heavy[h]]
+        V[r, nf + h] = 1.0
+        if hadd[h] >= 0:
+            for k in range(n):
+                V[r, k] += D[lpos[hadd[h]], k]
+    for r in range(nf):
+        for k in range(n):
+            J[r, k] = V[r, k]
+    # massive accelerations: M_mm da = -(dr_m/dy), dr_m/dy = K_mf [I 0] + C_mf V
     R = np.zeros((nh, n))
     for hh in range(nh):
         i = heavy[hh]
         for k in range(nf):
             R[hh, k] = -K[i, free[k]]
-        for h in range(nh):
-            R[hh, nf + h] = -C[i, heavy[h]]
-        for ll in range(nl):
-            cl = C[i, light[ll]]
-            if cl != 0.0:
+        for j in range(nf):
+            cj = C[i, free[j]]
+            if cj != 0.0:
                 for k in range(n):
-                    R[hh, k] -= cl * D[ll, k]
+                    R[hh, k] -= cj * V[j, k]
         for jj in range(nh):
             Mmm[hh, jj] = M[i, heavy[jj]]
     X = np.linalg.solve(Mmm, R)
@@ -377,7 +464,8 @@ def jac(
 @njit(cache=True)
 def reactions(t, groups, q, v, a, u, ws, le, pres, cyc_t, cyc_u, motor_col, motor_i, reaction):
     """Prescribed rows of g at the solved state (free rows are satisfied): the reactions."""
-    a[motor_i] = speed_slope(cyc_t, cyc_u[:, motor_col], t)
+    if motor_i >= 0:
+        a[motor_i] = speed_slope(cyc_t, cyc_u[:, motor_col], t)
     g, M, C, K = ws[0], ws[1], ws[2], ws[3]
     assemble(groups, q, v, a, u, g, M, C, K, le, ws[11], ws[12])
     for k in range(pres.shape[0]):
