@@ -130,13 +130,27 @@ def schemes_section(quick: bool) -> None:
     rows = []
     for r in st.results:
         per_s = r.wall_s / r.t_end if r.t_end > 0 else float("nan")
-        rows.append([r.scheme, f"{r.dt * 1e3:g} ms",
-                     "diverged" if r.diverged else f"{100 * r.worst:.3g}",
-                     f"{per_s * 1e3:.1f}", f"{per_s / base:.1f}"])
-    table(f"Schemes over {dur:g} s of the cycle (HILS plant): worst max error of strokes and "
-          "shaft torque vs monolithic 0.05 ms",
-          ["scheme", "dt", "worst max error %", "wall ms per simulated s",
-           "cost ratio to monolithic 1 ms"], rows)
+        rows.append(
+            [
+                r.scheme,
+                f"{r.dt * 1e3:g} ms",
+                "diverged" if r.diverged else f"{100 * r.worst:.3g}",
+                f"{per_s * 1e3:.1f}",
+                f"{per_s / base:.1f}",
+            ]
+        )
+    table(
+        f"Schemes over {dur:g} s of the cycle (HILS plant): worst max error of strokes and "
+        "shaft torque vs monolithic 0.05 ms",
+        [
+            "scheme",
+            "dt",
+            "worst max error %",
+            "wall ms per simulated s",
+            "cost ratio to monolithic 1 ms",
+        ],
+        rows,
+    )
 
 
 def simulation_mode_section(quick: bool) -> None:
@@ -152,10 +166,20 @@ def simulation_mode_section(quick: bool) -> None:
             tr = sim.run()
             walls.append(time.perf_counter() - t0)
         w = float(np.median(walls))
-        rows.append([f"{dt * 1e3:g} ms", "yes" if tr.completed else "no",
-                     f"{w * 1e3 / 16.0:.1f}", f"{16.0 / w:.0f}x", f"{w / (16.0 / dt) * 1e6:.1f}"])
-    table("Simulation mode (PMSM + inverter loops in the same equation), 16 s cycle",
-          ["dt", "completed", "wall ms per simulated s", "real-time factor", "us per step"], rows)
+        rows.append(
+            [
+                f"{dt * 1e3:g} ms",
+                "yes" if tr.completed else "no",
+                f"{w * 1e3 / 16.0:.1f}",
+                f"{16.0 / w:.0f}x",
+                f"{w / (16.0 / dt) * 1e6:.1f}",
+            ]
+        )
+    table(
+        "Simulation mode (PMSM + inverter loops in the same equation), 16 s cycle",
+        ["dt", "completed", "wall ms per simulated s", "real-time factor", "us per step"],
+        rows,
+    )
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hils.physics import kernels_inverter as kinv
 from hils.physics import kernels_motor as kmo
 from hils.physics.compiled import assemble
 from hils.physics.convergence import (
@@ -91,7 +92,7 @@ def test_window_has_the_motor_at_its_current_limit(study):
     ref = study.reference
     t, iq = ref["time_s"], ref["motor_q_current_A"]
     m = machine()
-    i_max = m.model.element("inverter_speed_pi").params[kmo.SPI_IMAX]
+    i_max = m.model.element("inverter_speed_pi").params[kinv.SPI_IMAX]
     brake = (t > 7.5) & (t < 9.0)
     assert iq[brake].min() < -0.99 * i_max  # forward swing brakes on the current limit
     assert iq.max() > 0.99 * i_max
@@ -218,7 +219,7 @@ def test_reference_rhs_and_jacobian_simulation_mode(t):
     for i in ode.heavy:  # [N], [N m], [Pa], [V]: measured ~1e-11
         assert abs(g[i]) < 1e-6, mi.dof_names[i]
     # the motor is at its current limit at 7.8 s, on the linear segment at 6.5 s
-    i_max = mi.element("inverter_speed_pi").params[kmo.SPI_IMAX]
+    i_max = mi.element("inverter_speed_pi").params[kinv.SPI_IMAX]
     if t == 7.8:
         assert v[iq] < -0.99 * i_max
     else:

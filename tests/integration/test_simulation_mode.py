@@ -22,8 +22,9 @@ def cycle():
 
 @pytest.fixture(scope="module")
 def run_1ms(cycle) -> Trace:
-    sim = Simulation(load_machine("excavator-20t", mode="simulation"), NewmarkSettings(1e-3),
-                     cycle=cycle)
+    sim = Simulation(
+        load_machine("excavator-20t", mode="simulation"), NewmarkSettings(1e-3), cycle=cycle
+    )
     tr = sim.run()
     assert tr.completed
     return tr
@@ -69,8 +70,9 @@ def test_energy_per_swing_and_losses(run_1ms) -> None:
 
 
 def test_stable_at_10_ms(cycle) -> None:
-    sim = Simulation(load_machine("excavator-20t", mode="simulation"), NewmarkSettings(1e-2),
-                     cycle=cycle)
+    sim = Simulation(
+        load_machine("excavator-20t", mode="simulation"), NewmarkSettings(1e-2), cycle=cycle
+    )
     tr = sim.run()
     assert tr.completed and np.all(np.isfinite(tr.data))
     w = tr["motor_speed_rad_per_s"]
@@ -103,10 +105,23 @@ def test_hils_plant_fed_the_simulated_speed_reproduces_the_shaft_torque(run_1ms,
 
 def test_cli_default_mode_is_simulation_and_cosim_needs_the_plant(tmp_path) -> None:
     out = tmp_path / "sim.parquet"
-    r = CliRunner().invoke(main, ["simulate", "excavator-20t", "digging-90deg", "--dt", "0.002",
-                                  "--duration", "6.5", "--out", str(out)])
+    r = CliRunner().invoke(
+        main,
+        [
+            "simulate",
+            "excavator-20t",
+            "digging-90deg",
+            "--dt",
+            "0.002",
+            "--duration",
+            "6.5",
+            "--out",
+            str(out),
+        ],
+    )
     assert r.exit_code == 0, r.output
     assert "mode simulation" in r.output and "motor_copper_loss_J" in r.output
-    r = CliRunner().invoke(main, ["simulate", "excavator-20t", "digging-90deg", "--scheme",
-                                  "cosim"])
+    r = CliRunner().invoke(
+        main, ["simulate", "excavator-20t", "digging-90deg", "--scheme", "cosim"]
+    )
     assert r.exit_code == 2 and "--mode hils-plant" in r.output

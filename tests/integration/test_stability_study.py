@@ -127,13 +127,22 @@ def test_cli_rejects_a_step_off_the_reference_grid(tmp_path: Path):
 
 def test_simulate_cosim_scheme(tmp_path: Path):
     out = tmp_path / "co.csv"
-    args = ["simulate", "excavator-20t", "digging-90deg", "--duration", "0.3", "--out", str(out),
-            "--mode", "hils-plant"]
+    args = [
+        "simulate",
+        "excavator-20t",
+        "digging-90deg",
+        "--duration",
+        "0.3",
+        "--out",
+        str(out),
+        "--mode",
+        "hils-plant",
+    ]
     r = CliRunner().invoke(main, [*args, "--scheme", "cosim"])
     assert r.exit_code == 0, r.output
     assert "scheme cosim" in r.output and out.exists()
     r = CliRunner().invoke(
-        main, [*args[:3], "--dt", "0.01", "--duration", "2", "--scheme", "cosim", "--mode",
-               "hils-plant"]
+        main,
+        [*args[:3], "--dt", "0.01", "--duration", "2", "--scheme", "cosim", "--mode", "hils-plant"],
     )
     assert r.exit_code == 1 and "diverged" in r.output

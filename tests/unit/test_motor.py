@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hils.physics import kernels_inverter as kinv
 from hils.physics import kernels_motor as kmo
 from hils.physics import motor_params as mp
 from hils.physics.errors import ModelFileError
@@ -63,7 +64,7 @@ class LocalModel:
             C[ix] += Ce
             K[ix] += Ke
             self.segs.append(
-                None if lim is None else kmo.limiter_segment(lim, p, q[idx], v[idx], u)
+                None if lim is None else kinv.limiter_segment(lim, p, q[idx], v[idx], u)
             )
         self.state = (q, v, a, u, K)
         return g, M, C, K
@@ -77,13 +78,13 @@ class LocalModel:
             for k, (_, idx, p, lim) in enumerate(self.els):
                 if lim is None:
                     continue
-                new = kmo.limiter_segment(lim, p, q_new[idx], v_new[idx], u)
+                new = kinv.limiter_segment(lim, p, q_new[idx], v_new[idx], u)
                 if new == self.segs[k]:
                     continue
-                new = kmo.segment_toward(lim, self.segs[k], new)
+                new = kinv.segment_toward(lim, self.segs[k], new)
                 m = len(idx)
                 ge, Me, Ce, Ke = np.zeros(m), np.zeros((m, m)), np.zeros((m, m)), np.zeros((m, m))
-                kmo.switch_delta(
+                kinv.switch_delta(
                     lim, p, q[idx], v[idx], a[idx], u, self.segs[k], new, ge, Me, Ce, Ke
                 )
                 ix = np.ix_(idx, idx)
@@ -130,8 +131,8 @@ def closed_loop(motor, inverter):
         5,
         [
             (kmo.motor_kernel, [0, 1, 2], mp.pack_motor(motor, inverter), None),
-            (kmo.speed_pi_kernel, [3, 2], mp.pack_speed_pi(motor, inverter, 0), False),
-            (kmo.current_pi_kernel, [4, 0, 3, 2], mp.pack_current_pi(motor, inverter, 0), True),
+            (kinv.speed_pi_kernel, [3, 2], mp.pack_speed_pi(motor, inverter, 0), False),
+            (kinv.current_pi_kernel, [4, 0, 3, 2], mp.pack_current_pi(motor, inverter, 0), True),
         ],
     )
 
@@ -151,9 +152,9 @@ def test_fragment_reads_and_derived_limits(tables) -> None:
     i200 = 124.79
     assert mp.mtpa_phase_deg(motor, i200) == pytest.approx(motor["current_phase"], abs=0.1)
     pc = mp.pack_current_pi(motor, inv, 0)
-    assert pc[kmo.CPI_VMAX] == pytest.approx(550.0 / math.sqrt(3.0))
-    assert pc[kmo.CPI_KFF] == pytest.approx(1.0)  # P_n Psi_a
-    assert np.array_equal(pc[: kmo.SPI_NPAR], mp.pack_speed_pi(motor, inv, 0))
+    assert pc[kinv.CPI_VMAX] == pytest.approx(550.0 / math.sqrt(3.0))
+    assert pc[kinv.CPI_KFF] == pytest.approx(1.0)  # P_n Psi_a
+    assert np.array_equal(pc[: kinv.SPI_NPAR], mp.pack_speed_pi(motor, inv, 0))
 
 
 def test_wrong_unit_is_reported(tables) -> None:
@@ -219,12 +220,12 @@ def test_controller_linearization(tables, case: str) -> None:
     u = np.array([w + 0.1, 120.0])
     qe_s, ve_s = np.array([zw, 3.0]), np.array([0.1, w])
     qe_c, ve_c = np.array([0.01, 2.0, zw, 3.0]), np.array([0.5, iq, 0.1, w])
-    code = kmo.current_pi_segment(pc, qe_c, ve_c, u)
+    code = kinv.current_pi_segment(pc, qe_c, ve_c, u)
     expect = {"linear": 4, "current_limited": 7, "voltage_limited": 5, "torque_mode": 4}[case]
     assert code == expect  # 3 (seg_i + 1) + (seg_v + 1)
-    fd_check(kmo.speed_pi_kernel, ps, qe_s, ve_s, np.zeros(2), u, [0.1, 1.0])
+    fd_check(kinv.speed_pi_kernel, ps, qe_s, ve_s, np.zeros(2), u, [0.1, 1.0])
     # piecewise linear: no truncation error, so a large step keeps the rounding error small
-    fd_check(kmo.current_pi_kernel, pc, qe_c, ve_c, np.zeros(4), u, [0.1, 1.0, 0.1, 1.0])
+    fd_check(kinv.current_pi_kernel, pc, qe_c, ve_c, np.zeros(4), u, [0.1, 1.0, 0.1, 1.0])
 
 
 def test_switch_delta_equals_kernel_on_new_segment(tables) -> None:
@@ -232,17 +233,17 @@ def test_switch_delta_equals_kernel_on_new_segment(tables) -> None:
     motor, inv = tables
     pc = mp.pack_current_pi(motor, inv, 0)
     qe, ve, u = np.array([0.01, 2.0, 0.02, 3.0]), np.array([0.5, 60.0, 0.1, 50.0]), np.array([50.1])
-    old = kmo.current_pi_segment(pc, qe, ve, u)
+    old = kinv.current_pi_segment(pc, qe, ve, u)
     n = 4
     a = [np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))]
-    kmo.current_pi_kernel(pc, qe, ve, np.zeros(n), u, *a)
-    kmo.switch_delta(True, pc, qe, ve, np.zeros(n), u, old, 8, *a)
+    kinv.current_pi_kernel(pc, qe, ve, np.zeros(n), u, *a)
+    kinv.switch_delta(True, pc, qe, ve, np.zeros(n), u, old, 8, *a)
     b = [np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))]
-    kmo.current_pi_on(pc, qe, ve, np.zeros(n), u, 8, 1.0, *b)
+    kinv.current_pi_on(pc, qe, ve, np.zeros(n), u, 8, 1.0, *b)
     for x, y in zip(a, b, strict=True):
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * max(1.0, np.max(np.abs(y))))
-    assert kmo.segment_toward(True, 3 * 2 + 2, 3 * 0 + 0) == 4  # high/high -> linear/linear
-    assert kmo.segment_toward(False, 1, -1) == 0
+    assert kinv.segment_toward(True, 3 * 2 + 2, 3 * 0 + 0) == 4  # high/high -> linear/linear
+    assert kinv.segment_toward(False, 1, -1) == 0
 
 
 # ---------------------------------------------------------------- analytic circuit checks
@@ -360,7 +361,7 @@ def test_energy_balance_closed_loop_speed_step(tables) -> None:
     pm, pc = m.els[0][2], m.els[2][2]
     loc = [4, 0, 3, 2]
     vq = np.array(
-        [kmo.current_pi_voltage(pc, q[loc], v[loc], u(0)) for q, v in zip(Q, Vv, strict=True)]
+        [kinv.current_pi_voltage(pc, q[loc], v[loc], u(0)) for q, v in zip(Q, Vv, strict=True)]
     )
     p_qs = np.array(
         [kmo.motor_electrical_power(pm, v, x, 0.0) for v, x in zip(Vv, vq, strict=True)]
@@ -382,8 +383,8 @@ def test_energy_balance_closed_loop_speed_step(tables) -> None:
     mag = kmo.motor_magnetic_energy(pm, Vv[-1])
     assert Vv[-1, 2] == pytest.approx(100.0, abs=0.05)
     assert np.max(Vv[:, 2]) < 100.5  # anti-windup: < 0.5 % overshoot after 1.1 s at the limit
-    assert np.max(Vv[:, 0]) < 1.02 * pc[kmo.SPI_IMAX]
-    assert np.all(np.abs(vq) <= pc[kmo.CPI_VMAX] + 1e-9)
+    assert np.max(Vv[:, 0]) < 1.02 * pc[kinv.SPI_IMAX]
+    assert np.all(np.abs(vq) <= pc[kinv.CPI_VMAX] + 1e-9)
     balance = kin + losses + mag
     assert balance == pytest.approx(e_in, rel=1e-5)  # asked: 0.5 %; measured 2.5e-7
     assert kin == pytest.approx(0.5 * J_REFLECTED * 100.0**2, rel=2e-3)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import kernels_hydraulic as kh
-from . import kernels_motor as kmo
+from . import kernels_inverter as kinv
 from .element import Element, Kind
 
 
@@ -165,15 +165,27 @@ def limiter_segments(model: Model, q: np.ndarray, v: np.ndarray, u: np.ndarray) 
     for e in model.elements:
         if e.kind in LIMITER_KINDS:
             idx = model.local_index(e)
-            out[e.name] = int(kmo.limiter_segment(e.kind == Kind.CURRENT_PI, e.params,
-                                                  gather(q, idx), gather(v, idx), u))
+            out[e.name] = int(
+                kinv.limiter_segment(
+                    e.kind == Kind.CURRENT_PI, e.params, gather(q, idx), gather(v, idx), u
+                )
+            )
     return out
 
 
 def switch_limiters_reference(
-    model: Model, qn: np.ndarray, vn: np.ndarray, an: np.ndarray, q_new: np.ndarray,
-    v_new: np.ndarray, u: np.ndarray, segs: dict[str, int], g: np.ndarray, C: np.ndarray,
-    K: np.ndarray, k_pass: int = 0,
+    model: Model,
+    qn: np.ndarray,
+    vn: np.ndarray,
+    an: np.ndarray,
+    q_new: np.ndarray,
+    v_new: np.ndarray,
+    u: np.ndarray,
+    segs: dict[str, int],
+    g: np.ndarray,
+    C: np.ndarray,
+    K: np.ndarray,
+    k_pass: int = 0,
 ) -> bool:
     """Readable twin of ``compiled.switch_limiter_segments`` (one segment toward the wish on
     the first pass, the linear segment on later passes)."""
@@ -186,14 +198,26 @@ def switch_limiters_reference(
         e = model.element(name)
         cur = e.kind == Kind.CURRENT_PI
         if k_pass == 0:
-            s1 = int(kmo.segment_toward(cur, old, s1))
+            s1 = int(kinv.segment_toward(cur, old, s1))
         else:
-            s1 = int(kmo.segment_linear(cur, old, s1))
+            s1 = int(kinv.segment_linear(cur, old, s1))
         idx = model.local_index(e)
         n = len(idx)
         ge, Me, Ce, Ke = np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
-        kmo.switch_delta(cur, e.params, gather(qn, idx), gather(vn, idx), gather(an, idx), u,
-                         old, s1, ge, Me, Ce, Ke)
+        kinv.switch_delta(
+            cur,
+            e.params,
+            gather(qn, idx),
+            gather(vn, idx),
+            gather(an, idx),
+            u,
+            old,
+            s1,
+            ge,
+            Me,
+            Ce,
+            Ke,
+        )
         use = np.flatnonzero(idx >= 0)
         gi = idx[use]
         g[gi] += ge[use]

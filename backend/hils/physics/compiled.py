@@ -26,19 +26,19 @@ from .kernels_hydraulic import (
     volume_kernel,
     volume_pressure,
 )
-from .kernels_linkage import linkage_kernel
-from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
-from .kernels_motor import (
+from .kernels_inverter import (
     current_pi_kernel,
     current_pi_segment,
     limiter_segment,
-    motor_kernel,
     segment_linear,
     segment_toward,
     speed_pi_kernel,
     speed_pi_segment,
     switch_delta,
 )
+from .kernels_linkage import linkage_kernel
+from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
+from .kernels_motor import motor_kernel
 from .kernels_soil import soil_kernel
 from .linsolve import solve_sparse_static
 
@@ -325,10 +325,8 @@ def _switch_limiter_group(P, D, is_cur, off, qn, vn, an, q, v, u, g, C, K, le, l
         old = lseg[off + e]
         if new == old:
             continue
-        if k_pass == 0:
-            new = segment_toward(is_cur, old, new)
-        else:
-            new = segment_linear(is_cur, old, new)
+        # first pass: one segment toward the wish; later passes: the linear middle
+        new = segment_toward(is_cur, old, new) if k_pass == 0 else segment_linear(is_cur, old, new)
         gather_local(D, e, qn, vn, an, le, False, True, True)  # state n, outputs zeroed
         switch_delta(is_cur, P[e], qe, ve, ae, u, old, new, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, C, C, K, False, True, True)  # M slot unused
@@ -344,8 +342,22 @@ def switch_limiter_segments(groups, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pa
         groups[20], groups[21], False, 0, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass
     )
     b = _switch_limiter_group(
-        groups[22], groups[23], True, groups[20].shape[0], qn, vn, an, q, v, u, g, C, K, le,
-        lseg, k_pass,
+        groups[22],
+        groups[23],
+        True,
+        groups[20].shape[0],
+        qn,
+        vn,
+        an,
+        q,
+        v,
+        u,
+        g,
+        C,
+        K,
+        le,
+        lseg,
+        k_pass,
     )
     return a or b
 

@@ -19,9 +19,10 @@ from enum import IntEnum
 import numpy as np
 
 from .kernels_hydraulic import line_kernel, orifice_kernel, pwd_kernel, volume_kernel
+from .kernels_inverter import current_pi_kernel, speed_pi_kernel
 from .kernels_linkage import linkage_kernel
 from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
-from .kernels_motor import current_pi_kernel, motor_kernel, speed_pi_kernel
+from .kernels_motor import motor_kernel
 from .kernels_soil import soil_kernel
 
 

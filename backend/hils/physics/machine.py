@@ -245,12 +245,27 @@ def _add_motor(m: Machine) -> None:
         model.add_dof(d)
     model.input_names.append(MOTOR_SPEED_INPUT)
     k = model.input_names.index(MOTOR_SPEED_INPUT)
-    model.add(Element("swing_motor", Kind.MOTOR, ("Q_q", "Q_cq", "theta_m"),
-                      pack_motor(m.motor, m.inverter)))
-    model.add(Element("inverter_speed_pi", Kind.SPEED_PI, ("z_w", "theta_m"),
-                      pack_speed_pi(m.motor, m.inverter, k)))
-    model.add(Element("inverter_current_pi", Kind.CURRENT_PI, ("z_i", "Q_q", "z_w", "theta_m"),
-                      pack_current_pi(m.motor, m.inverter, k)))
+    model.add(
+        Element(
+            "swing_motor", Kind.MOTOR, ("Q_q", "Q_cq", "theta_m"), pack_motor(m.motor, m.inverter)
+        )
+    )
+    model.add(
+        Element(
+            "inverter_speed_pi",
+            Kind.SPEED_PI,
+            ("z_w", "theta_m"),
+            pack_speed_pi(m.motor, m.inverter, k),
+        )
+    )
+    model.add(
+        Element(
+            "inverter_current_pi",
+            Kind.CURRENT_PI,
+            ("z_i", "Q_q", "z_w", "theta_m"),
+            pack_current_pi(m.motor, m.inverter, k),
+        )
+    )
 
 
 def _add_mechanics(m: Machine, cyl_vals: dict, reducer: dict, bearing: dict, soil: dict) -> None:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from . import kernels_inverter as kinv
 from . import kernels_motor as kmo
 from .params import Param, read_params
 
@@ -145,14 +146,14 @@ def pack_speed_pi(
     reducer ratio if it holds the swing speed). The current limit is the q current of the
     declared peak torque.
     """
-    p = np.zeros(kmo.SPI_NPAR)
-    p[kmo.SPI_KP] = inverter["speed_gain"]
-    p[kmo.SPI_KI] = inverter["speed_integral_gain"]
-    p[kmo.SPI_IMAX] = current_for_torque(motor, inverter["torque_limit"])
-    p[kmo.SPI_TT] = inverter["speed_tracking_time"]
-    p[kmo.SPI_WREF] = float(omega_ref_index)
-    p[kmo.SPI_WSCALE] = reference_scale
-    p[kmo.SPI_WMAX] = inverter["speed_limit"]
+    p = np.zeros(kinv.SPI_NPAR)
+    p[kinv.SPI_KP] = inverter["speed_gain"]
+    p[kinv.SPI_KI] = inverter["speed_integral_gain"]
+    p[kinv.SPI_IMAX] = current_for_torque(motor, inverter["torque_limit"])
+    p[kinv.SPI_TT] = inverter["speed_tracking_time"]
+    p[kinv.SPI_WREF] = float(omega_ref_index)
+    p[kinv.SPI_WSCALE] = reference_scale
+    p[kinv.SPI_WMAX] = inverter["speed_limit"]
     return p
 
 
@@ -169,12 +170,12 @@ def pack_current_pi(
     loop (torque mode; the ``z_w`` and speed slots are then unused). The voltage limit is the
     SVPWM linear range ``V_dc / sqrt(3)`` (amplitude-invariant peak phase voltage).
     """
-    p = np.zeros(kmo.CPI_NPAR)
-    p[: kmo.SPI_NPAR] = pack_speed_pi(motor, inverter, omega_ref_index, reference_scale)
-    p[kmo.CPI_KP] = inverter["current_gain"]
-    p[kmo.CPI_KI] = inverter["current_integral_gain"]
-    p[kmo.CPI_VMAX] = inverter["dc_link_voltage"] / math.sqrt(3.0)
-    p[kmo.CPI_TT] = inverter["current_tracking_time"]
-    p[kmo.CPI_KFF] = inverter["emf_feedforward"] * motor["pole_pairs"] * motor["flux_linkage"]
-    p[kmo.CPI_IREF_INPUT] = float(current_ref_index)
+    p = np.zeros(kinv.CPI_NPAR)
+    p[: kinv.SPI_NPAR] = pack_speed_pi(motor, inverter, omega_ref_index, reference_scale)
+    p[kinv.CPI_KP] = inverter["current_gain"]
+    p[kinv.CPI_KI] = inverter["current_integral_gain"]
+    p[kinv.CPI_VMAX] = inverter["dc_link_voltage"] / math.sqrt(3.0)
+    p[kinv.CPI_TT] = inverter["current_tracking_time"]
+    p[kinv.CPI_KFF] = inverter["emf_feedforward"] * motor["pole_pairs"] * motor["flux_linkage"]
+    p[kinv.CPI_IREF_INPUT] = float(current_ref_index)
     return p

@@ -30,7 +30,7 @@ def build_signal_table(m: Machine) -> SignalTable:
     model = m.model
     vols = [e.name for e in model.elements if e.kind == Kind.VOLUME]
     pres_names = model.prescribed
-    rows: list[tuple[str, int, int, int, float, float]] = [("time_s", SIG_TIME, 0, 0, 1, 0)]
+    rows: list[tuple] = [("time_s", SIG_TIME, 0, 0, 1, 0)]
     for c in CYLINDERS:
         i = model.index(f"xi_{c}")
         rows.append((f"{c}_stroke_m", SIG_Q, i, 0, 1.0, 0.0))

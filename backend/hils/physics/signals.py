@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from . import kernels_inverter as kinv
 from . import kernels_motor as kmo
 from .linkage import swing_inertia
 
@@ -133,7 +134,7 @@ def evaluate_motor_signals(groups, q, v, u, kind, ii, out, le):
     for k in range(Dc.shape[1]):
         qc[k] = q[Dc[0, k]]
         vc[k] = v[Dc[0, k]]
-    vq = kmo.current_pi_voltage(Pc[0], qc, vc, u)
+    vq = kinv.current_pi_voltage(Pc[0], qc, vc, u)
     for s in range(kind.shape[0]):
         if kind[s] != SIG_MOTOR:
             continue
