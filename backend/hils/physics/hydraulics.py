@@ -91,9 +91,18 @@ RELIEF_PARAMS = [
 
 
 def pack_volume(
-    kappa: float, v_base: float, v_slope: float, c0: float, lams: list[float]
+    kappa: float,
+    v_base: float,
+    v_slope: float,
+    c0: float,
+    lams: list[float],
+    v_min: float = 1e-9,
 ) -> np.ndarray:
-    """Parameter row of a volume node (``kernels_hydraulic.VOL_*``)."""
+    """Parameter row of a volume node (``kernels_hydraulic.VOL_*``).
+
+    ``V(xi) = v_base + v_slope xi`` [m^3], never below ``v_min`` (a floor for a stroke overrun
+    into the end stop; a cylinder chamber uses a fraction of its dead volume).
+    """
     if len(lams) > kh.MAX_PORTS:
         raise ValueError(f"a node has at most {kh.MAX_PORTS} ports (got {len(lams)})")
     p = np.zeros(kh.VOL_NPAR)
@@ -101,7 +110,7 @@ def pack_volume(
     p[kh.VOL_V_BASE] = v_base
     p[kh.VOL_V_SLOPE] = v_slope
     p[kh.VOL_C0] = c0
-    p[kh.VOL_V_MIN] = 0.05 * max(v_base, v_base + v_slope * 0.0, 1e-6) if v_slope else v_base
+    p[kh.VOL_V_MIN] = v_min
     p[kh.VOL_NPORTS] = len(lams)
     p[kh.VOL_LAM0 : kh.VOL_LAM0 + len(lams)] = lams
     return p

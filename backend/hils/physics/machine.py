@@ -328,8 +328,9 @@ def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file:
                 v_base, v_slope = node.volume_m3 + c.rod_area_m2 * c.stroke_m, -c.rod_area_m2
         else:
             v_base, v_slope = node.volume_m3, 0.0
-        params = pack_volume(kappa, v_base, v_slope, 0.0, [lam for _, lam in ports])
-        params[kh.VOL_V_MIN] = 0.2 * node.volume_m3
+        params = pack_volume(
+            kappa, v_base, v_slope, 0.0, [lam for _, lam in ports], v_min=0.2 * node.volume_m3
+        )
         model.add(
             Element(
                 f"node_{nname}", Kind.VOLUME, (piston, *[d for d, _ in ports]), params, role="node"
