@@ -120,11 +120,13 @@ def schemes_section(quick: bool) -> None:
     """Monolithic vs the co-simulation baseline over the whole cycle: cost per simulated second
     at the accuracy each reaches (errors against monolithic Newmark at 0.05 ms, the stability
     study's reference)."""
-    from hils.physics.study import stability_study
+    from hils.physics.study import run_scheme, stability_study
 
     m = load_machine("excavator-20t")
     c = load_cycle("digging-90deg")
     dur = 6.0 if quick else 16.0
+    for scheme in ("monolithic", "cosim"):  # warm-up: load (or compile) the numba code first
+        run_scheme(m, c, scheme, 1e-3, 0.01)
     st = stability_study(m, c, {"monolithic": (1e-3, 1e-2), "cosim": (1e-4, 1e-3)}, dur)
     base = st.result("monolithic", 1e-3).wall_s / dur
     rows = []
