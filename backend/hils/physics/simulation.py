@@ -1,10 +1,10 @@
 """The Simulation: machine + integrator + duty cycle meet here (DESIGN.md 6, PyBaMM style).
 
 The CLI, the tests and the real-time worker all use this one object. ``step(motor_speed, u)``
-takes the live inputs (measured motor speed [rad/s], pilot pressures [Pa]) and returns the
-signals at the end of the step (load torque on the motor shaft, strokes, pressures ...).
-``run()`` plays a whole duty cycle offline (motor speed prescribed from the cycle's target: the
-HILS plant).
+takes the live inputs (pilot pressures [Pa] and the motor speed [rad/s]: the measured speed in
+HILS-plant mode, the speed target in simulation mode) and returns the signals at the end of the
+step (load torque on the motor shaft, strokes, pressures ...). ``run()`` plays a whole duty
+cycle offline with the cycle's motor speed target in that role.
 
 Initial state: the attachment starts in the machine file's ``initial_pose``, each cylinder's
 chambers pressurized to hold it against gravity, the lines at their chambers' pressure; then a
@@ -45,7 +45,7 @@ from .signals import (
     evaluate_signals,
 )
 from .sparsity import build_pattern
-from .stepping import advance, advance_and_signals, interp_row, run_loop
+from .stepping import advance_and_signals, interp_row, run_loop
 
 _interp_row = interp_row  # kept for modules that imported it from here
 
@@ -269,9 +269,10 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def _step(self, motor_speed: float, u: np.ndarray) -> None:
-        s = self.settings
+        """One step; the compiled path also refreshes ``self.sig`` (one call: the hot path)."""
+        s, t = self.settings, self.signals
         if self.compiled:
-            ok = advance(
+            ok = advance_and_signals(
                 self.groups,
                 self.pat,
                 self.q,
@@ -292,6 +293,14 @@ class Simulation:
                 self.work.le,
                 self.reaction,
                 self.work.f,
+                self.t + s.dt_s,
+                self.sig,
+                t.kind,
+                t.i,
+                t.j,
+                t.a,
+                t.b,
+                t.c,
             )
         else:
             ok = self._step_reference(float(motor_speed), u)
@@ -381,44 +390,9 @@ class Simulation:
             self.u[: len(pilots_Pa)] = pilots_Pa
         if self.motor_k < 0:
             self.u[self.model.input_names.index(MOTOR_SPEED_INPUT)] = motor_speed_rad_per_s
+        self._step(motor_speed_rad_per_s, self.u)
         if not self.compiled:
-            self._step(motor_speed_rad_per_s, self.u)
             self._update_signals()
-            return self.sig
-        s, t = self.settings, self.signals
-        ok = advance_and_signals(
-            self.groups,
-            self.pat,
-            self.q,
-            self.v,
-            self.a,
-            self.u,
-            float(motor_speed_rad_per_s),
-            self.motor_k,
-            self.pump_k,
-            self.pump_flow,
-            self.qp,
-            self.vp,
-            self.ap,
-            s.dt_s,
-            s.beta,
-            s.gamma,
-            self.work.ws,
-            self.work.le,
-            self.reaction,
-            self.work.f,
-            self.t + s.dt_s,
-            self.sig,
-            t.kind,
-            t.i,
-            t.j,
-            t.a,
-            t.b,
-            t.c,
-        )
-        self.t += s.dt_s
-        if not ok:
-            raise SimulationDiverged(f"solver diverged at t = {self.t:.4f} s")
         return self.sig
 
     def signal(self, name: str) -> float:
@@ -435,7 +409,8 @@ class Simulation:
         return np.ascontiguousarray(self.cycle.time_s), vals, len(order) - 1
 
     def run(self, duration_s: float | None = None) -> Trace:
-        """Play the duty cycle from the current state; motor speed = the cycle's target."""
+        """Play the duty cycle from the current state (the cycle's motor speed target is the
+        prescribed speed in HILS-plant mode, the inverter's reference in simulation mode)."""
         cyc_t, cyc_u, motor_col = self._cycle_arrays()
         dur = self.cycle.duration_s if duration_s is None else duration_s  # type: ignore[union-attr]
         dt = self.settings.dt_s
