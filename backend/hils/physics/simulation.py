@@ -35,7 +35,7 @@ from .compiled import (
     pack,
 )
 from .cycle import Cycle
-from .linkage import linkage_force
+from .initial_state import holding_pressures
 from .machine import CYLINDERS, MOTOR_DOFS, MOTOR_SPEED_INPUT, Machine
 from .newmark import NewmarkSettings, newmark_step_reference
 from .signal_table import build_signal_table
@@ -105,41 +105,6 @@ class Simulation:
     def _signal_table(self) -> SignalTable:
         return build_signal_table(self.machine)
 
-    def _initial_pressures(self) -> dict[str, float]:
-        """Chamber pressures holding the initial pose against gravity; lines follow chambers."""
-        m = self.machine
-        pose = m.initial_pose
-        s = np.array(
-            [pose["boom_stroke"], pose["arm_stroke"], pose["bucket_stroke"], pose["swing_angle"]]
-        )
-        grav = linkage_force(s, np.zeros(4), np.zeros(4), m.geo)
-        base = pose["hold_pressure"]
-        kappa = m.fluid["bulk_modulus"]
-
-        def f(pr: float) -> float:  # chamber force per unit area (signals.piston_force)
-            return pr + pr * pr / (2.0 * kappa)
-
-        def f_inv(x: float) -> float:
-            return kappa * (np.sqrt(1.0 + 2.0 * x / kappa) - 1.0)
-
-        p: dict[str, float] = {}
-        for i, c in enumerate(CYLINDERS):
-            cs = m.cylinders[c]
-            # static: A_h f(p_h) - A_r f(p_r) = dV/dxi (the cylinder carries gravity)
-            ph = f_inv((grav[i] + cs.rod_area_m2 * f(base)) / cs.head_area_m2)
-            pr = base
-            if ph < base:
-                ph = base
-                pr = f_inv((cs.head_area_m2 * f(base) - grav[i]) / cs.rod_area_m2)
-            p[f"{c}_head"] = ph
-            p[f"{c}_rod"] = pr
-        for b in m.netlist.branches.values():
-            if set(b.series) == {"line"}:
-                for x, y in ((b.from_node, b.to_node), (b.to_node, b.from_node)):
-                    if y in p and x not in p:
-                        p[x] = p[y]
-        return p
-
     def reset(self) -> None:
         """Initial state at t = 0 (pose, holding pressures, settled standby circuit)."""
         m, model = self.machine, self.model
@@ -152,7 +117,7 @@ class Simulation:
             self.q[model.index(f"xi_{c}")] = pose[f"{c}_stroke"]
         self.q[model.index("psi")] = pose["swing_angle"]
         self.q[model.index("theta_m")] = pose["swing_angle"] * m.reducer_ratio
-        p0 = self._initial_pressures()
+        p0 = holding_pressures(m)
         for node in m.netlist.nodes:
             e = model.element(f"node_{node}")
             xi = self.q[model.index(e.dofs[0])] if e.dofs[0] is not None else 0.0
