@@ -139,7 +139,7 @@ def switch_valves_reference(
     g: np.ndarray,
     C: np.ndarray,
 ) -> bool:
-    """Readable twin of ``compiled.switch_valve_segments``: re-linearize valves (at step n's
+    """Readable twin of ``switching.switch_valve_segments``: re-linearize valves (at step n's
     flow) on the segment their pressure at n+1 puts them in; ``segs`` is updated."""
     new = valve_segments(model, node_pressures(model, q_new))
     changed = False
@@ -187,7 +187,7 @@ def switch_limiters_reference(
     K: np.ndarray,
     k_pass: int = 0,
 ) -> bool:
-    """Readable twin of ``compiled.switch_limiter_segments`` (one segment toward the wish on
+    """Readable twin of ``switching.switch_limiter_segments`` (one segment toward the wish on
     the first pass, the linear segment on later passes)."""
     new = limiter_segments(model, q_new, v_new, u)
     changed = False

@@ -16,12 +16,9 @@ from numba import njit
 from .assembly import Model
 from .element import Kind
 from .kernels_hydraulic import (
-    PWD_FROM,
-    PWD_TO,
     line_kernel,
     orifice_kernel,
     pwd_kernel,
-    pwd_law,
     pwd_segment_of_pressure,
     volume_kernel,
     volume_pressure,
@@ -29,18 +26,21 @@ from .kernels_hydraulic import (
 from .kernels_inverter import (
     current_pi_kernel,
     current_pi_segment,
-    limiter_segment,
-    segment_linear,
-    segment_toward,
     speed_pi_kernel,
     speed_pi_segment,
-    switch_delta,
 )
 from .kernels_linkage import linkage_kernel
 from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
 from .kernels_motor import motor_kernel
 from .kernels_soil import soil_kernel
 from .linsolve import solve_sparse_static
+from .scatter import gather_local, scatter_local
+from .switching import (
+    node_pressure_difference,
+    node_pressures,
+    switch_limiter_segments,
+    switch_valve_segments,
+)
 
 
 def pack(model: Model) -> tuple[np.ndarray, ...]:
@@ -60,65 +60,6 @@ def pack(model: Model) -> tuple[np.ndarray, ...]:
             D[i, : len(e.dofs)] = model.local_index(e)
         out += [np.ascontiguousarray(P), np.ascontiguousarray(D)]
     return tuple(out)
-
-
-@njit(cache=True)
-def gather_local(D, e, q, v, a, le, has_m, has_c, has_k):
-    """Local state of element ``e`` of a group into the scratch ``le``; zero its outputs.
-
-    ``has_m, has_c, has_k`` say which matrices the element kind writes (the others stay zero
-    and are neither cleared nor scattered).
-    """
-    nloc = D.shape[1]
-    qe, ve, ae, ge, Me, Ce, Ke = le
-    for i in range(nloc):
-        k = D[e, i]
-        if k >= 0:
-            qe[i] = q[k]
-            ve[i] = v[k]
-            ae[i] = a[k]
-        else:
-            qe[i] = 0.0
-            ve[i] = 0.0
-            ae[i] = 0.0
-        ge[i] = 0.0
-        for j in range(nloc):
-            if has_m:
-                Me[i, j] = 0.0
-            if has_c:
-                Ce[i, j] = 0.0
-            if has_k:
-                Ke[i, j] = 0.0
-
-
-@njit(cache=True)
-def scatter_local(D, e, le, g, M, C, K, has_m, has_c, has_k):
-    """Add element ``e``'s local result from ``le`` into the global arrays."""
-    nloc = D.shape[1]
-    _, _, _, ge, Me, Ce, Ke = le
-    for i in range(nloc):
-        gi = D[e, i]
-        if gi < 0:
-            continue
-        g[gi] += ge[i]
-        for j in range(nloc):
-            gj = D[e, j]
-            if gj < 0:
-                continue
-            if has_m:
-                M[gi, gj] += Me[i, j]
-            if has_c:
-                C[gi, gj] += Ce[i, j]
-            if has_k:
-                K[gi, gj] += Ke[i, j]
-
-
-@njit(cache=True)
-def node_pressure_difference(p, pn):
-    """``p_from - p_to`` across a valve's branch at step n (the tank is at 0)."""
-    i = int(p[PWD_FROM])
-    j = int(p[PWD_TO])
-    return (pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)
 
 
 @njit(cache=True)
@@ -276,90 +217,6 @@ def newmark_step(
 
 
 MAX_VALVE_PASSES = 4
-
-
-@njit(cache=True)
-def node_pressures(groups, q, pn, qe):
-    """Pressure of every volume node at state q into ``pn`` (``qe`` is local scratch)."""
-    Pv, Dv = groups[2], groups[3]
-    for e in range(Pv.shape[0]):
-        for k in range(Dv.shape[1]):
-            d = Dv[e, k]
-            qe[k] = q[d] if d >= 0 else 0.0
-        pn[e] = volume_pressure(Pv[e], qe)
-
-
-@njit(cache=True)
-def switch_valve_segments(groups, vn, g, C, ws):
-    """Move valves whose pressure (``ws[11]``, at n+1) lies in another segment onto that line.
-
-    Updates ``g`` and ``C`` of their branch rows as if they had been linearized there at step n.
-    Returns True if any valve switched.
-    """
-    pn, seg = ws[11], ws[13]
-    P, D = groups[8], groups[9]
-    changed = False
-    for e in range(P.shape[0]):
-        s1 = pwd_segment_of_pressure(P[e], node_pressure_difference(P[e], pn))
-        if s1 != seg[e]:
-            i = D[e, 0]
-            dp0, sl0 = pwd_law(P[e], vn[i], seg[e])
-            dp1, sl1 = pwd_law(P[e], vn[i], s1)
-            g[i] += dp1 - dp0
-            C[i, i] += sl1 - sl0
-            seg[e] = s1
-            changed = True
-    return changed
-
-
-@njit(cache=True)
-def _switch_limiter_group(P, D, is_cur, off, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass):
-    """Limiters of one controller group whose state at n+1 lies in another segment: move them
-    one segment toward it on the first pass, onto the linear segment on later passes
-    (``kernels_motor.segment_toward`` / ``segment_linear``), re-linearized at step n."""
-    qe, ve, ae, ge, Me, Ce, Ke = le
-    changed = False
-    for e in range(P.shape[0]):
-        gather_local(D, e, q, v, an, le, False, False, False)  # state n+1
-        new = limiter_segment(is_cur, P[e], qe, ve, u)
-        old = lseg[off + e]
-        if new == old:
-            continue
-        # first pass: one segment toward the wish; later passes: the linear middle
-        new = segment_toward(is_cur, old, new) if k_pass == 0 else segment_linear(is_cur, old, new)
-        gather_local(D, e, qn, vn, an, le, False, True, True)  # state n, outputs zeroed
-        switch_delta(is_cur, P[e], qe, ve, ae, u, old, new, ge, Me, Ce, Ke)
-        scatter_local(D, e, le, g, C, C, K, False, True, True)  # M slot unused
-        lseg[off + e] = new
-        changed = True
-    return changed
-
-
-@njit(cache=True)
-def switch_limiter_segments(groups, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass):
-    """The inverter controllers' twin of ``switch_valve_segments`` (speed PI, then current PI)."""
-    a = _switch_limiter_group(
-        groups[20], groups[21], False, 0, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass
-    )
-    b = _switch_limiter_group(
-        groups[22],
-        groups[23],
-        True,
-        groups[20].shape[0],
-        qn,
-        vn,
-        an,
-        q,
-        v,
-        u,
-        g,
-        C,
-        K,
-        le,
-        lseg,
-        k_pass,
-    )
-    return a or b
 
 
 @njit(cache=True)

@@ -271,7 +271,7 @@ def segment_linear(kind_is_current, old, new):
 def switch_delta(kind_is_current, p, qe, ve, ae, u, old, new, ge, Me, Ce, Ke):
     """Add ``(line on segment new) - (line on segment old)`` at the local state ``qe, ve``.
 
-    The limiter twin of ``compiled.switch_valve_segments``: when the solution of a step puts a
+    The limiter twin of ``switching.switch_valve_segments``: when the solution of a step puts a
     limiter in another segment than the one it was linearized on (at step n), its element is
     re-linearized at step n on the new segment and the step's system is solved again. ``ge, Ce,
     Ke`` receive the change (``Me`` is untouched: the controllers have no mass). Allocates

@@ -15,6 +15,6 @@ def linkage_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     dV/ds`` and its exact linearization.
     """
     # linkage_eval overwrites its outputs instead of adding: that is the same here, because every
-    # caller zeroes an element's local arrays before its kernel runs (compiled.gather_local,
+    # caller zeroes an element's local arrays before its kernel runs (scatter.gather_local,
     # Element.evaluate) and the linkage is the only element on its local block.
     linkage_eval(qe[:4], ve[:4], ae[:4], p, ge[:4], Me[:4, :4], Ce[:4, :4], Ke[:4, :4])
