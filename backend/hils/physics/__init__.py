@@ -24,11 +24,29 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
+KEPT_CACHES = 4  # source versions whose compiled code is kept (each is ~15 MB)
+
+
+def _prune(base: str, keep: str) -> None:
+    """Remove the caches of all but the newest source versions (every edit makes a new one)."""
+    import shutil
+
+    try:
+        dirs = [os.path.join(base, d) for d in os.listdir(base)]
+    except OSError:
+        return
+    dirs = sorted((d for d in dirs if os.path.isdir(d) and d != keep), key=os.path.getmtime)
+    for d in dirs[: max(0, len(dirs) - (KEPT_CACHES - 1))]:
+        shutil.rmtree(d, ignore_errors=True)
+
+
 def _configure_numba_cache() -> None:
     base = os.environ.get("HILS_NUMBA_CACHE") or os.path.join(
         os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "hils", "numba"
     )
     path = os.path.join(base, _source_hash())
+    if not os.path.isdir(path):
+        _prune(base, path)
     os.environ["NUMBA_CACHE_DIR"] = path
     try:
         import numba
