@@ -66,6 +66,10 @@ def test_energy_per_swing_and_losses(run_1ms) -> None:
         assert 40e3 < s[f"swing{k}_kinetic_energy_peak_J"] < 65e3
     for key in ("motor_copper_loss_J", "motor_iron_loss_J", "inverter_loss_J"):
         assert s[key] > 0.0
+    # the open-centre circuit throttles most (fixed pumps, bypass), then friction (cylinder seals,
+    # reducer mesh, slewing bearing), then the soil; all dissipate
+    assert s["hydraulic_throttling_J"] > s["mechanical_friction_J"] > s["soil_cutting_J"] > 0.0
+    assert np.min(run_1ms["hydraulic_throttling_power_W"]) >= 0.0
     assert s["motor_copper_loss_J"] > s["motor_iron_loss_J"]  # peak torque, moderate speed
 
 

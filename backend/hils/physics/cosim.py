@@ -45,7 +45,7 @@ from .cycle import Cycle
 from .element import Kind
 from .machine import CYLINDERS, MECH_DOFS, Machine
 from .newmark import NewmarkSettings
-from .signals import evaluate_signals
+from .signals import all_finite, evaluate_motor_signals, evaluate_signals
 from .simulation import Simulation, SimulationDiverged, Trace, _interp_row
 from .sparsity import build_pattern
 
@@ -183,7 +183,8 @@ def _combine(mech, hyd, comb, q, v, a, reaction, xi_max):
 
 @njit(cache=True)
 def _cosim_loop(mech, hyd, cpl, comb, q, v, a, reaction, xi_max, force, u, sig, table, pn, qe,
-                t0, n_steps, cyc_t, cyc_u, cyc_motor, dt, beta, gamma, trace):  # fmt: skip
+                full, le, t0, n_steps, cyc_t, cyc_u, cyc_motor, dt, beta, gamma,
+                trace):  # fmt: skip
     kind, ii, jj, aa, bb, cc = table
     nx = force.shape[0]
     xi0, xv0 = np.zeros(nx), np.zeros(nx)
@@ -199,13 +200,16 @@ def _cosim_loop(mech, hyd, cpl, comb, q, v, a, reaction, xi_max, force, u, sig, 
             return n
         node_pressures(hyd[0], hyd[2], pn, qe)
         evaluate_signals(t, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, sig)
+        evaluate_motor_signals(full, q, v, u, kind, ii, sig, le, pn)
+        if not all_finite(sig):
+            return n
         trace[n, :] = sig
     return n_steps
 
 
 @njit(cache=True)
 def _cosim_step(mech, hyd, cpl, comb, q, v, a, reaction, xi_max, force, u, sig, table, pn, qe,
-                t_next, motor_speed, dt, beta, gamma):  # fmt: skip
+                full, le, t_next, motor_speed, dt, beta, gamma):  # fmt: skip
     kind, ii, jj, aa, bb, cc = table
     nx = force.shape[0]
     xi0, xv0 = np.zeros(nx), np.zeros(nx)
@@ -213,7 +217,8 @@ def _cosim_step(mech, hyd, cpl, comb, q, v, a, reaction, xi_max, force, u, sig, 
     ok = ok and _combine(mech, hyd, comb, q, v, a, reaction, xi_max)
     node_pressures(hyd[0], hyd[2], pn, qe)
     evaluate_signals(t_next, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, sig)
-    return ok
+    evaluate_motor_signals(full, q, v, u, kind, ii, sig, le, pn)
+    return ok and all_finite(sig)
 
 
 class CoSimulation:
@@ -341,6 +346,8 @@ class CoSimulation:
             self.table,
             self.pn,
             self.qe,
+            self.sim.groups,  # the whole model: swing kinetic energy and loss-power signals
+            self.sim.work.le,
         )
 
     def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None) -> np.ndarray:

@@ -10,7 +10,9 @@ from . import kernels_mech as km
 from .element import Kind
 from .machine import CYLINDERS, Machine
 from .signals import (
+    LOSS_POWER_SIGNALS,
     MOTOR_SIGNALS,
+    SIG_ENERGY,
     SIG_FORCE,
     SIG_INPUT,
     SIG_MOTOR,
@@ -40,6 +42,8 @@ def build_signal_table(m: Machine) -> SignalTable:
     rows.append(("motor_angle_rad", SIG_Q, model.index("theta_m"), 0, 1.0, 0.0))
     rows.append(("motor_speed_rad_per_s", SIG_V, model.index("theta_m"), 0, 1.0, 0.0))
     rows.append(("swing_kinetic_energy_J", SIG_SWING_KE, 0, 0, 0.0, 0.0))
+    for name, term in LOSS_POWER_SIGNALS:
+        rows.append((name, SIG_ENERGY, term, 0, 0.0, 0.0))
     if "theta_m" in pres_names:  # HILS plant: the load torque is the reaction on the shaft
         rows.append(("shaft_torque_Nm", SIG_REACTION, pres_names.index("theta_m"), 0, 1.0, 0.0))
     else:  # simulation: the torque the reducer puts on the motor shaft, T_r / N

@@ -15,6 +15,7 @@ from numba import njit
 
 from . import kernels_inverter as kinv
 from . import kernels_motor as kmo
+from .energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, energy_terms
 from .linkage import swing_inertia
 
 SIG_TIME = 0  # t
@@ -27,6 +28,14 @@ SIG_FORCE = 6  # net hydraulic force of a cylinder, head node i (area a), rod no
 SIG_TWIST = 7  # a (c q[i] - q[j]) + b (c v[i] - v[j]): reducer torque at the motor shaft
 SIG_MOTOR = 8  # motor quantity i (MOTOR_*), from the motor and current-PI elements
 SIG_SWING_KE = 9  # 1/2 J_psi(s) psid^2 of the upper structure with the attachment [J]
+SIG_ENERGY = 10  # term i of energy.energy_terms (dissipated powers per category [W])
+
+# SIG_ENERGY rows: (signal name, energy term)
+LOSS_POWER_SIGNALS = (
+    ("hydraulic_throttling_power_W", P_THROTTLING),
+    ("mechanical_friction_power_W", P_FRICTION),
+    ("soil_cutting_power_W", P_SOIL),
+)
 
 # SIG_MOTOR quantities (kernels_motor.py; amplitude-invariant dq, powers are three-phase)
 MOTOR_TORQUE = 0  # electromagnetic torque T_e [N m]
@@ -111,17 +120,23 @@ def evaluate_signals(t, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, out):
 
 
 @njit(cache=True)
-def evaluate_motor_signals(groups, q, v, u, kind, ii, out, le):
-    """Fill the rows that need element parameters: SIG_SWING_KE from the linkage (group 0) and
-    SIG_MOTOR from the motor (group 18) and current-PI (group 22) elements."""
+def evaluate_motor_signals(groups, q, v, u, kind, ii, out, le, pn):
+    """Fill the rows that need element parameters: SIG_SWING_KE from the linkage (group 0),
+    SIG_ENERGY from ``energy.energy_terms`` and SIG_MOTOR from the motor (group 18) and
+    current-PI (group 22) elements. ``pn`` (length >= number of nodes) holds, and receives, the
+    node pressures of this state."""
     qe, ve = le[0], le[1]
     Pl, Dl = groups[0], groups[1]
     for k in range(4):
         qe[k] = q[Dl[0, k]]
     ke = 0.5 * swing_inertia(qe[:4], Pl[0]) * v[Dl[0, 3]] ** 2
+    terms = le[4][0, :N_TERMS]  # scratch row (the kernels' local matrix, unused here)
+    energy_terms(groups, q, v, u, pn, terms)  # pn: node pressures at this state (rewritten)
     for s in range(kind.shape[0]):
         if kind[s] == SIG_SWING_KE:
             out[s] = ke
+        elif kind[s] == SIG_ENERGY:
+            out[s] = terms[ii[s]]
     Pm, Dm, Pc, Dc = groups[18], groups[19], groups[22], groups[23]
     if Pm.shape[0] == 0:
         return
@@ -157,3 +172,12 @@ def evaluate_motor_signals(groups, q, v, u, kind, ii, out, le):
             out[s] = kmo.inverter_loss(p, ve)
         elif m == MOTOR_FRICTION:
             out[s] = kmo.motor_friction_loss(p, ve)
+
+
+@njit(cache=True)
+def all_finite(x):
+    """True if every entry is finite (a diverging state can overflow a signal, e.g. a power)."""
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            return False
+    return True

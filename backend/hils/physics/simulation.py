@@ -342,7 +342,7 @@ class Simulation:
             self.sig,
         )
         evaluate_motor_signals(
-            self.groups, self.q, self.v, self.u, t.kind, t.i, self.sig, self.work.le
+            self.groups, self.q, self.v, self.u, t.kind, t.i, self.sig, self.work.le, pn
         )
 
     def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None) -> np.ndarray:

@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from .compiled import newmark_step
-from .signals import evaluate_motor_signals, evaluate_signals
+from .signals import all_finite, evaluate_motor_signals, evaluate_signals
 
 
 @njit(cache=True)
@@ -111,8 +111,8 @@ def advance_and_signals(
         f,
     )
     evaluate_signals(t_next, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
-    evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le)
-    return ok
+    evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le, ws[11])
+    return ok and all_finite(sig)
 
 
 @njit(cache=True)
@@ -198,6 +198,8 @@ def run_loop(
         if not ok:
             return n
         evaluate_signals(t, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
-        evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le)
+        evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le, ws[11])
+        if not all_finite(sig):
+            return n
         trace[n, :] = sig
     return n_steps

@@ -8,6 +8,9 @@ from .machine import CYLINDERS
 
 SWING_SPEED_THRESHOLD_RAD_PER_S = 1.0  # motor speed above which the upper structure is swinging
 LOSS_SIGNALS = (
+    ("hydraulic_throttling_power_W", "hydraulic_throttling_J"),
+    ("mechanical_friction_power_W", "mechanical_friction_J"),
+    ("soil_cutting_power_W", "soil_cutting_J"),
     ("motor_copper_loss_W", "motor_copper_loss_J"),
     ("motor_iron_loss_W", "motor_iron_loss_J"),
     ("inverter_loss_W", "inverter_loss_J"),
@@ -70,7 +73,8 @@ def summarize(signals: dict[str, np.ndarray]) -> dict[str, float]:
         pe = signals["motor_electrical_power_W"]
         out["electrical_energy_drawn_J"] = _trapz(np.maximum(pe, 0.0), t)
         out["electrical_energy_regenerated_J"] = -_trapz(np.minimum(pe, 0.0), t)
-        for sig, key in LOSS_SIGNALS:
+    for sig, key in LOSS_SIGNALS:
+        if sig in signals:
             out[key] = _trapz(signals[sig], t)
     for k, (i0, i1) in enumerate(swings(signals), start=1):
         if i1 - i0 > 1:
