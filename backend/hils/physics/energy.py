@@ -49,10 +49,17 @@ def _local(D, e, x, out):
 
 @njit(cache=True)
 def energy_terms(groups, q, v, u, pn, out):
-    """Fill ``out[N_TERMS]`` at state (q, v); ``pn`` must hold node pressures (valve segments)."""
+    """Fill ``out[N_TERMS]`` at state (q, v); ``pn`` receives the node pressures."""
     out[:] = 0.0
     qe = np.zeros(16)
     ve = np.zeros(16)
+    stored_energies(groups, q, v, pn, out, qe, ve)
+    dissipated_powers(groups, q, v, u, pn, out, qe, ve)
+
+
+@njit(cache=True)
+def stored_energies(groups, q, v, pn, out, qe, ve):
+    """Add the kinetic and potential terms into ``out``; node pressures into ``pn``."""
     P, D = groups[0], groups[1]
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
@@ -67,8 +74,32 @@ def energy_terms(groups, q, v, u, pn, out):
     P, D = groups[4], groups[5]
     for e in range(P.shape[0]):
         Q = v[D[e, 0]]
-        dp, _ = kh.line_loss(P[e], Q)
         out[E_KINETIC] += 0.5 * P[e][kh.LINE_INERTANCE] * Q * Q
+    P, D = groups[10], groups[11]
+    for e in range(P.shape[0]):
+        out[E_ELASTIC] += km.cylinder_mech_energy(P[e], q[D[e, 0]])
+    P, D = groups[12], groups[13]
+    for e in range(P.shape[0]):
+        _local(D, e, q, qe)
+        out[E_ELASTIC] += km.reducer_energy(P[e], qe)
+    P, D = groups[16], groups[17]
+    for e in range(P.shape[0]):
+        _local(D, e, q, qe)
+        out[E_ELASTIC] += ks.soil_energy(P[e], qe[:4])
+
+
+@njit(cache=True)
+def dissipated_powers(groups, q, v, u, pn, out, qe, ve):
+    """Add the dissipated powers (throttling, friction, soil) into ``out``.
+
+    ``pn`` must hold the node pressures of this state (they choose the valves' segments); ``qe,
+    ve`` are local scratch (length >= 16). Cheap enough for every real-time step: no energies,
+    no allocation.
+    """
+    P, D = groups[4], groups[5]
+    for e in range(P.shape[0]):
+        Q = v[D[e, 0]]
+        dp, _ = kh.line_loss(P[e], Q)
         out[P_THROTTLING] += dp * Q
     P, D = groups[6], groups[7]
     for e in range(P.shape[0]):
@@ -85,14 +116,11 @@ def energy_terms(groups, q, v, u, pn, out):
         out[P_THROTTLING] += dp * Q
     P, D = groups[10], groups[11]
     for e in range(P.shape[0]):
-        x, xd = q[D[e, 0]], v[D[e, 0]]
-        out[E_ELASTIC] += km.cylinder_mech_energy(P[e], x)
-        out[P_FRICTION] += km.cylinder_mech_dissipation(P[e], x, xd)
+        out[P_FRICTION] += km.cylinder_mech_dissipation(P[e], q[D[e, 0]], v[D[e, 0]])
     P, D = groups[12], groups[13]
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
         _local(D, e, v, ve)
-        out[E_ELASTIC] += km.reducer_energy(P[e], qe)
         out[P_FRICTION] += km.reducer_dissipation(P[e], qe, ve)
     P, D = groups[14], groups[15]
     for e in range(P.shape[0]):
@@ -102,5 +130,4 @@ def energy_terms(groups, q, v, u, pn, out):
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
         _local(D, e, v, ve)
-        out[E_ELASTIC] += ks.soil_energy(P[e], qe[:4])
         out[P_SOIL] += ks.soil_dissipation(P[e], qe[:4], ve[:4])

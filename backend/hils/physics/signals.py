@@ -15,7 +15,7 @@ from numba import njit
 
 from . import kernels_inverter as kinv
 from . import kernels_motor as kmo
-from .energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, energy_terms
+from .energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, dissipated_powers
 from .linkage import swing_inertia
 
 SIG_TIME = 0  # t
@@ -122,16 +122,16 @@ def evaluate_signals(t, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, out):
 @njit(cache=True)
 def evaluate_motor_signals(groups, q, v, u, kind, ii, out, le, pn):
     """Fill the rows that need element parameters: SIG_SWING_KE from the linkage (group 0),
-    SIG_ENERGY from ``energy.energy_terms`` and SIG_MOTOR from the motor (group 18) and
-    current-PI (group 22) elements. ``pn`` (length >= number of nodes) holds, and receives, the
-    node pressures of this state."""
+    SIG_ENERGY from ``energy.dissipated_powers`` and SIG_MOTOR from the motor (group 18) and
+    current-PI (group 22) elements. ``pn`` holds the node pressures of this state."""
     qe, ve = le[0], le[1]
     Pl, Dl = groups[0], groups[1]
     for k in range(4):
         qe[k] = q[Dl[0, k]]
     ke = 0.5 * swing_inertia(qe[:4], Pl[0]) * v[Dl[0, 3]] ** 2
     terms = le[4][0, :N_TERMS]  # scratch row (the kernels' local matrix, unused here)
-    energy_terms(groups, q, v, u, pn, terms)  # pn: node pressures at this state (rewritten)
+    terms[:] = 0.0
+    dissipated_powers(groups, q, v, u, pn, terms, le[0], le[1])
     for s in range(kind.shape[0]):
         if kind[s] == SIG_SWING_KE:
             out[s] = ke
