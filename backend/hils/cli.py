@@ -189,3 +189,128 @@ def stability(
 
 if __name__ == "__main__":
     main()
+
+
+@main.group()
+def bench() -> None:
+    """Bench processes: the virtual bench."""
+
+
+@bench.command("virtual")
+@click.option(
+    "--bench",
+    "bench_name",
+    default="virtual-bench",
+    show_default=True,
+    help="bench settings: models/benches/<name>.toml (or a path)",
+)
+@click.option(
+    "--machine",
+    default="excavator-20t",
+    show_default=True,
+    help="machine whose [motor] and [inverter] the bench plays",
+)
+@click.option("--host", default="127.0.0.1", show_default=True, help="loopback address to bind")
+@click.option(
+    "--port",
+    type=int,
+    default=0,
+    show_default=True,
+    help="socketcand port of the bench bus (0: any free port)",
+)
+@click.option(
+    "--control-port",
+    type=int,
+    default=0,
+    show_default=True,
+    help="fault-injection control port (0: any free port)",
+)
+@click.option(
+    "--fault",
+    "faults",
+    multiple=True,
+    help="scheduled fault KIND[=VALUE]@T_S, T_S from the first enable (repeatable)",
+)
+@click.option(
+    "--realtime/--no-realtime",
+    default=True,
+    show_default=True,
+    help="SCHED_FIFO, CPU 0 and a frozen GC where the OS permits",
+)
+def bench_virtual(
+    bench_name: str,
+    machine: str,
+    host: str,
+    port: int,
+    control_port: int,
+    faults: tuple[str, ...],
+    realtime: bool,
+) -> None:
+    """Run the virtual bench (inverter, motor, dynamometer, sensors) until SIGTERM/SIGINT."""
+    from .bench.serve_virtual import serve_virtual_bench
+
+    try:
+        code = serve_virtual_bench(
+            bench_name, machine, host, port, control_port, faults, realtime=realtime
+        )
+    except (ValueError, ModelFileError) as exc:
+        raise click.ClickException(str(exc)) from exc
+    raise SystemExit(code)
+
+
+@main.command("run")
+@click.argument("campaign_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="run directory (default: data/runs/<run id>)",
+)
+@click.option(
+    "--duration",
+    "duration_s",
+    type=float,
+    default=None,
+    help="stop the run after this wall time [s] (default: the whole campaign)",
+)
+def run_campaign(campaign_file: Path, out_dir: Path | None, duration_s: float | None) -> None:
+    """Run a campaign headless (HILS or simulation) and write its run directory."""
+    import json
+
+    from .realtime.campaign import CampaignError, check_campaign, load_campaign
+    from .realtime.session import RunSession, new_run_id
+
+    try:
+        c = load_campaign(campaign_file)
+        check_campaign(c)
+    except CampaignError as exc:
+        click.echo(f"error: {campaign_file}: {exc}", err=True)
+        sys.exit(2)
+    run_id = new_run_id()
+    run_dir = out_dir or Path("data") / "runs" / run_id
+    click.echo(f"run {run_id}: campaign {c.name} ({c.mode}) -> {run_dir}")
+    session = RunSession(c, run_dir, run_id=run_id)
+    t0 = time.monotonic()
+    try:
+        session.start()
+        rec = session.wait(timeout_s=duration_s)
+    except KeyboardInterrupt:
+        session.stop()
+        rec = session.wait()
+    stats = rec.get("statistics", {})
+    click.echo(f"status {rec['status']}: {rec['cause']}  ({time.monotonic() - t0:.1f} s wall)")
+    for key in ("rows", "plant_time_s", "periods", "missed_periods"):
+        if key in stats:
+            click.echo(f"  {key:32s} {stats[key]}")
+    for key in ("lateness_us", "step_time_us", "can_round_trip_us"):
+        h = stats.get(key)
+        if h:
+            click.echo(
+                f"  {key:32s} p50 {h.get('p50_us')}  p99 {h.get('p99_us')}  max {h.get('max_us')}"
+            )
+    if rec.get("first_trip"):
+        click.echo("  first trip: " + json.dumps(rec["first_trip"]))
+    click.echo(f"record: {run_dir / 'run.json'}")
+    if rec["status"] not in ("completed", "stopped"):
+        sys.exit(1)

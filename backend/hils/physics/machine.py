@@ -130,8 +130,42 @@ def _section(doc: Mapping[str, Any], name: str, file: str) -> Mapping[str, Any]:
     return t
 
 
+def apply_overrides(doc: dict[str, Any], overrides: Mapping[str, float], file: str) -> None:
+    """Replace numbers of a parsed machine file in place, by dotted key.
+
+    E.g. ``motor.rotor_inertia_kg_m2``.
+
+    Only an existing numeric key can be overridden (a campaign varies parameters; it does not add
+    them): an unknown key, a table, a non-number or a non-finite value raises ``ModelFileError``
+    naming the key. The machine file's own validation then checks ranges as for the file itself.
+    """
+    for key, value in overrides.items():
+        parts = str(key).split(".")
+        node: Any = doc
+        for part in parts[:-1]:
+            node = node.get(part) if isinstance(node, Mapping) else None
+            if not isinstance(node, Mapping):
+                raise ModelFileError(file, key, "no such table in the machine file")
+        leaf = parts[-1]
+        if leaf not in node:
+            raise ModelFileError(file, key, "no such parameter in the machine file")
+        old = node[leaf]
+        if isinstance(old, bool) or not isinstance(old, int | float):
+            raise ModelFileError(file, key, "only numeric parameters can be overridden")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
+            raise ModelFileError(file, key, f"override must be a finite number (got {value!r})")
+        node[leaf] = float(value) if isinstance(old, float) else value
+
+
 def load_machine(
-    name_or_path: str | Path, models_dir: Path | None = None, mode: str = "hils-plant"
+    name_or_path: str | Path,
+    models_dir: Path | None = None,
+    mode: str = "hils-plant",
+    overrides: Mapping[str, float] | None = None,
 ) -> Machine:
     """Read and validate a machine file and build its Model for a mode.
 
@@ -139,6 +173,7 @@ def load_machine(
     bench); its reaction is the load torque. ``mode="simulation"``: the PMSM and its inverter
     controls are elements too (DOFs ``Q_q, Q_cq`` [C] and the controller states ``z_w`` [rad],
     ``z_i`` [C]); the motor follows the input ``motor_speed_target_rad_per_s``.
+    ``overrides``: dotted keys of the file replaced before validation (``apply_overrides``).
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)} (got {mode!r})")
@@ -150,6 +185,8 @@ def load_machine(
         doc = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(file, "toml", str(exc)) from exc
+    if overrides:
+        apply_overrides(doc, overrides, file)
     for k in doc:
         if k not in SECTIONS:
             raise ModelFileError(file, k, "unknown section (known: " + ", ".join(SECTIONS) + ")")

@@ -1,0 +1,291 @@
+"""Campaign files: what one run (or a series of repetitions) of the HILS or the simulation is.
+
+A campaign is a TOML file (``models/campaigns/*.toml``) or the same document as JSON in the
+console's database; ``parse_campaign`` validates either and every error names the field::
+
+    [campaign]
+    name = "demo-hils"                 # identifier, letters, digits, - and _
+    description = "..."
+    mode = "hils"                      # "hils": the real-time loop against a bench
+                                       # "simulation": offline, motor and inverter simulated
+    machine = "excavator-20t"          # models/machines/<machine>/machine.toml
+    cycle = "digging-90deg"            # models/cycles/<cycle>.csv
+    repetitions = 1                    # the cycle played back to back this many times
+
+    [machine_overrides]                # dotted keys of the machine file, numbers only
+    "motor.rotor_inertia_kg_m2" = 0.16
+
+    [solver]
+    dt_s = 0.001                       # plant step; in hils mode also the loop period
+    scheme = "monolithic"              # or "cosim" (simulation mode only)
+
+    [bench]                            # hils mode
+    name = "virtual-bench"             # models/benches/<name>.toml + .dbc
+    start_virtual = true               # start `hils bench virtual` for this run
+    inertia_compensation = true        # subtract J_dyno * measured acceleration from the command
+    delay_compensation_s = 0.002       # drive the plant with the speed extrapolated this far
+
+    [realtime]                         # hils mode; each is applied when the OS permits it
+    cpu = 1                            # CPU affinity of the worker (-1: none)
+    fifo_priority = 80                 # SCHED_FIFO priority (0: none)
+    lock_memory = true                 # mlockall
+
+    [limits]                           # safety limits (realtime/safety_config.py)
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+MODES = ("hils", "simulation")
+SCHEMES = ("monolithic", "cosim")
+NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+DT_RANGE_S = {"simulation": (1e-5, 0.02), "hils": (5e-4, 0.005)}  # hils: what the loop can hold
+MAX_REPETITIONS = 1000
+MAX_DELAY_COMPENSATION_S = 0.01  # more than 10 periods of extrapolation is a typo, not a delay
+MAX_FIFO_PRIORITY = 99  # Linux SCHED_FIFO range 1..99
+SECTIONS = ("campaign", "machine_overrides", "solver", "bench", "realtime", "limits")
+
+
+class CampaignError(ValueError):
+    """A campaign field is invalid: ``field`` is its dotted path, ``reason`` says why."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field = field
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class BenchChoice:
+    name: str = "virtual-bench"
+    start_virtual: bool = True
+    inertia_compensation: bool = True
+    delay_compensation_s: float = 0.002
+
+
+@dataclass(frozen=True)
+class RealtimeChoice:
+    cpu: int = 1
+    fifo_priority: int = 80
+    lock_memory: bool = True
+
+
+@dataclass(frozen=True)
+class Campaign:
+    name: str
+    machine: str
+    cycle: str
+    mode: str = "hils"
+    description: str = ""
+    repetitions: int = 1
+    machine_overrides: dict[str, float] = field(default_factory=dict)
+    dt_s: float = 0.001
+    scheme: str = "monolithic"
+    bench: BenchChoice = field(default_factory=BenchChoice)
+    realtime: RealtimeChoice = field(default_factory=RealtimeChoice)
+    limits: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The campaign as the nested document ``parse_campaign`` reads (JSON/TOML-ready)."""
+        d = asdict(self)
+        return {
+            "campaign": {
+                k: d[k] for k in ("name", "description", "mode", "machine", "cycle", "repetitions")
+            },
+            "machine_overrides": dict(self.machine_overrides),
+            "solver": {"dt_s": self.dt_s, "scheme": self.scheme},
+            "bench": d["bench"],
+            "realtime": d["realtime"],
+            "limits": d["limits"],
+        }
+
+
+def _table(doc: Mapping[str, Any], key: str, required: bool = False) -> Mapping[str, Any]:
+    t = doc.get(key)
+    if t is None and not required:
+        return {}
+    if not isinstance(t, Mapping):
+        raise CampaignError(key, "missing table" if t is None else "must be a table")
+    return t
+
+
+def _check_keys(t: Mapping[str, Any], allowed: tuple[str, ...], at: str) -> None:
+    for k in t:
+        if k not in allowed:
+            raise CampaignError(f"{at}.{k}", "unknown key (known: " + ", ".join(allowed) + ")")
+
+
+def _str(t: Mapping[str, Any], key: str, at: str, default: str | None = None) -> str:
+    v = t.get(key, default)
+    if not isinstance(v, str) or not v:
+        raise CampaignError(f"{at}.{key}", "required text" if v is None else "must be text")
+    return v
+
+
+def _bool(t: Mapping[str, Any], key: str, at: str, default: bool) -> bool:
+    v = t.get(key, default)
+    if not isinstance(v, bool):
+        raise CampaignError(f"{at}.{key}", "must be true or false")
+    return v
+
+
+def _int(t: Mapping[str, Any], key: str, at: str, default: int, lo: int, hi: int) -> int:
+    v = t.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise CampaignError(f"{at}.{key}", "must be an integer")
+    if not lo <= v <= hi:
+        raise CampaignError(f"{at}.{key}", f"must be between {lo} and {hi} (got {v})")
+    return v
+
+
+def _number(t: Mapping[str, Any], key: str, at: str, default: float) -> float:
+    v = t.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise CampaignError(f"{at}.{key}", f"must be a finite number (got {v!r})")
+    return float(v)
+
+
+def parse_campaign(doc: Mapping[str, Any]) -> Campaign:
+    """Validate the structure and ranges of a campaign document (no files are read).
+
+    ``check_campaign`` then checks it against the model files (machine, cycle, overrides, bench,
+    limits against the bench's ratings).
+    """
+    if not isinstance(doc, Mapping):
+        raise CampaignError("campaign", "the document must be a table")
+    _check_keys(doc, SECTIONS, "campaign file")
+    c = _table(doc, "campaign", required=True)
+    _check_keys(c, ("name", "description", "mode", "machine", "cycle", "repetitions"), "campaign")
+    name = _str(c, "name", "campaign")
+    if not NAME_RE.match(name):
+        raise CampaignError("campaign.name", "letters, digits, '.', '-' and '_' only, 1-64 long")
+    mode = _str(c, "mode", "campaign", "hils")
+    if mode not in MODES:
+        raise CampaignError("campaign.mode", f"must be one of {', '.join(MODES)} (got {mode!r})")
+    description = c.get("description", "")
+    if not isinstance(description, str):
+        raise CampaignError("campaign.description", "must be text")
+    reps = _int(c, "repetitions", "campaign", 1, 1, MAX_REPETITIONS)
+    ov = _table(doc, "machine_overrides")
+    overrides: dict[str, float] = {}
+    for k in ov:
+        overrides[str(k)] = _number(ov, k, "machine_overrides", math.nan)
+    s = _table(doc, "solver")
+    _check_keys(s, ("dt_s", "scheme"), "solver")
+    dt = _number(s, "dt_s", "solver", 0.001)
+    lo, hi = DT_RANGE_S[mode]
+    if not lo <= dt <= hi:
+        raise CampaignError("solver.dt_s", f"must be between {lo:g} and {hi:g} s in {mode} mode")
+    scheme = _str(s, "scheme", "solver", "monolithic")
+    if scheme not in SCHEMES:
+        raise CampaignError("solver.scheme", f"must be one of {', '.join(SCHEMES)}")
+    if mode == "hils" and scheme != "monolithic":
+        raise CampaignError("solver.scheme", "the HILS loop runs the monolithic scheme only")
+    b = _table(doc, "bench")
+    _check_keys(
+        b, ("name", "start_virtual", "inertia_compensation", "delay_compensation_s"), "bench"
+    )
+    delay = _number(b, "delay_compensation_s", "bench", 0.002)
+    if not 0.0 <= delay <= MAX_DELAY_COMPENSATION_S:
+        raise CampaignError(
+            "bench.delay_compensation_s", f"must be between 0 and {MAX_DELAY_COMPENSATION_S:g} s"
+        )
+    bench = BenchChoice(
+        _str(b, "name", "bench", "virtual-bench"),
+        _bool(b, "start_virtual", "bench", True),
+        _bool(b, "inertia_compensation", "bench", True),
+        delay,
+    )
+    r = _table(doc, "realtime")
+    _check_keys(r, ("cpu", "fifo_priority", "lock_memory"), "realtime")
+    rt = RealtimeChoice(
+        _int(r, "cpu", "realtime", 1, -1, 1023),
+        _int(r, "fifo_priority", "realtime", 80, 0, MAX_FIFO_PRIORITY),
+        _bool(r, "lock_memory", "realtime", True),
+    )
+    limits = dict(_table(doc, "limits"))
+    return Campaign(
+        name=name,
+        machine=_str(c, "machine", "campaign"),
+        cycle=_str(c, "cycle", "campaign"),
+        mode=mode,
+        description=description,
+        repetitions=reps,
+        machine_overrides=overrides,
+        dt_s=dt,
+        scheme=scheme,
+        bench=bench,
+        realtime=rt,
+        limits=limits,
+    )
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read a campaign TOML file; errors name the file and the field."""
+    p = Path(path)
+    try:
+        doc = tomllib.loads(p.read_text())
+    except FileNotFoundError as exc:
+        raise CampaignError("file", f"campaign file not found: {p}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise CampaignError("file", f"{p}: {exc}") from exc
+    return parse_campaign(doc)
+
+
+def check_campaign(c: Campaign, models_dir: Path | None = None) -> None:
+    """Check a parsed campaign against the model files; errors name the campaign field.
+
+    The machine must exist and load with the overrides applied (an override of a parameter that
+    does not exist names ``machine_overrides.<key>``), the cycle must load, and in hils mode the
+    bench must exist and the limits must be valid for its ratings (``limits.<...>``).
+    """
+    from hils.physics.cycle import load_cycle
+    from hils.physics.errors import ModelFileError
+    from hils.physics.machine import load_machine
+
+    from .safety_config import ConfigError, SafetyConfig
+
+    try:
+        load_machine(c.machine, models_dir, mode="hils-plant", overrides=c.machine_overrides)
+    except ModelFileError as exc:
+        if exc.key in c.machine_overrides:
+            raise CampaignError(f"machine_overrides.{exc.key}", exc.reason) from exc
+        if exc.key == "file":
+            raise CampaignError("campaign.machine", f"unknown machine {c.machine!r}") from exc
+        raise CampaignError("campaign.machine", str(exc)) from exc
+    try:
+        load_cycle(c.cycle, models_dir)
+    except ModelFileError as exc:
+        if exc.key == "file":
+            raise CampaignError("campaign.cycle", f"unknown cycle {c.cycle!r}") from exc
+        raise CampaignError("campaign.cycle", str(exc)) from exc
+    except FileNotFoundError as exc:
+        raise CampaignError("campaign.cycle", f"unknown cycle {c.cycle!r}") from exc
+    if c.mode != "hils":
+        return
+    from hils.bench.settings import load_bench
+
+    try:
+        bench = load_bench(c.bench.name, models_dir)
+    except ModelFileError as exc:
+        if exc.key == "file":
+            raise CampaignError("bench.name", f"unknown bench {c.bench.name!r}") from exc
+        raise CampaignError("bench.name", str(exc)) from exc
+    except FileNotFoundError as exc:
+        raise CampaignError("bench.name", f"unknown bench {c.bench.name!r}") from exc
+    try:
+        SafetyConfig.from_dict(c.limits, bench.ratings, bench.feedback_timeout_s)
+    except ConfigError as exc:
+        raise CampaignError(exc.field, exc.reason) from exc
+    if abs(c.dt_s - bench.command_period_s) > 1e-12:
+        raise CampaignError(
+            "solver.dt_s",
+            f"the HILS step is the bench's command period {bench.command_period_s:g} s",
+        )

@@ -1,0 +1,393 @@
+"""The parent side of one run: processes, telemetry, recording, the run record.
+
+``RunSession(campaign, run_dir).start()`` then ``poll()`` every 20-50 ms (the headless runner's
+loop, or the web server's background task) until ``done``. HILS mode::
+
+    start: run.json (starting) -> virtual bench process (if the campaign asks) -> shared-memory
+           ring -> trace.arrow -> spawned worker (realtime/worker.py)
+    poll:  worker messages (ready, events, final, error) -> record; new ring rows -> the rows
+           with recording = 1 go to trace.arrow (flushed every 100 ms); a dead worker -> aborted
+    end:   trace.arrow -> trace.parquet, run.json final, bench stopped, ring unlinked
+
+Simulation mode spawns ``simulation_run.simulation_main`` instead (no ring, no bench): it writes
+trace.parquet itself. ``poll()`` returns the new rows (all of them, for live viewers).
+
+The parent never blocks on the worker: the ring is read without locks and the pipe only polled.
+If the parent dies, the worker sees its pipe close and stops the bench safely by itself.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import signal
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .campaign import Campaign
+from .run_record import (
+    BENCH_LOG,
+    FINAL_STATUSES,
+    TRACE_ARROW,
+    TRACE_PARQUET,
+    new_record,
+    read_record,
+    utc_now,
+    write_record,
+)
+
+RING_CAPACITY_ROWS = 1 << 15  # 32 s at 1 kHz: a stalled reader has half a minute to catch up
+FLUSH_INTERVAL_S = 0.1  # trace.arrow flush period (the issue's bound is 200 ms)
+READY_TIMEOUT_S = 240.0  # worker set-up incl. a cold numba cache
+STOP_GRACE_S = 10.0  # worker exit after "exit"/stop before it is killed
+MAX_EVENTS = 10_000  # events kept in the record (a chattering warning must not grow it forever)
+
+
+def new_run_id() -> str:
+    return time.strftime("%Y%m%d-%H%M%S") + "-" + uuid.uuid4().hex[:6]
+
+
+class RunSession:
+    """One run of a campaign (HILS or simulation), from start to its final record."""
+
+    def __init__(
+        self,
+        campaign: Campaign,
+        run_dir: str | Path,
+        run_id: str | None = None,
+        models_dir: str | Path | None = None,
+        bench_endpoint: dict[str, Any] | None = None,
+        auto_start: bool = True,
+    ) -> None:
+        self.campaign = campaign
+        self.run_dir = Path(run_dir)
+        self.run_id = run_id or self.run_dir.name
+        self.models_dir = str(models_dir) if models_dir else None
+        self.bench_endpoint = bench_endpoint  # {"host", "can_port"} of a bench already running
+        self.auto_start = auto_start
+        self.record = new_record(self.run_id, campaign.to_dict())
+        self.columns: list[str] = []
+        self.proc: Any = None
+        self.conn: Any = None
+        self.ring: Any = None
+        self.reader: Any = None
+        self.recorder: Any = None
+        self.bench_proc: Any = None
+        self.final: dict[str, Any] | None = None
+        self.error = ""
+        self.stop_requested = False
+        self.done = False
+        self.rows_recorded = 0
+        self.rows_lost = 0
+        self.run_state = 0
+
+    # ------------------------------------------------------------------ start
+    def start(self) -> None:
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.record["status"] = "starting"
+        write_record(self.run_dir, self.record)
+        try:
+            if self.campaign.mode == "hils":
+                self._start_hils()
+            else:
+                self._start_simulation()
+        except BaseException as exc:
+            self._cleanup_processes()
+            self._finish("failed", f"set-up failed: {exc}")
+            raise
+
+    def _start_simulation(self) -> None:
+        from .simulation_run import SimulationConfig, simulation_main
+
+        ctx = mp.get_context("spawn")
+        self.conn, child = ctx.Pipe()
+        cfg = SimulationConfig(self.campaign.to_dict(), str(self.run_dir), self.models_dir)
+        self.proc = ctx.Process(target=simulation_main, args=(cfg, child), name="hils-simulation")
+        self.proc.start()
+        child.close()
+        self.record["status"] = "running"
+        self.record["started_at"] = utc_now()
+        write_record(self.run_dir, self.record)
+
+    def _start_hils(self) -> None:
+        from hils.bench.bench_process import VirtualBenchProcess
+        from hils.bench.settings import load_bench
+        from hils.physics.machine import load_machine
+        from hils.physics.signal_table import build_signal_table
+
+        from .columns import run_columns, worker_column_index
+        from .recorder import TraceRecorder
+        from .ring import RingReader, TelemetryRing
+        from .worker import WorkerConfig, worker_main
+
+        c = self.campaign
+        md = Path(self.models_dir) if self.models_dir else None
+        bench = load_bench(c.bench.name, md)
+        machine = load_machine(c.machine, md, mode="hils-plant", overrides=c.machine_overrides)
+        plant_names = build_signal_table(machine).names
+        self.columns = run_columns(plant_names)
+        self.col = worker_column_index(len(plant_names))
+        overrides: dict[str, Any] = {}
+        endpoint = self.bench_endpoint
+        if endpoint is None and c.bench.start_virtual:
+            self.bench_proc = VirtualBenchProcess(
+                c.bench.name, c.machine, log_path=self.run_dir / BENCH_LOG
+            )
+            endpoint = self.bench_proc.start()
+            self.record["bench"] = {"virtual": True, **endpoint}
+        if endpoint is not None:
+            overrides = {"host": endpoint["host"], "port": int(endpoint["can_port"])}
+        self.record["bench"] = {
+            **self.record.get("bench", {}),
+            "name": bench.name,
+            "interface": bench.bus.interface,
+            "channel": bench.bus.channel,
+        }
+        self.ring = TelemetryRing.create(len(self.columns), RING_CAPACITY_ROWS)
+        self.reader = RingReader(self.ring)
+        self.recorder = TraceRecorder(
+            self.run_dir / TRACE_ARROW,
+            self.columns,
+            {"run_id": self.run_id, "campaign": c.to_dict(), "mode": "hils"},
+            flush_interval_s=FLUSH_INTERVAL_S,
+        )
+        ctx = mp.get_context("spawn")
+        self.conn, child = ctx.Pipe()
+        cfg = WorkerConfig(
+            campaign=c.to_dict(),
+            bench_file=str(bench.file),
+            ring_name=self.ring.name,
+            run_dir=str(self.run_dir),
+            models_dir=self.models_dir,
+            bus_overrides=overrides,
+            auto_start=self.auto_start,
+        )
+        self.proc = ctx.Process(target=worker_main, args=(cfg, child), name="hils-worker")
+        self.proc.start()
+        child.close()
+        self.ready_deadline = time.monotonic() + READY_TIMEOUT_S
+        self.record["files"] = {"trace_partial": TRACE_ARROW}
+        write_record(self.run_dir, self.record)
+
+    # ------------------------------------------------------------------ commands
+    def send(self, *cmd: Any) -> None:
+        if self.conn is not None and not self.done:
+            with contextlib.suppress(OSError, EOFError):
+                self.conn.send(cmd)
+
+    def stop(self) -> None:
+        """Controlled stop (torque ramps to zero, then the drives are disabled)."""
+        self.stop_requested = True
+        if self.campaign.mode == "hils":
+            self.send("stop")
+        elif self.proc is not None and self.proc.is_alive():
+            self.proc.terminate()
+
+    def estop(self) -> None:
+        """Immediate torque-off and disable, in the worker (the bench watchdog backs it up)."""
+        self.stop_requested = True
+        self.send("estop")
+
+    # ------------------------------------------------------------------ polling
+    def poll(self) -> np.ndarray:
+        """Handle messages, record new rows; returns the new ring rows (may be empty)."""
+        if self.done:
+            return np.zeros((0, len(self.columns)))
+        self._messages()
+        rows = self._rows()
+        if self.final is not None and self.proc is not None:
+            self.proc.join(STOP_GRACE_S)
+            self._end_from_final()
+        elif self.proc is not None and not self.proc.is_alive():
+            self._messages()
+            if self.final is not None:
+                self._end_from_final()
+            else:
+                code = self.proc.exitcode
+                why = _exit_reason(code)
+                cause = f"worker died ({why})"
+                if self.error:
+                    cause += ": " + self.error.strip().splitlines()[-1]
+                self._finish("aborted", cause)
+        elif self.record["status"] == "starting" and time.monotonic() > self.ready_deadline:
+            self._cleanup_processes()
+            self._finish("failed", f"worker not ready within {READY_TIMEOUT_S:g} s")
+        return rows
+
+    def _messages(self) -> None:
+        conn = self.conn
+        try:
+            while conn is not None and conn.poll():
+                kind, payload = conn.recv()
+                if kind == "ready":
+                    self.record["status"] = "running"
+                    self.record["started_at"] = utc_now()
+                    self.record["realtime"] = payload.get("realtime", {})
+                    write_record(self.run_dir, self.record)
+                elif kind == "events":
+                    ev = self.record["events"]
+                    ev.extend([list(e) for e in payload][: max(0, MAX_EVENTS - len(ev))])
+                    if any(e[1] in ("trip", "state") for e in payload):
+                        write_record(self.run_dir, self.record)
+                elif kind == "final":
+                    self.final = payload
+                elif kind == "error":
+                    self.error = payload
+        except (EOFError, OSError):
+            self.conn = None
+
+    def _rows(self) -> np.ndarray:
+        if self.reader is None:
+            return np.zeros((0, len(self.columns)))
+        rows, _, lost = self.reader.read_new()
+        self.rows_lost += lost
+        if len(rows):
+            self.run_state = int(rows[-1, self.col["run_state"]])
+            keep = rows[rows[:, self.col["recording"]] > 0.5]
+            if len(keep):
+                self.recorder.append(keep)
+                self.rows_recorded += len(keep)
+        self.recorder.flush_if_due()
+        return rows
+
+    # ------------------------------------------------------------------ the end
+    def _end_from_final(self) -> None:
+        f = self.final or {}
+        state = f.get("state", "")
+        trip = f.get("first_trip")
+        if self.campaign.mode == "simulation":
+            if self.stop_requested:
+                status, cause = "stopped", "operator stop"
+            elif f.get("completed"):
+                status, cause = "completed", "end of cycle"
+            else:
+                status, cause = "faulted", f.get("plant_error", "solver diverged")
+        elif f.get("start_refused"):
+            status, cause = "failed", "start refused: " + f["start_refused"]
+        elif state == "faulted":
+            status = "faulted"
+            cause = trip["cause"] if trip else "fault"
+        elif self.stop_requested:
+            status, cause = "stopped", "operator stop"
+        else:
+            status, cause = "completed", "end of cycle"
+        self.record["first_trip"] = trip
+        self._finish(status, cause)
+
+    def _finish(self, status: str, cause: str) -> None:
+        if self.done:
+            return
+        self.done = True
+        if self.reader is not None:
+            with contextlib.suppress(Exception):  # the record must still be written
+                self._rows()
+        stats = dict(self.final or {})
+        stats["telemetry_rows_lost"] = self.rows_lost
+        self.record["statistics"] = {**self.record.get("statistics", {}), **stats}
+        files = self.record.setdefault("files", {})
+        if self.recorder is not None:
+            from .recorder import finalize_to_parquet
+
+            self.recorder.close()
+            n = finalize_to_parquet(self.run_dir / TRACE_ARROW, self.run_dir / TRACE_PARQUET)
+            self.record["statistics"]["rows"] = n
+            files.pop("trace_partial", None)
+        if (self.run_dir / TRACE_PARQUET).exists():
+            files["trace"] = TRACE_PARQUET
+            self.record["statistics"].update(_trace_summary(self.run_dir / TRACE_PARQUET))
+        self.record["status"] = status
+        self.record["cause"] = cause
+        self.record["ended_at"] = utc_now()
+        self._cleanup_processes()
+        write_record(self.run_dir, self.record)
+        if (self.run_dir / TRACE_PARQUET).exists():
+            (self.run_dir / TRACE_ARROW).unlink(missing_ok=True)
+
+    def _cleanup_processes(self) -> None:
+        p = self.proc
+        if p is not None and p.is_alive():
+            self.send("exit")
+            p.join(STOP_GRACE_S)
+            if p.is_alive():
+                p.kill()
+                p.join()
+        if self.bench_proc is not None:
+            self.bench_proc.stop()
+            self.bench_proc = None
+        if self.ring is not None:
+            self.ring.close()
+            self.ring.unlink()
+            self.ring = None
+            self.reader = None
+
+    def wait(self, poll_s: float = 0.05, timeout_s: float | None = None) -> dict[str, Any]:
+        """Poll until the run ends (headless runs, tests); returns the final record."""
+        t_end = None if timeout_s is None else time.monotonic() + timeout_s
+        while not self.done:
+            self.poll()
+            if t_end is not None and time.monotonic() > t_end:
+                self.stop()
+                t_end = None
+            time.sleep(poll_s)
+        return self.record
+
+
+def _exit_reason(code: int | None) -> str:
+    if code is None:
+        return "no exit code"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def _trace_summary(path: Path) -> dict[str, Any]:
+    """A few numbers of the finalized trace for the record (peaks of the loop's signals)."""
+    import pyarrow.parquet as pq
+
+    t = pq.read_table(path)
+    out: dict[str, Any] = {"trace_rows": t.num_rows}
+    if t.num_rows == 0:
+        return out
+    for name in (
+        "shaft_torque_Nm",
+        "torque_command_Nm",
+        "speed_measured_rad_per_s",
+        "motor_speed_rad_per_s",
+    ):
+        if name in t.column_names:
+            x = t.column(name).to_numpy()
+            out[f"peak_abs_{name}"] = float(np.max(np.abs(x)))
+            out[f"rms_{name}"] = float(np.sqrt(np.mean(x**2)))
+    out["duration_s"] = (
+        float(t.column("time_s").to_numpy()[-1]) if "time_s" in t.column_names else 0.0
+    )
+    return out
+
+
+def recover_stale_run(run_dir: str | Path) -> dict[str, Any] | None:
+    """A run directory whose record is not final and whose processes are gone (the supervisor
+    died): finalize what trace.arrow holds and mark the run aborted. Returns the new record."""
+    from .recorder import finalize_to_parquet
+
+    run_dir = Path(run_dir)
+    rec = read_record(run_dir)
+    if rec.get("status") in FINAL_STATUSES:
+        return None
+    arrow = run_dir / TRACE_ARROW
+    if arrow.exists():
+        n = finalize_to_parquet(arrow, run_dir / TRACE_PARQUET)
+        rec.setdefault("statistics", {})["rows"] = n
+        rec.setdefault("files", {})["trace"] = TRACE_PARQUET
+        rec["files"].pop("trace_partial", None)
+    rec["status"] = "aborted"
+    rec["cause"] = "supervisor died during the run (recovered at restart)"
+    rec["ended_at"] = utc_now()
+    write_record(run_dir, rec)
+    return rec

@@ -1,0 +1,106 @@
+"""A simulation-mode run in its own process: offline, as fast as it goes, same run directory.
+
+``mode = "simulation"`` with ``scheme = "monolithic"``: the machine with its motor and inverter
+simulated (``load_machine(mode="simulation")``), the motor following the cycle's speed target.
+``scheme = "cosim"``: the paper's conventional baseline (``physics.cosim``), which exists for the
+HILS plant only: the motor shaft is prescribed by the cycle's speed target.
+Repetitions play the cycle back to back (``repeat_cycle``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hils.physics.cycle import Cycle
+
+
+def repeat_cycle(cycle: Cycle, repetitions: int) -> Cycle:
+    """The cycle played ``repetitions`` times; each repetition's t = 0 sample is dropped (it
+    coincides with the previous one's end)."""
+    if repetitions <= 1:
+        return cycle
+    d = cycle.duration_s
+    times = [cycle.time_s] + [cycle.time_s[1:] + i * d for i in range(1, repetitions)]
+    values = [cycle.values] + [cycle.values[1:]] * (repetitions - 1)
+    return Cycle(
+        cycle.name,
+        cycle.file,
+        cycle.metadata,
+        np.concatenate(times),
+        np.ascontiguousarray(np.concatenate(values)),
+        cycle.columns,
+    )
+
+
+@dataclass
+class SimulationConfig:
+    campaign: dict[str, Any]
+    run_dir: str
+    models_dir: str | None = None
+
+
+def simulation_main(cfg: SimulationConfig, conn: Any) -> None:
+    """Process entry: run, write trace.parquet, send ("final", stats) or ("error", traceback)."""
+    log = open(Path(cfg.run_dir) / "worker.log", "a", buffering=1)  # noqa: SIM115
+    sys.stderr = log
+    try:
+        stats = run_simulation(cfg)
+        conn.send(("final", stats))
+    except BaseException:
+        tb = traceback.format_exc()
+        log.write(tb)
+        with contextlib.suppress(OSError, EOFError):
+            conn.send(("error", tb))
+        raise SystemExit(1) from None
+
+
+def run_simulation(cfg: SimulationConfig) -> dict[str, Any]:
+    from hils.physics.cosim import CoSimulation
+    from hils.physics.cycle import load_cycle
+    from hils.physics.machine import load_machine
+    from hils.physics.newmark import NewmarkSettings
+    from hils.physics.simulation import Simulation
+    from hils.traces import write_trace
+
+    from .campaign import parse_campaign
+    from .run_record import TRACE_PARQUET
+
+    c = parse_campaign(cfg.campaign)
+    md = Path(cfg.models_dir) if cfg.models_dir else None
+    mode = "hils-plant" if c.scheme == "cosim" else "simulation"
+    machine = load_machine(c.machine, md, mode=mode, overrides=c.machine_overrides)
+    cycle = repeat_cycle(load_cycle(c.cycle, md), c.repetitions)
+    settings = NewmarkSettings(dt_s=c.dt_s)
+    sim: Simulation | CoSimulation
+    if c.scheme == "cosim":
+        sim = CoSimulation(machine, settings, cycle=cycle)
+    else:
+        sim = Simulation(machine, settings, cycle=cycle)
+    t0 = time.perf_counter()
+    trace = sim.run()
+    wall = time.perf_counter() - t0
+    sig = trace.as_dict()
+    write_trace(
+        Path(cfg.run_dir) / TRACE_PARQUET,
+        sig,
+        {"machine": machine.name, "cycle": cycle.name, "dt_s": str(c.dt_s), "scheme": c.scheme},
+    )
+    n = len(sig["time_s"])
+    return {
+        "state": "stopped" if trace.completed else "faulted",
+        "completed": bool(trace.completed),
+        "plant_error": "" if trace.completed else "solver diverged before the end of the cycle",
+        "plant_steps": n - 1,
+        "plant_time_s": float(sig["time_s"][-1]),
+        "wall_time_s": wall,
+        "real_time_factor": float(sig["time_s"][-1]) / max(wall, 1e-9),
+        "rows": n,
+    }
