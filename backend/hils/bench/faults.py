@@ -181,3 +181,9 @@ class ControlClient:
     def close(self) -> None:
         self.file.close()
         self.sock.close()
+
+    def __enter__(self) -> ControlClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -46,6 +46,9 @@ from .safety import RunState, SafetyError, SafetySupervisor
 NS_PER_S = 1_000_000_000
 TAIL_PERIODS = 50  # periods of disabled zero commands sent after the run ends (50 ms)
 ARM_TIMEOUT_S = 10.0  # auto-arm: how long to wait for bench ready + link alive
+ARM_SETTLE_PERIODS = 200  # auto-arm only after this many periods without a miss (page faults,
+# caches and the bench link warm up first: a stall right after enabling the drives would trip
+# the bench's own command watchdog)
 RECV_MARGIN_NS = 50_000  # stop waiting for frames this long before the spin starts
 
 
@@ -191,6 +194,7 @@ class HilsLoop:
         self.recording = False
         self.finish_requested = False
         tail = 0
+        misses_seen = settled_since = 0
         arm_deadline = time.monotonic() + ARM_TIMEOUT_S
         step_ns = 0
         n_p = len(plant.signal_names)
@@ -205,7 +209,14 @@ class HilsLoop:
             t_loop = clock.deadline_index * self.dt_s
             self._commands(t_loop)
             state = safety.state
-            if self.auto_start and state is RunState.IDLE and not self.finish_requested:
+            if clock.misses != misses_seen:
+                misses_seen, settled_since = clock.misses, clock.periods
+            if (
+                self.auto_start
+                and state is RunState.IDLE
+                and not self.finish_requested
+                and clock.periods - settled_since >= ARM_SETTLE_PERIODS
+            ):
                 self._auto_arm(t_loop, arm_deadline)
                 state = safety.state
             speed = link.speed_measured_rad_per_s

@@ -1,0 +1,29 @@
+"""Fixtures shared by every test directory."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from pathlib import Path
+
+import pytest
+
+REALTIME_LOCK = Path(tempfile.gettempdir()) / "hils-realtime-tests.lock"
+
+
+@pytest.fixture(scope="module")
+def realtime_lock():
+    """One module of real-time HILS runs at a time on this machine (across pytest-xdist workers).
+
+    A HILS run pins its worker to CPU 1 with SCHED_FIFO 80 and the virtual bench to CPU 0 with
+    SCHED_FIFO 70: two runs at once would share those priorities and preempt each other, which
+    measures the test machine, not the product. Use with
+    ``pytestmark = pytest.mark.usefixtures("realtime_lock")``.
+    """
+    with open(REALTIME_LOCK, "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        f.write(str(os.getpid()))
+        f.flush()
+        yield
+        fcntl.flock(f, fcntl.LOCK_UN)

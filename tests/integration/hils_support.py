@@ -1,0 +1,48 @@
+"""Helpers of the HILS integration tests: campaigns, running a session to a plant time."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow.parquet as pq
+
+from hils.physics.machine import default_models_dir
+from hils.realtime.campaign import Campaign, load_campaign, parse_campaign
+from hils.realtime.session import RunSession
+
+DEMO_HILS = default_models_dir() / "campaigns" / "demo-hils.toml"
+DEMO_SIMULATION = default_models_dir() / "campaigns" / "demo-simulation.toml"
+SWING_ACCELERATION_T_S = 5.64  # digging cycle: the first swing accelerates, ~500 N m load torque
+
+
+def hils_campaign(**limits: Any) -> Campaign:
+    doc = load_campaign(DEMO_HILS).to_dict()
+    doc["limits"].update(limits)
+    return parse_campaign(doc)
+
+
+def start(campaign: Campaign, run_dir: Path) -> RunSession:
+    s = RunSession(campaign, run_dir)
+    s.start()
+    return s
+
+
+def run_to(session: RunSession, plant_time_s: float, timeout_s: float = 120.0) -> None:
+    """Poll the session until its plant time reaches ``plant_time_s`` (or the run ends)."""
+    i_t = session.columns.index("time_s")
+    deadline = time.monotonic() + timeout_s
+    while not session.done:
+        rows = session.poll()
+        if len(rows) and rows[-1, i_t] >= plant_time_s:
+            return
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"plant time {plant_time_s} s not reached in {timeout_s} s")
+        time.sleep(0.02)
+
+
+def trace(run_dir: Path) -> dict[str, np.ndarray]:
+    t = pq.read_table(run_dir / "trace.parquet")
+    return {n: t.column(n).to_numpy() for n in t.column_names}
