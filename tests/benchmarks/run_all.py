@@ -115,6 +115,10 @@ def main() -> None:
 
     peers.print_section(table, args.quick)
 
+    from tests.benchmarks import realtime_bench  # the 1 kHz loop against the virtual bench
+
+    realtime_bench.print_section(table, args.quick)
+
 
 def schemes_section(quick: bool) -> None:
     """Monolithic vs the co-simulation baseline over the whole cycle: cost per simulated second

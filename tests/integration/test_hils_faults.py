@@ -32,10 +32,11 @@ def _ramp_end(tr: dict, i_from: int) -> int:
 def test_feedback_stops_torque_at_zero_within_timeout_plus_20_ms(tmp_path):
     s = start(hils_campaign(), tmp_path)
     run_to(s, SWING_ACCELERATION_T_S)
+    assert not s.done, (s.record["cause"], s.record["events"][:8])
     with s.bench_proc.control() as ctl:
         ctl.inject(stop_answering=True)
     rec = s.wait(timeout_s=60)
-    assert rec["status"] == "faulted"
+    assert rec["status"] == "faulted", (rec["cause"], rec["events"][:8])
     assert rec["first_trip"]["cause"] == "feedback timeout"
     assert rec["cause"] == "feedback timeout"
     tr = trace(tmp_path)
@@ -46,8 +47,9 @@ def test_feedback_stops_torque_at_zero_within_timeout_plus_20_ms(tmp_path):
     assert abs(tr["torque_command_Nm"][i_lost]) > 200.0  # there was load to remove
     i_zero = _ramp_end(tr, i_lost)
     t_zero = tr["loop_time_s"][i_zero]
-    print(f"\nfeedback lost -> torque command 0 after {(t_zero - t_last_feedback) * 1e3:.1f} ms")
-    assert t_zero - t_last_feedback <= TIMEOUT_S + 0.020
+    delay_s = t_zero - t_last_feedback
+    print(f"\nfeedback lost -> torque command 0 after {delay_s * 1e3:.1f} ms")
+    assert delay_s <= TIMEOUT_S + 0.020, (delay_s, rec["statistics"]["missed_periods"])
     assert tr["command_enable"][-1] == 0.0
     assert np.all(np.isfinite(tr["torque_command_Nm"]))
 

@@ -48,6 +48,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ipaddress
+import os
 import selectors
 import signal
 import socket
@@ -404,7 +405,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--host", default=DEFAULT_HOST, help="loopback address to bind")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="TCP port (0: any free)")
+    parser.add_argument(
+        "--fifo-priority", type=int, default=0, help="SCHED_FIFO priority where permitted (0: none)"
+    )
     args = parser.parse_args(argv)
+    if args.fifo_priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.fifo_priority))
+        except (OSError, AttributeError) as exc:
+            print(f"SCHED_FIFO refused: {exc}", flush=True)
     try:
         hub = SocketcandHub(args.host, args.port).start()
     except (ValueError, OSError) as exc:

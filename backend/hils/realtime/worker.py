@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import math
+import os
 import sys
 import time
 import traceback
@@ -49,6 +50,7 @@ ARM_TIMEOUT_S = 10.0  # auto-arm: how long to wait for bench ready + link alive
 ARM_SETTLE_PERIODS = 200  # auto-arm only after this many periods without a miss (page faults,
 # caches and the bench link warm up first: a stall right after enabling the drives would trip
 # the bench's own command watchdog)
+PROFILE_ENV = "HILS_WORKER_PROFILE"  # set to a file path: cProfile the loop into it
 RECV_MARGIN_NS = 50_000  # stop waiting for frames this long before the spin starts
 
 
@@ -72,7 +74,14 @@ def worker_main(cfg: WorkerConfig, conn: Any) -> None:
     sys.stderr = log
     faulthandler.enable(log)
     try:
-        HilsLoop(cfg, conn).run()
+        loop = HilsLoop(cfg, conn)
+        profile_to = os.environ.get(PROFILE_ENV)
+        if profile_to:  # diagnostics only: profiling costs the loop its timing
+            import cProfile
+
+            cProfile.runctx("loop.run()", globals(), {"loop": loop}, profile_to)
+        else:
+            loop.run()
     except BaseException:
         tb = traceback.format_exc()
         log.write(tb)

@@ -1,0 +1,113 @@
+"""The virtual bench's physics and drive behaviour, without CAN (frames handed in directly)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hils.bench.faults import FaultInjector, parse_fault_spec
+from hils.bench.motor_stand import DynoParams, MotorStand
+from hils.bench.protocol import Receiver, Transmitter, load_database
+from hils.bench.settings import load_bench
+from hils.bench.virtual_bench import FAULT_COMMAND_TIMEOUT, VirtualBench
+from hils.physics.machine import load_machine
+
+MS = 1_000_000
+
+
+@pytest.fixture(scope="module")
+def motor():
+    m = load_machine("excavator-20t")
+    return m.motor, m.inverter
+
+
+def test_stand_follows_the_speed_target_against_a_dyno_load(motor):
+    """Steady state: speed = target, electromagnetic torque = dyno torque + viscous drag."""
+    dyno = DynoParams(0.1, 0.01, 0.001)
+    st = MotorStand(*motor, dyno, 0.00025)
+    for _ in range(int(1.5 / 0.00025)):
+        assert st.step(50.0, 200.0, True)
+    assert st.speed_rad_per_s == pytest.approx(50.0, abs=0.01)
+    drag = (motor[0]["viscous_coefficient"] + dyno.viscous_coefficient_N_m_s_per_rad) * 50.0
+    assert st.electromagnetic_torque_Nm == pytest.approx(200.0 + drag, rel=1e-3)
+
+
+def test_dyno_torque_is_a_first_order_lag(motor):
+    tau = 0.002
+    st = MotorStand(*motor, DynoParams(0.1, 0.0, tau), 0.00025)
+    n = int(tau / 0.00025)
+    for _ in range(n):
+        st.step(0.0, 100.0, True)
+    assert st.dyno_torque_Nm == pytest.approx(100.0 * (1 - math.exp(-1.0)), rel=1e-9)
+
+
+def _bench(motor):
+    s = load_bench("virtual-bench")
+    vb = VirtualBench(s, *motor, FaultInjector())
+    db = load_database(s.dbc_path)
+    return vb, Transmitter(db, "HilsInverterCmd"), Transmitter(db, "HilsDynoCmd"), db
+
+
+def _commands(vb, ti, td, now, enable=True, speed=0.0, torque=0.0):
+    vb.on_frame(ti.frame({"SpeedTarget": speed, "Enable": int(enable), "Mode": int(enable)}), now)
+    return vb.on_frame(td.frame({"TorqueCmd": torque, "Enable": int(enable)}), now)
+
+
+def test_drives_enable_after_the_delay_and_fault_on_command_timeout(motor):
+    vb, ti, td, _ = _bench(motor)
+    t = 10**12
+    assert _commands(vb, ti, td, t)  # a dyno command asks for an answer
+    assert not vb.dyno.enabled(t + 10 * MS)
+    assert vb.dyno.enabled(t + 20 * MS) and vb.inverter.enabled(t + 20 * MS)
+    vb._faults_and_watchdog(t + 21 * MS)  # 21 ms without a command
+    assert vb.dyno.fault_code == FAULT_COMMAND_TIMEOUT
+    assert not vb.dyno.enabled(t + 21 * MS)
+    _commands(vb, ti, td, t + 30 * MS, enable=False)  # fault reset by disabling
+    assert vb.dyno.fault_code == 0 and vb.inverter.fault_code == 0
+
+
+def test_feedback_frames_carry_status_echo_and_valid_crc(motor):
+    vb, ti, td, db = _bench(motor)
+    t = 10**12
+    _commands(vb, ti, td, t, torque=12.5)
+    frames = vb.feedback_frames(t)
+    rx = Receiver(db, ("InverterFeedback", "DynoFeedback"))
+    got = dict(rx.accept(f) for f in frames)
+    assert got["DynoFeedback"]["CommandEcho"] == (td.counter - 1) % 16
+    assert got["InverterFeedback"]["Ready"] == 1
+    vb.faults.set({"inverter_fault": True})
+    vb._faults_and_watchdog(t)
+    inv = dict(rx.accept(f) for f in vb.feedback_frames(t))["InverterFeedback"]
+    assert inv["Fault"] == 1 and inv["FaultCode"] == 8 and inv["Ready"] == 0
+
+
+def test_injected_corruption_and_frozen_counter_are_rejected(motor):
+    vb, ti, td, db = _bench(motor)
+    rx = Receiver(db, ("InverterFeedback", "DynoFeedback"))
+    t = 10**12
+    for f in vb.feedback_frames(t):
+        assert rx.accept(f) is not None
+    vb.faults.set({"corrupt_crc": 2})
+    assert [rx.accept(f) for f in vb.feedback_frames(t)] == [None, None]
+    assert rx.counts["bad_crc"] == 2 and vb.faults.corrupt_crc == 0
+    vb.faults.set({"freeze_counter": True})
+    for _ in range(3):
+        for f in vb.feedback_frames(t):
+            rx.accept(f)
+    assert rx.counts["counter_repeat"] >= 4
+
+
+def test_fault_specs_and_injector_validation():
+    assert parse_fault_spec("stop_answering@3.5") == (3.5, {"stop_answering": True})
+    assert parse_fault_spec("delay_s=0.005@2") == (2.0, {"delay_s": 0.005})
+    f = FaultInjector()
+    with pytest.raises(ValueError, match="unknown fault"):
+        f.set({"explode": True})
+    with pytest.raises(ValueError, match="drop_probability"):
+        f.set({"drop_probability": 2.0})
+    f.set({"drop_probability": 0.5, "freeze_counter": True})
+    f.clear()
+    assert f.as_dict() == FaultInjector().as_dict()
+    assert np.isfinite(f.delay_s)
