@@ -118,6 +118,15 @@ def serve_virtual_bench(
     faults = FaultInjector()
     vb = VirtualBench(settings, motor, inverter, faults)
     vb.schedule = sorted(parse_fault_spec(s) for s in fault_specs)
+    granted: dict[str, Any] = {}
+    if realtime:
+        # The bench plays hardware: it must not be starved by the console's other processes.
+        # Applied before any thread starts, so the control-socket thread inherits SCHED_FIFO:
+        # a normal-priority thread holding the GIL while the CPU hogs preempt it stalled the
+        # bench's loop past the worker's 20 ms watchdog (priority inversion, measured).
+        from hils.realtime.clock import apply_realtime_policy
+
+        granted = apply_realtime_policy(BENCH_CPU, BENCH_FIFO_PRIORITY, True)
     hub = HubProcess(host, port, BENCH_FIFO_PRIORITY if realtime else 0)
     bus = open_bus(settings.bus, host=host, port=hub.port)
     time.sleep(HUB_SETTLE_S)  # the hub delivers frames to a new client after its settle time
@@ -139,10 +148,10 @@ def serve_virtual_bench(
         "machine": machine,
     }
     if realtime:
-        # the bench plays hardware: it must not be starved by the console's other processes
-        from hils.realtime.clock import apply_realtime_policy, freeze_gc
+        announce["realtime"] = granted
+    if realtime:
+        from hils.realtime.clock import freeze_gc
 
-        announce["realtime"] = apply_realtime_policy(BENCH_CPU, BENCH_FIFO_PRIORITY, True)
         freeze_gc()
     print(json.dumps(announce), flush=True)
     try:
