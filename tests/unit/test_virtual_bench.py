@@ -111,3 +111,16 @@ def test_fault_specs_and_injector_validation():
     f.clear()
     assert f.as_dict() == FaultInjector().as_dict()
     assert np.isfinite(f.delay_s)
+
+
+def test_compiled_advance_equals_single_steps(motor):
+    dyno = DynoParams(0.1, 0.01, 0.001)
+    a, b = MotorStand(*motor, dyno, 0.00025), MotorStand(*motor, dyno, 0.00025)
+    for k in range(40):
+        target, torque = 30.0 + k, 100.0 - 2 * k
+        assert a.advance(4, target, torque)
+        for _ in range(4):
+            assert b.step(target, torque, True)
+    assert a.speed_rad_per_s == pytest.approx(b.speed_rad_per_s, rel=1e-12)
+    assert a.dyno_torque_Nm == pytest.approx(b.dyno_torque_Nm, rel=1e-12)
+    assert a.t_s == pytest.approx(b.t_s)

@@ -33,6 +33,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from hils.physics import kernels_motor as kmo
 from hils.physics.assembly import Model
@@ -118,6 +119,7 @@ class MotorStand:
         self.reaction = np.zeros(0)
         self.u = np.zeros(1)
         self.lag_factor = 1.0 - math.exp(-step_s / dyno.torque_lag_s)
+        self._dyno = np.zeros(1)
         self.reset()
 
     def reset(self) -> None:
@@ -143,6 +145,43 @@ class MotorStand:
     @property
     def electromagnetic_torque_Nm(self) -> float:
         return float(kmo.motor_torque(self.motor_params, self.v[self._motor_idx]))
+
+    def advance(
+        self, n_steps: int, speed_target_rad_per_s: float, torque_command_Nm: float
+    ) -> bool:
+        """``n_steps`` sub-steps with held commands in one compiled call (``step`` costs a
+        numba dispatch per sub-step, ~40 us of argument unboxing; this pays it once)."""
+        if n_steps <= 0:
+            return True
+        s = self.settings
+        self.u[0] = speed_target_rad_per_s
+        self._dyno[0] = self.dyno_torque_Nm
+        ok = _advance(
+            n_steps,
+            self.lag_factor,
+            torque_command_Nm,
+            self._dyno,
+            self._speed_i,
+            self.groups,
+            self.pat,
+            self.q,
+            self.v,
+            self.a,
+            self.u,
+            self.work.f,
+            self.empty,
+            s.dt_s,
+            s.beta,
+            s.gamma,
+            self.work.ws,
+            self.work.le,
+            self.reaction,
+        )
+        self.dyno_torque_Nm = float(self._dyno[0])
+        self.t_s += n_steps * s.dt_s
+        if not ok:
+            self.reset()
+        return bool(ok)
 
     def step(self, speed_target_rad_per_s: float, torque_command_Nm: float, enable: bool) -> bool:
         """One sub-step; returns False if the solver failed (the state is then reset)."""
@@ -173,3 +212,36 @@ class MotorStand:
         if not ok:
             self.reset()
         return bool(ok)
+
+
+@njit(cache=True)
+def _advance(
+    n,
+    lag,
+    torque_cmd,
+    dyno,
+    i_speed,
+    groups,
+    pat,
+    q,
+    v,
+    a,
+    u,
+    f,
+    empty,
+    dt,
+    beta,
+    gamma,
+    ws,
+    le,
+    reaction,
+):
+    """``n`` sub-steps: the dyno's exact first-order lag, then one Newmark step each."""
+    for _ in range(n):
+        dyno[0] += lag * (torque_cmd - dyno[0])
+        f[i_speed] = -dyno[0]
+        if not newmark_step(
+            groups, pat, q, v, a, u, f, empty, empty, empty, dt, beta, gamma, ws, le, reaction
+        ):
+            return False
+    return True

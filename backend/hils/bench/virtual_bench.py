@@ -124,6 +124,9 @@ class VirtualBench:
         self.running = True
         self.torque_meter_Nm = 0.0
         self.speed_reading = 0.0
+        from hils.realtime.latency import Histogram
+
+        self.answer_us = Histogram()  # dyno command received -> feedback sent, in this process
 
     # ------------------------------------------------------------------ inputs
     def on_frame(self, msg: can.Message, now_ns: int) -> bool:
@@ -166,9 +169,8 @@ class VirtualBench:
         dyno_on = self.dyno.enabled(now_ns)
         target = self.speed_target if inv_on else 0.0
         torque = self.torque_cmd if dyno_on else 0.0
-        for _ in range(n):
-            if not self.stand.step(target, torque, True):
-                self.stats["solver_resets"] += 1
+        if not self.stand.advance(int(n), target, torque):
+            self.stats["solver_resets"] += 1
         self.t_phys_ns += n * step_ns
 
     def _faults_and_watchdog(self, now_ns: int) -> None:
@@ -304,6 +306,7 @@ class VirtualBench:
             if self.delayed:
                 due = min(due, self.delayed[0][0])
             msg = bus.recv(timeout=max(0.0, (due - now) / NS_PER_S))
+            t_rx = time.monotonic_ns()
             answer = False
             handled = 0
             while msg is not None:
@@ -313,7 +316,10 @@ class VirtualBench:
                     break
                 msg = bus.recv(timeout=0.0)
             now = time.monotonic_ns()
-            if answer or now >= self.last_publish_ns + free_run_ns:
+            if answer:
+                self.publish(bus, now)
+                self.answer_us.add_ns(time.monotonic_ns() - t_rx)
+            elif now >= self.last_publish_ns + free_run_ns:
                 self.publish(bus, now)
             if self.delayed:
                 self._send_delayed(bus, now)
@@ -333,5 +339,8 @@ class VirtualBench:
             "dyno_fault_code": self.dyno.fault_code,
             "rx_accepted": self.rx.accepted,
             "rx_rejected": dict(self.rx.counts),
+            "answer_us": {
+                k: self.answer_us.to_dict()[k] for k in ("count", "p50_us", "p99_us", "max_us")
+            },
             **self.stats,
         }
