@@ -5,7 +5,13 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export HILS_NUMBA_CACHE ?= $(CURDIR)/.cache/numba
 
-.PHONY: run test bench lint venv clean
+.PHONY: run test bench lint venv clean frontend test-frontend chromium openapi
+NPM ?= npm
+CHROMIUM ?= /usr/bin/chromium
+# what the built console depends on (make run rebuilds it when one changed)
+FRONTEND_SOURCES := $(shell find frontend/src frontend/index.html frontend/package.json \
+	frontend/package-lock.json frontend/openapi.json frontend/vite.config.ts frontend/tsconfig.json \
+	-type f 2>/dev/null)
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -15,11 +21,33 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-run: $(STAMP)
-	$(BIN)/hils simulate excavator-20t digging-90deg --dt 0.001 --out data/demo-digging.parquet
+run: $(STAMP) frontend/dist/index.html
+	$(BIN)/hils serve
 
-test: $(STAMP)
+test: $(STAMP) test-frontend
 	$(BIN)/python -m pytest -n 2 --dist loadfile tests --ignore=tests/benchmarks
+
+# the browser console (frontend/): a clean install from package-lock.json, then the build
+# (API types checked against frontend/openapi.json, type check, bundle, gzipped size printed)
+frontend:
+	@command -v $(NPM) >/dev/null || { echo "make frontend needs Node.js >= 20.19 and npm"; exit 1; }
+	cd frontend && $(NPM) ci --no-audit --no-fund && $(NPM) run build
+
+frontend/dist/index.html: $(FRONTEND_SOURCES)
+	$(MAKE) frontend
+
+# build the console, then its unit tests (vitest); the browser tests (tests/e2e) run in `make test`
+test-frontend: frontend chromium
+	cd frontend && $(NPM) test
+
+# Debian's Chromium for the browser tests (a project install step: never `playwright install`)
+chromium:
+	@test -x $(CHROMIUM) || { apt-get update && apt-get install -y chromium; }
+
+# after a backend API change: dump the OpenAPI schema and regenerate the frontend's types
+openapi: $(STAMP)
+	$(BIN)/python scripts/dump_openapi.py
+	cd frontend && $(NPM) run gen:api
 
 bench: $(STAMP)
 	$(BIN)/python -m tests.benchmarks.run_all
@@ -30,4 +58,4 @@ lint: $(STAMP)
 	$(BIN)/mypy backend/hils/physics
 
 clean:
-	rm -rf $(VENV) .cache .pytest_cache
+	rm -rf $(VENV) .cache .pytest_cache frontend/node_modules frontend/dist

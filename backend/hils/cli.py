@@ -314,3 +314,58 @@ def run_campaign(campaign_file: Path, out_dir: Path | None, duration_s: float | 
     click.echo(f"record: {run_dir / 'run.json'}")
     if rec["status"] not in ("completed", "stopped"):
         sys.exit(1)
+
+
+@main.command("serve")
+@click.option("--host", default=None, help="address to bind [default: HILS_HOST or 127.0.0.1]")
+@click.option("--port", type=int, default=None, help="TCP port [default: HILS_PORT or 8000]")
+def serve(host: str | None, port: int | None) -> None:
+    """The console: REST, live stream and 3D view (one uvicorn worker; settings: HILS_*)."""
+    import ipaddress
+    import logging
+
+    import uvicorn
+
+    from .app.main import create_app
+    from .app.settings import get_settings
+
+    settings = get_settings()
+    update = {k: v for k, v in (("host", host), ("port", port)) if v is not None}
+    settings = settings.model_copy(update=update)
+    try:
+        loopback = ipaddress.ip_address(settings.host).is_loopback
+    except ValueError:
+        loopback = settings.host == "localhost"
+    if not loopback:
+        click.echo(f"warning: binding {settings.host}, reachable beyond this machine", err=True)
+    click.echo(f"hils console: http://{settings.host}:{settings.port}/  (API docs at /docs)")
+    # one worker: the run manager, the bench and the 3D scene live in this one process
+    config = uvicorn.Config(
+        create_app(settings),
+        host=settings.host,
+        port=settings.port,
+        workers=1,
+        log_level=settings.log_level,
+    )
+    for name in ("uvicorn.error", "uvicorn.access"):  # after uvicorn configured its logging
+        logging.getLogger(name).addFilter(_redact_tokens)
+    uvicorn.Server(config).run()
+
+
+def _redact_tokens(record) -> bool:  # type: ignore[no-untyped-def]
+    """Log filter on a ``logging.LogRecord``: a WebSocket URL's ``?token=...`` is logged as
+    ``token=***``."""
+    import re
+
+    token_in_url = re.compile(r"(token=)[^&\s\"']+")  # re caches the compiled pattern
+
+    def redact(a: object) -> object:
+        return token_in_url.sub(r"\1***", a) if isinstance(a, str) else a
+
+    if isinstance(record.args, tuple):
+        record.args = tuple(redact(a) for a in record.args)
+    elif isinstance(record.args, dict):
+        record.args = {k: redact(v) for k, v in record.args.items()}
+    if isinstance(record.msg, str):
+        record.msg = token_in_url.sub(r"\1***", record.msg)
+    return True

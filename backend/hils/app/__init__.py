@@ -1,0 +1,9 @@
+"""The console's web backend (FastAPI): ``create_app(settings)`` in :mod:`hils.app.main`.
+
+Layout: ``settings`` (the one place settings are read), ``db`` (engine, sessions, migrations),
+``tables`` (ORM), ``schemas/`` (request/response models), ``security`` (passwords, tokens),
+``deps`` (``Annotated`` dependencies: session, current user, roles), ``audit`` (audit log),
+``errors`` (field-naming 4xx errors and the exception handlers), ``catalog`` (machines, cycles
+and benches as the API shows them), ``seed`` (first start), ``routes/`` (one router per resource).
+Nothing outside ``hils.app`` imports it.
+"""

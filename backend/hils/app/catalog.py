@@ -1,0 +1,261 @@
+"""Machines, cycles and benches of ``models/`` as the API shows them.
+
+Machine parameters come from the declarations in ``hils.physics`` (each ``Param`` once, with
+name, unit, description, default and bounds) matched with the tables of the machine file: the
+dotted key of a parameter is ``<table>.<name>_<unit>`` (``motor.rotor_inertia_kg_m2``), the key a
+campaign's ``machine_overrides`` uses. Tables repeated per instance (pumps, cylinders, hydraulic
+nodes and branch elements) are listed per instance. Valve land tables (arrays) are not
+parameters. Names are only ever looked up in the lists (never used as paths).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hils.bench.settings import list_benches, load_bench
+from hils.physics import hydraulics as hyd
+from hils.physics import machine_params as mp
+from hils.physics.cycle import CYCLE_COLUMNS, list_cycles, load_cycle
+from hils.physics.linkage_params import LINKAGE_PARAMS
+from hils.physics.motor_params import INVERTER_PARAMS, MOTOR_PARAMS
+from hils.physics.netlist import CHAMBER_PARAMS
+from hils.physics.params import Param
+
+from .schemas.catalog import (
+    BenchPublic,
+    BenchRatingsPublic,
+    CycleColumn,
+    CycleDetail,
+    CyclePhase,
+    CyclePreview,
+    CycleSummary,
+    MachineDetail,
+    MachineParameter,
+    MachineSummary,
+)
+
+MACHINE_FILE = "machine.toml"
+# single tables of the machine file and their declarations
+FIXED_TABLES: dict[str, list[Param]] = {
+    "fluid": hyd.FLUID_PARAMS,
+    "engine": mp.ENGINE_PARAMS,
+    "reducer": mp.REDUCER_PARAMS,
+    "bearing": mp.BEARING_PARAMS,
+    "soil": mp.SOIL_PARAMS,
+    "initial_pose": mp.INITIAL_POSE_PARAMS,
+    "motor": MOTOR_PARAMS,
+    "inverter": INVERTER_PARAMS,
+    **LINKAGE_PARAMS,
+}
+BRANCH_ELEMENTS: dict[str, list[Param]] = {
+    "line": hyd.LINE_PARAMS,
+    "orifice": hyd.ORIFICE_PARAMS,
+    "check": hyd.CHECK_PARAMS,
+    "relief": hyd.RELIEF_PARAMS,
+}
+
+
+class NotFound(LookupError):
+    """No such machine / cycle / bench (the message lists the known ones)."""
+
+
+def list_machines(models_dir: Path) -> list[str]:
+    d = models_dir / "machines"
+    if not d.is_dir():
+        return []
+    return sorted(p.name for p in d.iterdir() if (p / MACHINE_FILE).is_file())
+
+
+def _check_known(name: str, known: list[str], what: str) -> None:
+    if name not in known:
+        raise NotFound(f"no {what} {name!r} (known: {', '.join(known) or 'none'})")
+
+
+def _read_machine_doc(name: str, models_dir: Path) -> dict[str, Any]:
+    _check_known(name, list_machines(models_dir), "machine")
+    return tomllib.loads((models_dir / "machines" / name / MACHINE_FILE).read_text())
+
+
+def _sub(doc: Mapping[str, Any], dotted: str) -> Mapping[str, Any]:
+    node: Any = doc
+    for part in dotted.split("."):
+        node = node.get(part, {}) if isinstance(node, Mapping) else {}
+    return node if isinstance(node, Mapping) else {}
+
+
+def _tables(doc: Mapping[str, Any]) -> Iterator[tuple[str, Mapping[str, Any], list[Param]]]:
+    """(dotted table, table in the file, declarations) for every parameter table."""
+    for section, decl in FIXED_TABLES.items():
+        yield section, _sub(doc, section), decl
+    for name, t in _sub(doc, "pumps").items():
+        yield f"pumps.{name}", t, mp.PUMP_PARAMS
+    for name, t in _sub(doc, "cylinders").items():
+        yield f"cylinders.{name}", t, mp.CYLINDER_PARAMS
+    for name, t in _sub(doc, "hydraulics.nodes").items():
+        chamber = isinstance(t, Mapping) and "cylinder" in t
+        yield f"hydraulics.nodes.{name}", t, CHAMBER_PARAMS if chamber else hyd.NODE_PARAMS
+    for name, t in _sub(doc, "hydraulics.branches").items():
+        for kind, decl in BRANCH_ELEMENTS.items():
+            if isinstance(t, Mapping) and isinstance(t.get(kind), Mapping):
+                yield f"hydraulics.branches.{name}.{kind}", t[kind], decl
+
+
+def _number(x: Any) -> float | None:
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        return None
+    return float(x)
+
+
+def machine_parameters(doc: Mapping[str, Any]) -> list[MachineParameter]:
+    out = []
+    for section, table, decl in _tables(doc):
+        if not isinstance(table, Mapping):
+            continue
+        for p in decl:
+            in_file = p.key in table
+            value = _number(table[p.key]) if in_file else p.default
+            out.append(
+                MachineParameter(
+                    key=f"{section}.{p.key}",
+                    section=section,
+                    name=p.name,
+                    unit=p.unit,
+                    description=p.description,
+                    default=p.default,
+                    value=value,
+                    min=p.minimum,
+                    max=p.maximum,
+                    positive=p.positive,
+                    in_file=in_file,
+                )
+            )
+    return out
+
+
+def machine_summary(name: str, models_dir: Path) -> MachineSummary:
+    doc = _read_machine_doc(name, models_dir)
+    return MachineSummary(name=name, description=str(_sub(doc, "meta").get("description", "")))
+
+
+def machine_detail(name: str, models_dir: Path) -> MachineDetail:
+    doc = _read_machine_doc(name, models_dir)
+    return MachineDetail(
+        name=name,
+        description=str(_sub(doc, "meta").get("description", "")),
+        parameters=machine_parameters(doc),
+    )
+
+
+def _load_cycle(name: str, models_dir: Path) -> Any:
+    _check_known(name, list_cycles(models_dir), "cycle")
+    return load_cycle(name, models_dir)
+
+
+def cycle_summary(name: str, models_dir: Path) -> CycleSummary:
+    c = _load_cycle(name, models_dir)
+    return CycleSummary(
+        name=name,
+        title=str(c.metadata.get("title", name)),
+        duration_s=c.duration_s,
+        rows=len(c.time_s),
+    )
+
+
+def cycle_detail(name: str, models_dir: Path) -> CycleDetail:
+    c = _load_cycle(name, models_dir)
+    meta = c.metadata
+    sidecar = meta.get("columns", {})
+    columns = []
+    for col, unit, description in CYCLE_COLUMNS:
+        side = sidecar.get(col, {})
+        columns.append(
+            CycleColumn(
+                name=col,
+                unit=str(side.get("unit", unit)),
+                description=str(side.get("description", description)),
+                sign=str(side.get("sign", "")),
+            )
+        )
+    phases = [
+        CyclePhase(
+            name=str(p.get("name", "")),
+            start_s=float(p.get("start_s", 0.0)),
+            end_s=float(p.get("end_s", 0.0)),
+            description=str(p.get("description", "")),
+        )
+        for p in meta.get("phases", [])
+    ]
+    period = meta.get("sample_period_s")
+    return CycleDetail(
+        name=name,
+        title=str(meta.get("title", name)),
+        duration_s=c.duration_s,
+        rows=len(c.time_s),
+        description=str(meta.get("description", "")),
+        source=str(meta.get("source", "")),
+        sample_period_s=float(period) if period is not None else None,
+        columns=columns,
+        phases=phases,
+    )
+
+
+def minmax_decimate(
+    time_s: np.ndarray, values: np.ndarray, max_points: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """At most ``max_points`` rows: per bucket, two rows (first and last time of the bucket)
+    holding each column's min and max in the order they occur. ``values``: (n, k)."""
+    n = len(time_s)
+    buckets = max(1, max_points // 2)
+    edges = np.linspace(0, n, buckets + 1).astype(np.int64)
+    t_out = np.empty(2 * buckets)
+    v_out = np.empty((2 * buckets, values.shape[1]))
+    for b in range(buckets):
+        lo, hi = edges[b], max(edges[b + 1], edges[b] + 1)
+        seg = values[lo:hi]
+        i_min, i_max = seg.argmin(axis=0), seg.argmax(axis=0)
+        first_is_min = i_min <= i_max
+        cols = np.arange(values.shape[1])
+        v_min, v_max = seg[i_min, cols], seg[i_max, cols]
+        t_out[2 * b], t_out[2 * b + 1] = time_s[lo], time_s[hi - 1]
+        v_out[2 * b] = np.where(first_is_min, v_min, v_max)
+        v_out[2 * b + 1] = np.where(first_is_min, v_max, v_min)
+    return t_out, v_out
+
+
+def cycle_preview(name: str, models_dir: Path, max_points: int) -> CyclePreview:
+    c = _load_cycle(name, models_dir)
+    t, v = c.time_s, c.values
+    method = "raw"
+    if len(t) > max_points:
+        t, v = minmax_decimate(t, v, max_points)
+        method = "minmax"
+    return CyclePreview(
+        name=name,
+        method=method,
+        source_rows=len(c.time_s),
+        time_s=t.tolist(),
+        columns={col: v[:, i].tolist() for i, col in enumerate(c.columns)},
+    )
+
+
+def bench_public(name: str, models_dir: Path) -> BenchPublic:
+    _check_known(name, list_benches(models_dir), "bench")
+    b = load_bench(name, models_dir)
+    return BenchPublic(
+        name=b.name,
+        description=b.description,
+        interface=b.bus.interface,
+        channel=b.bus.channel,
+        command_period_s=b.command_period_s,
+        heartbeat_period_s=b.heartbeat_period_s,
+        feedback_timeout_s=b.feedback_timeout_s,
+        ratings=BenchRatingsPublic(
+            torque_Nm=b.ratings.torque_Nm, speed_rad_per_s=b.ratings.speed_rad_per_s
+        ),
+    )

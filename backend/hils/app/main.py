@@ -1,0 +1,171 @@
+"""The FastAPI application: ``create_app(settings) -> FastAPI``.
+
+The lifespan applies the Alembic migrations, seeds the first start (admin, demo campaigns),
+marks runs left unfinished by a previous server as aborted, then starts the run manager
+(``hils.app.run_manager.RunManager(settings, session_factory)``, ``await start()``/``stop()``)
+and the 3D scene (``hils.app.scene.SceneService(settings)``, ``start()``/``stop()``) when those
+modules exist. ``app.state`` holds ``settings``, ``engine``, ``session_factory``,
+``run_manager`` and ``scene`` (None when absent). Routers come from ``hils.app.routes.ROUTERS``;
+the 3D view's client and relay are mounted at /viser (``hils.app.viser_relay``); the built
+frontend (``settings.frontend_dir``) is served at / when it exists.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
+from sqlalchemy import select
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import Scope
+
+from hils import __version__
+
+from . import audit
+from .db import create_db_engine, make_session_factory, run_migrations
+from .deps import user_from_token
+from .errors import install_exception_handlers
+from .security import configure_password_hashing
+from .seed import seed
+from .settings import Settings, get_settings
+from .tables import Run, User, utc_now
+
+log = logging.getLogger("hils.app")
+
+
+class SPAStaticFiles(StaticFiles):
+    """Static files with the single-page-app fallback: an unknown path without a file suffix
+    (a client-side route such as /runs/42) gets index.html."""
+
+    async def get_response(self, path: str, scope: Scope) -> Any:
+        try:
+            return await super().get_response(path, scope)
+        except StarletteHTTPException as exc:
+            last = path.rsplit("/", 1)[-1]
+            if exc.status_code != 404 or "." in last or path.startswith("api"):
+                raise
+            return await super().get_response("index.html", scope)
+
+
+def _optional(module: str, attr: str) -> Any:
+    """``module.attr`` if the module exists (it is written by another part of the project)."""
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name == module:
+            return None
+        raise
+    return getattr(mod, attr, None)
+
+
+async def _maybe_await(x: Any) -> None:
+    if inspect.isawaitable(x):
+        await x
+
+
+def recover_stale_runs(session_factory: Any) -> int:
+    """Runs whose row is not final (the previous server died): finalize their directories
+    (``recover_stale_run``) and mark them as their record says (aborted). Returns how many."""
+    from hils.realtime.run_record import FINAL_STATUSES
+
+    with session_factory() as db:
+        stale = list(db.scalars(select(Run).where(Run.status.not_in(FINAL_STATUSES))))
+        if not stale:
+            return 0
+        from hils.realtime.run_record import read_record
+        from hils.realtime.session import recover_stale_run
+
+        for run in stale:
+            try:
+                rec = recover_stale_run(run.run_dir) or read_record(run.run_dir)
+            except (OSError, ValueError) as exc:
+                log.warning("run %s: cannot read its record: %s", run.id, exc)
+                rec = {}
+            final = rec.get("status") in FINAL_STATUSES
+            run.status = rec["status"] if final else "aborted"
+            run.cause = rec.get("cause") or "server stopped during the run (recovered at restart)"
+            run.ended_at = run.ended_at or utc_now()
+            audit.record(db, None, "run.recover", f"run:{run.id}", {"status": run.status})
+        db.commit()
+        return len(stale)
+
+
+@asynccontextmanager
+async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+    settings: Settings = app.state.settings
+    engine = create_db_engine(settings.database_url)
+    run_migrations(settings.database_url, engine)
+    session_factory = make_session_factory(engine)
+    app.state.engine, app.state.session_factory = engine, session_factory
+    app.state.run_manager = app.state.scene = None
+    settings.runs_dir.mkdir(parents=True, exist_ok=True)
+    with session_factory() as db:
+        seed(db, settings)
+    recover_stale_runs(session_factory)
+    try:
+        manager_cls = _optional("hils.app.run_manager", "RunManager")
+        if manager_cls is not None:
+            manager = manager_cls(settings, session_factory)
+            await manager.start()
+            app.state.run_manager = manager
+        scene_cls = _optional("hils.app.scene", "SceneService")
+        if scene_cls is not None:
+            scene = scene_cls(settings)
+            await _maybe_await(scene.start())
+            app.state.scene = scene
+        yield
+    finally:
+        if app.state.scene is not None:
+            try:
+                await _maybe_await(app.state.scene.stop())
+            except Exception:
+                log.exception("scene stop failed")
+        if app.state.run_manager is not None:
+            try:
+                await app.state.run_manager.stop()
+            except Exception:
+                log.exception("run manager stop failed")
+        engine.dispose()
+
+
+def _mount_viser(app: FastAPI) -> None:
+    """The 3D view's client at /viser/ and its WebSocket relay at /viser, behind the login
+    (``hils.app.viser_relay.mount_viser``, when that module exists)."""
+    mount = _optional("hils.app.viser_relay", "mount_viser")
+    if mount is None:
+        return
+
+    def authenticate(token: str | None) -> User | None:
+        with app.state.session_factory() as db:
+            return user_from_token(db, token)
+
+    mount(app, None, authenticate)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The console application for ``settings`` (default: from the environment)."""
+    from .routes import ROUTERS
+
+    settings = settings or get_settings()
+    app = FastAPI(
+        title="HILS console",
+        version=__version__,
+        description="Excavator swing-motor HILS: campaigns, runs, live data, users. "
+        "Log in with POST /api/auth/login, then send `Authorization: Bearer <token>`.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    configure_password_hashing(settings.password_hash_time_cost, settings.password_hash_memory_kib)
+    install_exception_handlers(app)
+    for router in ROUTERS:
+        app.include_router(router)
+    _mount_viser(app)
+    if settings.frontend_dir.is_dir() and (settings.frontend_dir / "index.html").is_file():
+        app.mount("/", SPAStaticFiles(directory=settings.frontend_dir, html=True), name="frontend")
+    return app

@@ -1,0 +1,38 @@
+"""One router per resource; ``create_app`` includes every router of ``ROUTERS``.
+
+Each part of the project appends its own import line and list entry below.
+"""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from .audit import router as audit_router
+from .auth import router as auth_router
+from .benches import router as benches_router
+from .campaigns import router as campaigns_router
+from .cycles import router as cycles_router
+from .health import router as health_router
+from .live import router as live_router
+from .machines import router as machines_router
+from .metrics import router as metrics_router
+from .run_traces import router as run_traces_router
+from .runs import router as runs_router
+from .scene import router as scene_router
+from .users import router as users_router
+
+ROUTERS: list[APIRouter] = [
+    health_router,
+    auth_router,
+    users_router,
+    audit_router,
+    machines_router,
+    cycles_router,
+    benches_router,
+    campaigns_router,
+    scene_router,
+    run_traces_router,  # before runs_router: /api/runs/compare is not a run id
+    runs_router,
+    live_router,
+    metrics_router,
+]

@@ -1,0 +1,251 @@
+"""Campaigns: list, read, create, replace, soft delete, duplicate.
+
+Viewers read; engineers and above write. The body of POST and PUT is the campaign document
+(``schemas.campaigns.CampaignDocument``); ``validate_campaign_document`` checks it with
+``parse_campaign`` + ``check_campaign`` and answers 422 naming the field (``campaign.machine``,
+``machine_overrides.<key>``, ``solver.dt_s``, ``limits.<...>``). A deleted campaign keeps its
+row (``deleted_at``; its runs still point at it) but is gone from the API (404).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from pathlib import Path as FsPath
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Body, HTTPException, Query, Response, status
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from hils.bench.settings import list_benches
+from hils.physics.cycle import list_cycles
+from hils.realtime.campaign import NAME_RE, Campaign, CampaignError, check_campaign, parse_campaign
+
+from .. import audit
+from ..catalog import list_machines
+from ..db import SessionDep
+from ..deps import EngineerUser, IdPath, SettingsDep, ViewerUser
+from ..errors import FieldError
+from ..schemas.campaigns import CampaignDocument, CampaignDuplicate, CampaignPublic
+from ..tables import Campaign as CampaignRow
+from ..tables import User, utc_now
+
+router = APIRouter(prefix="/api/campaigns", tags=["campaigns"])
+log = logging.getLogger("hils.app")
+NOT_FOUND = {404: {"description": "no such campaign (or deleted)"}}
+INVALID = {422: {"description": "invalid field: detail[].field names it, detail[].msg says why"}}
+CONFLICT = {409: {"description": "a campaign with that name exists"}}
+COPY_SUFFIX = "-copy"
+MAX_COPIES = 1000
+
+
+def _check_finite(x: Any, at: str) -> None:
+    if isinstance(x, float) and not math.isfinite(x):
+        raise FieldError(at, f"must be a finite number (got {x})")
+    if isinstance(x, Mapping):
+        for k, v in x.items():
+            _check_finite(v, f"{at}.{k}" if at else str(k))
+    elif isinstance(x, list | tuple):
+        for i, v in enumerate(x):
+            _check_finite(v, f"{at}.{i}")
+
+
+def _field_error(exc: CampaignError) -> FieldError:
+    """``machine_overrides.<dotted key>``: the key is one JSON member, so one ``loc`` item."""
+    section, _, rest = exc.field.partition(".")
+    loc = ["body", section, rest] if section == "machine_overrides" and rest else None
+    return FieldError(exc.field, exc.reason, loc=loc)
+
+
+def _known(value: str, names: list[str], field: str, what: str) -> None:
+    if value not in names:
+        raise FieldError(field, f"unknown {what} {value!r} (known: {', '.join(names) or 'none'})")
+
+
+def validate_campaign_document(doc: Mapping[str, Any], models_dir: FsPath) -> Campaign:
+    """The campaign of ``doc`` if it is valid against the model files, else ``FieldError``."""
+    _check_finite(doc, "")
+    try:
+        c = parse_campaign(doc)
+    except CampaignError as exc:
+        raise _field_error(exc) from exc
+    # names are looked up in the lists first, so they are never used as file paths
+    _known(c.machine, list_machines(models_dir), "campaign.machine", "machine")
+    _known(c.cycle, list_cycles(models_dir), "campaign.cycle", "cycle")
+    if c.mode == "hils":
+        _known(c.bench.name, list_benches(models_dir), "bench.name", "bench")
+    try:
+        check_campaign(c, models_dir)
+    except CampaignError as exc:
+        raise _field_error(exc) from exc
+    except Exception as exc:  # a model-file problem the checks did not foresee: still a 422
+        log.warning("campaign check failed unexpectedly", exc_info=exc)
+        raise FieldError("campaign", f"cannot be checked against the model files: {exc}") from exc
+    return c
+
+
+def _public(row: CampaignRow) -> CampaignPublic:
+    section = row.document.get("campaign", {})
+    return CampaignPublic(
+        id=row.id,
+        name=row.name,
+        description=str(section.get("description", "")),
+        mode=row.mode,  # type: ignore[arg-type]
+        machine=row.machine,
+        cycle=row.cycle,
+        document=row.document,
+        created_by=row.created_by,
+        created_at=row.created_at,
+        updated_at=row.updated_at,
+    )
+
+
+def _live(db: Session, campaign_id: int) -> CampaignRow:
+    row = db.get(CampaignRow, campaign_id)
+    if row is None or row.deleted_at is not None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no campaign {campaign_id}")
+    return row
+
+
+def _name_taken(db: Session, name: str, except_id: int | None = None) -> bool:
+    q = select(CampaignRow.id).where(CampaignRow.name == name, CampaignRow.deleted_at.is_(None))
+    if except_id is not None:
+        q = q.where(CampaignRow.id != except_id)
+    return db.scalar(q) is not None
+
+
+def _conflict(name: str) -> FieldError:
+    return FieldError("campaign.name", f"a campaign named {name!r} exists", 409)
+
+
+def _apply(row: CampaignRow, c: Campaign) -> None:
+    row.name, row.document, row.mode = c.name, c.to_dict(), c.mode
+    row.machine, row.cycle = c.machine, c.cycle
+
+
+def _commit(db: Session, name: str) -> None:
+    try:
+        db.commit()
+    except IntegrityError as exc:  # a concurrent request took the name
+        db.rollback()
+        raise _conflict(name) from exc
+
+
+def _insert(
+    db: Session, c: Campaign, user: User, action: str, detail: dict[str, Any]
+) -> CampaignRow:
+    if _name_taken(db, c.name):
+        raise _conflict(c.name)
+    row = CampaignRow(created_by=user.username)
+    _apply(row, c)
+    db.add(row)
+    db.flush()
+    audit.record(db, user, action, f"campaign:{row.id}", {"name": c.name, **detail})
+    _commit(db, c.name)
+    return row
+
+
+@router.get("", response_model=list[CampaignPublic])
+def list_campaigns(
+    db: SessionDep,
+    _user: ViewerUser,
+    mode: Annotated[Literal["hils", "simulation"] | None, Query()] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 200,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> list[CampaignPublic]:
+    q = select(CampaignRow).where(CampaignRow.deleted_at.is_(None))
+    if mode is not None:
+        q = q.where(CampaignRow.mode == mode)
+    rows = db.scalars(q.order_by(CampaignRow.name).limit(limit).offset(offset))
+    return [_public(r) for r in rows]
+
+
+@router.post(
+    "",
+    response_model=CampaignPublic,
+    status_code=status.HTTP_201_CREATED,
+    responses={**INVALID, **CONFLICT},
+)
+def create_campaign(
+    body: CampaignDocument, db: SessionDep, settings: SettingsDep, user: EngineerUser
+) -> CampaignPublic:
+    c = validate_campaign_document(body.model_dump(exclude_unset=True), settings.models_dir)
+    return _public(_insert(db, c, user, "campaign.create", {}))
+
+
+@router.get("/{campaign_id}", response_model=CampaignPublic, responses=NOT_FOUND)
+def get_campaign(campaign_id: IdPath, db: SessionDep, _user: ViewerUser) -> CampaignPublic:
+    return _public(_live(db, campaign_id))
+
+
+@router.put(
+    "/{campaign_id}",
+    response_model=CampaignPublic,
+    responses={**NOT_FOUND, **INVALID, **CONFLICT},
+)
+def replace_campaign(
+    campaign_id: IdPath,
+    body: CampaignDocument,
+    db: SessionDep,
+    settings: SettingsDep,
+    user: EngineerUser,
+) -> CampaignPublic:
+    row = _live(db, campaign_id)
+    c = validate_campaign_document(body.model_dump(exclude_unset=True), settings.models_dir)
+    if _name_taken(db, c.name, except_id=row.id):
+        raise _conflict(c.name)
+    old = row.document
+    new = c.to_dict()
+    changed = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+    _apply(row, c)
+    row.updated_at = utc_now()
+    audit.record(
+        db, user, "campaign.update", f"campaign:{row.id}", {"name": c.name, "changed": changed}
+    )
+    _commit(db, c.name)
+    return _public(row)
+
+
+@router.delete("/{campaign_id}", status_code=status.HTTP_204_NO_CONTENT, responses=NOT_FOUND)
+def delete_campaign(campaign_id: IdPath, db: SessionDep, user: EngineerUser) -> Response:
+    """Soft delete: the row stays (runs keep their campaign), the API no longer shows it."""
+    row = _live(db, campaign_id)
+    row.deleted_at = utc_now()
+    audit.record(db, user, "campaign.delete", f"campaign:{row.id}", {"name": row.name})
+    db.commit()
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+def _copy_name(db: Session, name: str) -> str:
+    for n in range(1, MAX_COPIES + 1):
+        suffix = COPY_SUFFIX if n == 1 else f"{COPY_SUFFIX}-{n}"
+        candidate = name[: 64 - len(suffix)] + suffix
+        if not _name_taken(db, candidate):
+            return candidate
+    raise FieldError("name", "too many copies; give the copy a name", 409)
+
+
+@router.post(
+    "/{campaign_id}/duplicate",
+    response_model=CampaignPublic,
+    status_code=status.HTTP_201_CREATED,
+    responses={**NOT_FOUND, **INVALID, **CONFLICT},
+)
+def duplicate_campaign(
+    campaign_id: IdPath,
+    db: SessionDep,
+    settings: SettingsDep,
+    user: EngineerUser,
+    body: Annotated[CampaignDuplicate | None, Body()] = None,
+) -> CampaignPublic:
+    src = _live(db, campaign_id)
+    name = body.name if body is not None and body.name is not None else _copy_name(db, src.name)
+    if not NAME_RE.match(name):
+        raise FieldError("name", "letters, digits, '.', '-' and '_' only, 1-64 long")
+    doc = {**src.document, "campaign": {**src.document.get("campaign", {}), "name": name}}
+    c = validate_campaign_document(doc, settings.models_dir)
+    row = _insert(db, c, user, "campaign.duplicate", {"source": src.id})
+    return _public(row)

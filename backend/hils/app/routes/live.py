@@ -1,0 +1,97 @@
+"""WebSocket /api/live: run state, health, alarms and sample batches of the HILS run.
+
+Login required like everything else: the token comes from the ``hils_token`` cookie (what a
+browser sends), an ``Authorization: Bearer`` header, or ``?token=``. Without a valid one the
+socket is accepted and closed at once with code 4401. Any role may watch.
+
+Messages are JSON text, described in ``hils.app.live`` (hello, run, state, batch, run_ended,
+resync). The client may send ``{"type": "subscribe", "signals": ["time_s", ...]}`` (or
+``["*"]`` for every column, or null for the defaults) at any time; ``?signals=a,b`` on the URL
+does the same at connection.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+from typing import Any
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from starlette.concurrency import run_in_threadpool
+
+from ..deps import token_from_websocket, user_from_token
+from ..live import LiveClient
+
+router = APIRouter(tags=["live"])
+CLOSE_UNAUTHENTICATED = 4401
+CLOSE_UNAVAILABLE = 1013  # try again later: no run manager
+MAX_CLIENT_MESSAGE = 64 * 1024
+MAX_SIGNALS = 200
+
+
+def _username(ws: WebSocket) -> str | None:
+    with ws.app.state.session_factory() as db:
+        user = user_from_token(db, token_from_websocket(ws))
+        return user.username if user is not None else None
+
+
+def _signals(value: Any) -> list[str] | None:
+    if value is None:
+        return None
+    if isinstance(value, str):
+        value = [v.strip() for v in value.split(",") if v.strip()]
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ValueError("signals must be a list of names")
+    return value[:MAX_SIGNALS]
+
+
+async def _send(ws: WebSocket, client: LiveClient) -> None:
+    while True:
+        await ws.send_text(await client.get())
+
+
+async def _receive(ws: WebSocket, client: LiveClient) -> None:
+    while True:
+        text = await ws.receive_text()
+        if len(text) > MAX_CLIENT_MESSAGE:
+            continue
+        try:
+            msg = json.loads(text)
+            if isinstance(msg, dict) and msg.get("type") == "subscribe":
+                client.subscribe(_signals(msg.get("signals")))
+        except ValueError as exc:
+            await ws.send_text(json.dumps({"type": "error", "message": str(exc)}))
+
+
+@router.websocket("/api/live")
+async def live(ws: WebSocket) -> None:
+    username = await run_in_threadpool(_username, ws)
+    await ws.accept()
+    if username is None:
+        await ws.close(code=CLOSE_UNAUTHENTICATED, reason="login required")
+        return
+    manager = getattr(ws.app.state, "run_manager", None)
+    if manager is None:
+        await ws.close(code=CLOSE_UNAVAILABLE, reason="run manager not running")
+        return
+    try:
+        signals = _signals(ws.query_params.get("signals"))
+    except ValueError:
+        signals = None
+    client = manager.hub.connect(signals)
+    tasks = [
+        asyncio.create_task(_send(ws, client)),
+        asyncio.create_task(_receive(ws, client)),
+    ]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        manager.hub.disconnect(client)
+        for t in tasks:
+            t.cancel()
+        for t in tasks:
+            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError):
+                await t
+        with contextlib.suppress(RuntimeError):
+            await ws.close()

@@ -1,0 +1,210 @@
+"""Runs: start one from a campaign, list, read, stop, e-stop, notes.
+
+Roles: viewers read; engineers start and stop simulation runs and write notes; operators (and
+admins) also start and stop HILS runs and press the e-stop. Only one HILS run at a time (the
+bench has one motor) and ``MAX_SIMULATION_RUNS`` simulation runs: another start is 409. The
+run's row exists (status "created") when the start answers; the run manager then moves it
+through starting/running to its final status. Every state change is in the audit log.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, HTTPException, Path, Query, Request, status
+from sqlalchemy import select
+from sqlalchemy.orm import Session, selectinload
+
+from hils.realtime.run_record import STATUSES
+
+from .. import audit
+from ..db import SessionDep
+from ..deps import EngineerUser, IdPath, OperatorUser, SettingsDep, ViewerUser, role_at_least
+from ..errors import FieldError
+from ..run_manager import RunConflict, RunManager
+from ..schemas.runs import (
+    RUN_ID_PATTERN,
+    EstopPublic,
+    NoteCreate,
+    RunDetail,
+    RunEventPublic,
+    RunLive,
+    RunPublic,
+    StopPublic,
+)
+from ..tables import Campaign as CampaignRow
+from ..tables import Run, RunEvent, User
+from .campaigns import validate_campaign_document
+
+router = APIRouter(tags=["runs"])
+RunIdPath = Annotated[str, Path(pattern=RUN_ID_PATTERN, description="run id")]
+NOT_FOUND = {404: {"description": "no such run"}}
+CONFLICT = {409: {"description": "a HILS run is active (or too many simulation runs)"}}
+Status = Literal[STATUSES]  # type: ignore[valid-type]
+MAX_LIST = 1000
+
+
+def manager_of(request: Request) -> RunManager:
+    m = getattr(request.app.state, "run_manager", None)
+    if m is None:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, "the run manager is not running")
+    if m.scene is None:  # the 3D view follows live runs when the app has one
+        m.scene = getattr(request.app.state, "scene", None)
+    return m
+
+
+def run_row(db: Session, run_id: str) -> Run:
+    row = db.get(Run, run_id)
+    if row is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no run {run_id}")
+    return row
+
+
+def public(row: Run, manager: RunManager | None) -> RunPublic:
+    out = RunPublic.model_validate(row)
+    active = manager.get(row.id) if manager is not None else None
+    if active is not None:
+        out.live = RunLive(**active.live_status())
+    return out
+
+
+def _need_operator_for_hils(user: User, mode: str, action: str) -> None:
+    if mode == "hils" and not role_at_least(user.role, "operator"):
+        raise HTTPException(
+            status.HTTP_403_FORBIDDEN, f"{action} a HILS run needs role operator or above"
+        )
+
+
+@router.post(
+    "/api/campaigns/{campaign_id}/runs",
+    response_model=RunPublic,
+    status_code=status.HTTP_201_CREATED,
+    responses={404: {"description": "no such campaign"}, **CONFLICT, 422: {}},
+)
+def start_run(
+    campaign_id: IdPath,
+    request: Request,
+    db: SessionDep,
+    settings: SettingsDep,
+    user: EngineerUser,
+) -> RunPublic:
+    """Start a run of the campaign (HILS: operator or above). The campaign document is checked
+    against the model files again (they may have changed) and frozen into the run."""
+    row = db.get(CampaignRow, campaign_id)
+    if row is None or row.deleted_at is not None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no campaign {campaign_id}")
+    _need_operator_for_hils(user, row.mode, "starting")
+    campaign = validate_campaign_document(row.document, settings.models_dir)
+    manager = manager_of(request)
+    try:
+        run = manager.start_run(db, campaign, row.id, user)
+    except RunConflict as exc:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from exc
+    return public(run, manager)
+
+
+@router.get("/api/runs", response_model=list[RunPublic])
+def list_runs(
+    request: Request,
+    db: SessionDep,
+    _user: ViewerUser,
+    campaign_id: Annotated[int | None, Query(ge=1, le=2**31 - 1)] = None,
+    status_: Annotated[Status | None, Query(alias="status")] = None,
+    mode: Annotated[Literal["hils", "simulation"] | None, Query()] = None,
+    since: Annotated[datetime | None, Query(description="created at or after (ISO 8601)")] = None,
+    until: Annotated[datetime | None, Query(description="created before (ISO 8601)")] = None,
+    limit: Annotated[int, Query(ge=1, le=MAX_LIST)] = 100,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> list[RunPublic]:
+    """Runs, newest first."""
+    q = select(Run)
+    if campaign_id is not None:
+        q = q.where(Run.campaign_id == campaign_id)
+    if status_ is not None:
+        q = q.where(Run.status == status_)
+    if mode is not None:
+        q = q.where(Run.mode == mode)
+    for name, value in (("since", since), ("until", until)):
+        if value is not None and value.tzinfo is None:
+            raise FieldError(
+                name, "give a time zone (e.g. 2025-01-01T00:00:00Z)", loc=["query", name]
+            )
+    if since is not None:
+        q = q.where(Run.created_at >= since)
+    if until is not None:
+        q = q.where(Run.created_at < until)
+    rows = db.scalars(q.order_by(Run.created_at.desc(), Run.id.desc()).limit(limit).offset(offset))
+    manager = getattr(request.app.state, "run_manager", None)
+    return [public(r, manager) for r in rows]
+
+
+@router.get("/api/runs/{run_id}", response_model=RunDetail, responses=NOT_FOUND)
+def get_run(run_id: RunIdPath, request: Request, db: SessionDep, _user: ViewerUser) -> RunDetail:
+    """The run's row (settings frozen at start, statistics, first trip), its events and notes,
+    and while it is active its live status."""
+    row = db.scalar(select(Run).where(Run.id == run_id).options(selectinload(Run.events)))
+    if row is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no run {run_id}")
+    out = RunDetail.model_validate(row)
+    manager = getattr(request.app.state, "run_manager", None)
+    active = manager.get(row.id) if manager is not None else None
+    if active is not None:
+        out.live = RunLive(**active.live_status())
+    return out
+
+
+@router.post(
+    "/api/runs/{run_id}/stop",
+    response_model=StopPublic,
+    responses={**NOT_FOUND, 409: {"description": "the run is not active"}},
+)
+def stop_run(run_id: RunIdPath, request: Request, db: SessionDep, user: EngineerUser) -> StopPublic:
+    """Controlled stop (HILS: torque ramps to zero, then the drives are disabled). HILS runs
+    need operator or above. The answer comes at once; the run's status follows."""
+    row = run_row(db, run_id)
+    _need_operator_for_hils(user, row.mode, "stopping")
+    manager = manager_of(request)
+    if manager.stop_run(run_id) is None:
+        raise HTTPException(status.HTTP_409_CONFLICT, f"run {run_id} is not active ({row.status})")
+    audit.record(db, user, "run.stop", f"run:{run_id}", {"mode": row.mode})
+    db.commit()
+    return StopPublic(run_id=run_id, status="stopping", message="stop requested")
+
+
+@router.post("/api/estop", response_model=EstopPublic)
+def estop(request: Request, db: SessionDep, user: OperatorUser) -> EstopPublic:
+    """E-stop: immediate torque-off and disable of every active HILS run (the bench's watchdog
+    backs it up). Answers 200 also when nothing runs, saying so."""
+    manager = manager_of(request)
+    stopped = manager.estop()
+    audit.record(db, user, "run.estop", ",".join(f"run:{r}" for r in stopped), {"runs": stopped})
+    db.commit()
+    if stopped:
+        return EstopPublic(stopped=stopped, message="e-stop sent to " + ", ".join(stopped))
+    return EstopPublic(stopped=[], message="no HILS run is active: nothing to stop")
+
+
+@router.post(
+    "/api/runs/{run_id}/notes",
+    response_model=RunEventPublic,
+    status_code=status.HTTP_201_CREATED,
+    responses=NOT_FOUND,
+)
+def add_note(
+    run_id: RunIdPath, body: NoteCreate, request: Request, db: SessionDep, user: EngineerUser
+) -> RunEventPublic:
+    """An operator note on the run's timeline (kind "note"); ``t_s`` unset: the live run's
+    current time (or none for a finished run)."""
+    run_row(db, run_id)
+    t_s = body.t_s
+    if t_s is None:
+        manager = getattr(request.app.state, "run_manager", None)
+        active = manager.get(run_id) if manager is not None else None
+        t_s = active.time_s() if active is not None else None
+    ev = RunEvent(run_id=run_id, t_s=t_s, kind="note", text=body.text, user=user.username)
+    db.add(ev)
+    db.flush()
+    audit.record(db, user, "run.note", f"run:{run_id}", {"event": ev.id, "t_s": t_s})
+    db.commit()
+    return RunEventPublic.model_validate(ev)

@@ -1,0 +1,391 @@
+"""What the 3D scene draws, from the machine file: link outlines and the pose of every node.
+
+No viser here: plain numbers, so the geometry is tested against the physics on its own.
+
+The joint angles and pin positions come from the physics (``hils.physics.linkage_kinematics``:
+``joint_angles``, ``frames``, ``pin_positions``, the same code the plant and the soil element's
+``tip_position`` use), for the ``geo`` array that ``read_linkage`` packs from the machine file's
+``[linkage]`` (with a campaign's ``machine_overrides`` applied). Nothing is re-derived here.
+
+Scene frames: the attachment plane of the physics (x radial forward, z up from the ground) is the
+x-z plane of ``/excavator/swing``, which turns about z by the swing angle. A pitch angle theta
+(counter-clockwise from +x toward +z) is a rotation about -y. Every moving node is a frame whose
+``position``/``wxyz`` is relative to its parent (viser's kinematic tree, ``T_parent_local``);
+cylinders are frames at their base pin with local +x toward their rod pin.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hils.physics.errors import ModelFileError
+from hils.physics.linkage_kinematics import PIN_NAMES, frames, joint_angles, pin_positions
+from hils.physics.linkage_params import (
+    ARMCYL_BASE_U,
+    ARMCYL_BASE_V,
+    BKTCYL_BASE_U,
+    BKTCYL_BASE_V,
+    BOOMCYL_BASE_X,
+    BOOMCYL_BASE_Z,
+    C_LMIN,
+    C_STROKE,
+    CYL0,
+    CYL_SIZE,
+    FB_E,
+    FB_G,
+    FOOT_X,
+    FOOT_Z,
+    IDLER_U,
+    IDLER_V,
+    L_LEN,
+    L_PIN_U,
+    L_PIN_V,
+    LINK0,
+    LINK_SIZE,
+    read_linkage,
+)
+from hils.physics.machine import apply_overrides, resolve_machine
+
+DEFAULT_MACHINE = "excavator-20t"
+CYLINDERS = ("boom", "arm", "bucket")
+SIGNALS = ("swing_angle_rad", "boom_stroke_m", "arm_stroke_m", "bucket_stroke_m")
+PIN = {name: i for i, name in enumerate(PIN_NAMES)}
+
+ROOT = "/excavator"
+SWING = f"{ROOT}/swing"
+BOOM = f"{SWING}/boom"
+ARM = f"{BOOM}/arm"
+BUCKET = f"{ARM}/bucket"
+#: Cylinder frames, each under the body that carries its base pin.
+CYLINDER_NODES = {
+    "boom": f"{SWING}/boom_cylinder",
+    "arm": f"{BOOM}/arm_cylinder",
+    "bucket": f"{ARM}/bucket_cylinder",
+}
+IDLER = f"{ARM}/idler_link"
+BUCKET_LINK = f"{ARM}/bucket_link"
+#: Which pose fields of a node change with the telemetry (the rest are set once).
+MOVING_FIELDS: dict[str, tuple[str, ...]] = {
+    SWING: ("wxyz",),
+    BOOM: ("wxyz",),
+    ARM: ("wxyz",),
+    BUCKET: ("wxyz",),
+    **{n: ("wxyz",) for n in CYLINDER_NODES.values()},
+    **{f"{n}/rod": ("position",) for n in CYLINDER_NODES.values()},
+    IDLER: ("wxyz",),
+    BUCKET_LINK: ("position", "wxyz"),
+}
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class CylinderGeometry:
+    """One actuator as drawn: ``count`` equal cylinders side by side (same pins)."""
+
+    name: str
+    retracted_length_m: float  # pin to pin, fully retracted
+    stroke_m: float
+    barrel_radius_m: float
+    rod_radius_m: float
+    count: int
+
+    @property
+    def barrel_length_m(self) -> float:
+        """From the base pin; shorter than the retracted length, so the rod eye shows."""
+        return self.retracted_length_m - 0.25 * (self.retracted_length_m - self.stroke_m)
+
+    @property
+    def rod_length_m(self) -> float:
+        """From the rod pin; overlaps the barrel at full stroke, stays inside it retracted."""
+        return self.stroke_m + 0.5 * (self.retracted_length_m - self.stroke_m)
+
+
+@dataclass(frozen=True)
+class MachineGeometry:
+    """The parts of a machine file the scene needs."""
+
+    name: str
+    file: str
+    geo: np.ndarray  # hils.physics.linkage_params layout
+    cylinders: tuple[CylinderGeometry, ...]  # boom, arm, bucket
+    initial_strokes_m: tuple[float, float, float]
+    initial_swing_angle_rad: float
+    ground_height_m: float
+
+    def link_length_m(self, link: int) -> float:
+        return float(self.geo[LINK0 + link * LINK_SIZE + L_LEN])
+
+    def link_pin_uv(self, link: int) -> tuple[float, float]:
+        """The pin a link's ``L_PIN`` slots name (boom: boom-cyl rod, arm: arm-cyl rod, bucket:
+        bucket-link pin), in the link's own frame."""
+        o = LINK0 + link * LINK_SIZE
+        return float(self.geo[o + L_PIN_U]), float(self.geo[o + L_PIN_V])
+
+    def stroke_limits_m(self) -> np.ndarray:
+        return np.array([self.geo[CYL0 + c * CYL_SIZE + C_STROKE] for c in range(3)])
+
+
+def load_machine_geometry(
+    name_or_path: str | Path = DEFAULT_MACHINE,
+    models_dir: Path | None = None,
+    overrides: Mapping[str, float] | None = None,
+) -> MachineGeometry:
+    """Read a machine file's linkage (validated by the physics' ``read_linkage``) and cylinders.
+
+    Raises ``hils.physics.errors.ModelFileError`` for a missing or invalid file or override.
+    """
+    path = resolve_machine(name_or_path, models_dir)
+    file = str(path)
+    if not path.is_file():
+        raise ModelFileError(file, "file", "machine file not found")
+    try:
+        doc = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ModelFileError(file, "toml", str(exc)) from exc
+    if overrides:
+        apply_overrides(doc, overrides, file)
+    geo = read_linkage(doc.get("linkage", {}), file)
+    cyl_doc = doc.get("cylinders", {})
+    cylinders = []
+    for c, name in enumerate(CYLINDERS):
+        d = cyl_doc.get(name, {})
+        o = CYL0 + c * CYL_SIZE
+        bore = float(d.get("bore_m", 0.12))
+        rod = float(d.get("rod_m", 0.6 * bore))
+        cylinders.append(
+            CylinderGeometry(
+                name=name,
+                retracted_length_m=float(geo[o + C_LMIN]),
+                stroke_m=float(geo[o + C_STROKE]),
+                barrel_radius_m=0.5 * bore + 0.025,  # E: tube wall, visual only
+                rod_radius_m=0.5 * rod,
+                count=int(d.get("count", 1)),
+            )
+        )
+    pose = doc.get("initial_pose", {})
+    xi0 = [float(pose.get(f"{c}_stroke_m", 0.0)) for c in CYLINDERS]
+    return MachineGeometry(
+        name=str(doc.get("meta", {}).get("name", path.parent.name)),
+        file=file,
+        geo=geo,
+        cylinders=tuple(cylinders),
+        initial_strokes_m=(xi0[0], xi0[1], xi0[2]),
+        initial_swing_angle_rad=float(pose.get("swing_angle_rad", 0.0)),
+        ground_height_m=float(doc.get("soil", {}).get("ground_height_m", 0.0)),
+    )
+
+
+@dataclass(frozen=True)
+class PlanePose:
+    """The linkage at one instant, in the attachment plane (physics output, unchanged)."""
+
+    swing_angle_rad: float
+    strokes_m: np.ndarray  # (3,) as used (clipped to the strokes)
+    joint_rad: np.ndarray  # (3,) boom absolute, arm relative to boom, bucket relative to arm
+    pitch_rad: np.ndarray  # (3,) absolute pitch of boom, arm, bucket
+    pins: np.ndarray  # (12, 2) plane (x, z), rows in the order of PIN_NAMES
+
+    def pin(self, name: str) -> np.ndarray:
+        return self.pins[PIN[name]]
+
+
+def plane_pose(
+    mg: MachineGeometry, strokes_m: Sequence[float], swing_angle_rad: float
+) -> PlanePose:
+    """Joint angles and pins from the strokes, by the physics' kinematics (strokes clipped to
+    [0, stroke]: outside it the law of cosines has no solution)."""
+    xi = np.clip(np.asarray(strokes_m, dtype=np.float64), 0.0, mg.stroke_limits_m())
+    s = np.array([xi[0], xi[1], xi[2], swing_angle_rad])
+    phi, _, _ = joint_angles(s[:3], mg.geo)
+    th, _, _, _ = frames(phi, mg.geo)
+    return PlanePose(float(swing_angle_rad), xi, phi, th, pin_positions(s, mg.geo))
+
+
+def yaw_wxyz(angle_rad: float) -> Quat:
+    """Rotation about +z (the swing)."""
+    h = 0.5 * angle_rad
+    return (math.cos(h), 0.0, 0.0, math.sin(h))
+
+
+def pitch_wxyz(theta_rad: float) -> Quat:
+    """Rotation by a plane angle theta: +x turns toward +z, i.e. about -y."""
+    h = 0.5 * theta_rad
+    return (math.cos(h), 0.0, -math.sin(h), 0.0)
+
+
+#: A cylinder mesh's axis is its local z; this turns it onto the frame's +x.
+Z_TO_X: Quat = (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0)
+
+
+def _angle(d: np.ndarray) -> float:
+    return math.atan2(float(d[1]), float(d[0]))
+
+
+def _in_frame(p: np.ndarray, origin: np.ndarray, theta: float) -> Vec3:
+    """Plane point p in a body frame (origin, pitch theta), as a 3D vector in that frame."""
+    c, s = math.cos(theta), math.sin(theta)
+    dx, dz = float(p[0] - origin[0]), float(p[1] - origin[1])
+    return (c * dx + s * dz, 0.0, -s * dx + c * dz)
+
+
+def cylinder_lengths_m(pose: PlanePose) -> dict[str, float]:
+    """Pin-to-pin length of each cylinder, from the pins of the pose."""
+    out = {}
+    for c in CYLINDERS:
+        d = pose.pin(f"{c}_cylinder_rod") - pose.pin(f"{c}_cylinder_base")
+        out[c] = math.hypot(float(d[0]), float(d[1]))
+    return out
+
+
+def node_transforms(mg: MachineGeometry, pose: PlanePose) -> dict[str, tuple[Vec3, Quat]]:
+    """(position, wxyz) relative to the parent, of every kinematic node of the scene."""
+    th = pose.pitch_rad
+    phi = pose.joint_rad
+    g = mg.geo
+    out: dict[str, tuple[Vec3, Quat]] = {
+        SWING: ((0.0, 0.0, 0.0), yaw_wxyz(pose.swing_angle_rad)),
+        BOOM: ((float(g[FOOT_X]), 0.0, float(g[FOOT_Z])), pitch_wxyz(th[0])),
+        ARM: ((mg.link_length_m(0), 0.0, 0.0), pitch_wxyz(phi[1])),
+        BUCKET: ((mg.link_length_m(1), 0.0, 0.0), pitch_wxyz(phi[2])),
+    }
+    bases: dict[str, tuple[Vec3, float]] = {  # base pin in the parent frame, parent pitch
+        "boom": ((float(g[BOOMCYL_BASE_X]), 0.0, float(g[BOOMCYL_BASE_Z])), 0.0),
+        "arm": ((float(g[ARMCYL_BASE_U]), 0.0, float(g[ARMCYL_BASE_V])), float(th[0])),
+        "bucket": ((float(g[BKTCYL_BASE_U]), 0.0, float(g[BKTCYL_BASE_V])), float(th[1])),
+    }
+    lengths = cylinder_lengths_m(pose)
+    for c, node in CYLINDER_NODES.items():
+        base_local, parent_pitch = bases[c]
+        d = pose.pin(f"{c}_cylinder_rod") - pose.pin(f"{c}_cylinder_base")
+        out[node] = (base_local, pitch_wxyz(_angle(d) - parent_pitch))
+        out[f"{node}/barrel"] = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
+        out[f"{node}/rod"] = ((lengths[c], 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
+    k, j, lp = pose.pin("idler_pivot"), pose.pin("bucket_cylinder_rod"), pose.pin("bucket_link_pin")
+    arm_origin = pose.pin("arm_pin")
+    out[IDLER] = ((float(g[IDLER_U]), 0.0, float(g[IDLER_V])), pitch_wxyz(_angle(j - k) - th[1]))
+    out[BUCKET_LINK] = (_in_frame(j, arm_origin, th[1]), pitch_wxyz(_angle(lp - j) - th[1]))
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# Link outlines (in each link's own frame: u along, v offset) and their extrusion to meshes
+# ------------------------------------------------------------------------------------------
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull of 2D points (monotone chain), shape (n, 2)."""
+    pts = sorted({(float(x), float(y)) for x, y in points})
+    if len(pts) < 3:
+        return np.array(pts)
+
+    def cross(o: tuple, a: tuple, b: tuple) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple[float, float]] = []
+    upper: list[tuple[float, float]] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def disc_hull(points: Sequence[Sequence[float]], radius_m: float, n: int = 16) -> np.ndarray:
+    """Convex hull of discs of ``radius_m`` around ``points``: a rounded plate through them."""
+    a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    ring = radius_m * np.column_stack([np.cos(a), np.sin(a)])
+    return convex_hull(np.concatenate([np.asarray(p, float) + ring for p in points]))
+
+
+def bar_outline(polyline: Sequence[Sequence[float]], half_height_m: float) -> np.ndarray:
+    """A bent bar of constant depth along a polyline (mitred joints): the left side forward,
+    then the right side backward, shape (2m, 2)."""
+    p = np.asarray(polyline, float)
+    seg = np.diff(p, axis=0)
+    nrm = np.column_stack([-seg[:, 1], seg[:, 0]]) / np.linalg.norm(seg, axis=1)[:, None]
+    offs = np.empty_like(p)
+    offs[0], offs[-1] = nrm[0], nrm[-1]
+    for i in range(1, len(p) - 1):
+        b = nrm[i - 1] + nrm[i]
+        b /= np.linalg.norm(b)
+        offs[i] = b / float(np.dot(b, nrm[i]))
+    return np.concatenate([p + half_height_m * offs, (p - half_height_m * offs)[::-1]])
+
+
+def extrude(outline_uv: np.ndarray, width_m: float, strip: bool = False) -> tuple:
+    """Mesh (vertices (2n,3), faces (k,3) int32) of a plate: the outline at y = +-width/2.
+
+    ``strip``: the outline is a ``bar_outline`` (caps triangulated as a quad strip, valid when
+    bent); else a convex polygon (fan).
+    """
+    n = len(outline_uv)
+    u, v = outline_uv[:, 0], outline_uv[:, 1]
+    w = 0.5 * width_m
+    verts = np.concatenate(
+        [np.column_stack([u, np.full(n, w), v]), np.column_stack([u, np.full(n, -w), v])]
+    )
+    if strip:
+        m = n // 2
+        cap = [t for i in range(m - 1) for t in ((i, i + 1, n - 2 - i), (i, n - 2 - i, n - 1 - i))]
+    else:
+        cap = [(0, i, i + 1) for i in range(1, n - 1)]
+    faces = [*cap, *[(a + n, c + n, b + n) for a, b, c in cap]]
+    for i in range(n):
+        j = (i + 1) % n
+        faces += [(i, j, j + n), (i, j + n, i + n)]
+    return verts.astype(np.float32), np.array(faces, dtype=np.int32)
+
+
+def link_meshes(mg: MachineGeometry) -> dict[str, tuple]:
+    """Mesh of each link body in its own frame, keyed by the node it hangs under.
+
+    The outlines pass through the link's pins from the machine file; depths and widths are
+    visual estimates (E) of a 20 t class machine.
+    """
+    g = mg.geo
+    l0, l1, l2 = (mg.link_length_m(i) for i in range(3))
+    b1 = mg.link_pin_uv(0)
+    c2 = (float(g[ARMCYL_BASE_U]), float(g[ARMCYL_BASE_V]))
+    knee = (0.5 * (b1[0] + c2[0]), 0.5 * (b1[1] + c2[1]))  # between the two cylinder pins
+    boom = extrude(bar_outline([(0.0, 0.0), knee, (l0, 0.0)], 0.28), 0.55, strip=True)
+    arm_pins = [
+        (0.0, 0.0),
+        mg.link_pin_uv(1),
+        (float(g[BKTCYL_BASE_U]), float(g[BKTCYL_BASE_V])),
+        (float(g[IDLER_U]), float(g[IDLER_V])),
+        (l1, 0.0),
+    ]
+    arm = extrude(disc_hull(arm_pins, 0.13), 0.45)
+    back = (0.45 * l2, 0.42 * l2)  # E: back of the shell, on the CG side of the pin-tip chord
+    bucket = extrude(disc_hull([(0.0, 0.0), mg.link_pin_uv(2), back, (l2, 0.0)], 0.05), 1.05)
+    idler = extrude(bar_outline([(0.0, 0.0), (float(g[FB_E]), 0.0)], 0.06), 0.30, strip=True)
+    link = extrude(bar_outline([(0.0, 0.0), (float(g[FB_G]), 0.0)], 0.06), 0.36, strip=True)
+    return {BOOM: boom, ARM: arm, BUCKET: bucket, IDLER: idler, BUCKET_LINK: link}
+
+
+#: Upper structure and undercarriage boxes (E: 20 t class dimensions, visual only; swing axis
+#: at x = y = 0): name -> (centre, size), in /excavator (undercarriage) or /excavator/swing.
+UNDERCARRIAGE_BOXES: dict[str, tuple[Vec3, Vec3]] = {
+    "track_left": ((0.0, 1.1, 0.45), (4.45, 0.6, 0.9)),  # gauge 2.2 m, 600 mm shoes
+    "track_right": ((0.0, -1.1, 0.45), (4.45, 0.6, 0.9)),
+    "car_body": ((0.0, 0.0, 0.7), (2.0, 1.6, 0.5)),
+}
+HOUSE_BOXES: dict[str, tuple[Vec3, Vec3]] = {
+    "deck": ((-0.95, 0.0, 1.25), (3.7, 2.7, 0.4)),  # tail swing radius 2.8 m
+    "counterweight": ((-2.45, 0.0, 1.8), (0.7, 2.7, 1.1)),
+    "engine_hood": ((-1.35, -0.25, 1.85), (1.5, 2.2, 0.8)),
+    "tank": ((0.1, -0.95, 1.85), (1.3, 0.8, 0.8)),
+}
+CAB_BOX: tuple[Vec3, Vec3] = ((0.05, 0.9, 2.25), (1.6, 0.9, 1.6))  # top at 3.05 m

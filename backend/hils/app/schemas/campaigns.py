@@ -1,0 +1,95 @@
+"""Campaigns: the document (``hils.realtime.campaign``) as the API body, and the stored row.
+
+The body of POST/PUT is the campaign document itself (sections ``campaign``,
+``machine_overrides``, ``solver``, ``bench``, ``realtime``, ``limits``). Types are checked here
+(strictly: no string-to-number coercion); ranges, names and the model files are checked by
+``parse_campaign`` + ``check_campaign``, whose defaults apply to fields left out.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from hils.realtime.campaign import BenchChoice, Campaign, RealtimeChoice
+
+_STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+_BENCH = BenchChoice()
+_RT = RealtimeChoice()
+_DEFAULT = Campaign(name="-", machine="-", cycle="-")
+
+
+class CampaignSection(BaseModel):
+    model_config = _STRICT
+
+    name: str = Field(description="letters, digits, '.', '-', '_'; 1-64 long; unique")
+    description: str = Field("", max_length=4000)
+    mode: Literal["hils", "simulation"] = _DEFAULT.mode
+    machine: str = Field(description="a machine of GET /api/machines")
+    cycle: str = Field(description="a cycle of GET /api/cycles")
+    repetitions: int = _DEFAULT.repetitions
+
+
+class SolverSection(BaseModel):
+    model_config = _STRICT
+
+    dt_s: float = Field(_DEFAULT.dt_s, description="plant step [s]; hils: the bench period")
+    scheme: Literal["monolithic", "cosim"] = _DEFAULT.scheme
+
+
+class BenchSection(BaseModel):
+    model_config = _STRICT
+
+    name: str = _BENCH.name
+    start_virtual: bool = _BENCH.start_virtual
+    inertia_compensation: bool = _BENCH.inertia_compensation
+    delay_compensation_s: float = _BENCH.delay_compensation_s
+
+
+class RealtimeSection(BaseModel):
+    model_config = _STRICT
+
+    cpu: int = _RT.cpu
+    fifo_priority: int = _RT.fifo_priority
+    lock_memory: bool = _RT.lock_memory
+
+
+class CampaignDocument(BaseModel):
+    """A campaign document; used as the body of POST /api/campaigns and PUT /api/campaigns/{id}."""
+
+    model_config = _STRICT
+
+    campaign: CampaignSection
+    machine_overrides: dict[str, float] = Field(
+        default_factory=dict,
+        description="dotted keys of the machine file (GET /api/machines/{name}), numbers only",
+    )
+    solver: SolverSection = Field(default_factory=SolverSection)
+    bench: BenchSection = Field(default_factory=BenchSection)
+    realtime: RealtimeSection = Field(default_factory=RealtimeSection)
+    limits: dict[str, Any] = Field(
+        default_factory=dict, description="safety limits (hils.realtime.safety_config)"
+    )
+
+
+class CampaignDuplicate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: str | None = Field(None, description="name of the copy; default '<name>-copy[-N]'")
+
+
+class CampaignPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    description: str
+    mode: Literal["hils", "simulation"]
+    machine: str
+    cycle: str
+    document: dict[str, Any]
+    created_by: str | None
+    created_at: datetime
+    updated_at: datetime

@@ -1,0 +1,90 @@
+"""Machines, cycles and benches as the API shows them (read from models/)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, Field
+
+
+class MachineSummary(BaseModel):
+    name: str
+    description: str
+
+
+class MachineParameter(BaseModel):
+    """One declared parameter of a machine file (``hils.physics.params.Param``)."""
+
+    key: str = Field(description="dotted file key, e.g. motor.rotor_inertia_kg_m2")
+    section: str = Field(description="dotted table, e.g. motor or linkage.boom")
+    name: str = Field(description="parameter name without unit, e.g. rotor_inertia")
+    unit: str = Field(description="unit token of the key ('1': dimensionless)")
+    description: str
+    default: float | None = Field(description="value when the file omits it; None: required")
+    value: float | None = Field(description="value in the machine file (or the default)")
+    min: float | None = Field(None, description="inclusive lower bound")
+    max: float | None = Field(None, description="inclusive upper bound")
+    positive: bool = Field(False, description="must be > 0")
+    in_file: bool = Field(description="written in the file: only these can be overridden")
+
+
+class MachineDetail(MachineSummary):
+    parameters: list[MachineParameter]
+
+
+class CycleColumn(BaseModel):
+    name: str
+    unit: str
+    description: str
+    sign: str = ""
+
+
+class CyclePhase(BaseModel):
+    name: str
+    start_s: float
+    end_s: float
+    description: str = ""
+
+
+class CycleSummary(BaseModel):
+    name: str
+    title: str
+    duration_s: float
+    rows: int
+
+
+class CycleDetail(CycleSummary):
+    description: str
+    source: str
+    sample_period_s: float | None
+    columns: list[CycleColumn]
+    phases: list[CyclePhase]
+
+
+class CyclePreview(BaseModel):
+    """Decimated series: ``time_s`` and each column's values, all of the same length.
+
+    Method ``minmax``: every bucket of consecutive samples gives two points, at the bucket's
+    first and last time, carrying each column's minimum and maximum in the order they occur
+    (so peaks survive). ``raw``: the cycle has at most ``max_points`` samples.
+    """
+
+    name: str
+    method: str
+    source_rows: int
+    time_s: list[float]
+    columns: dict[str, list[float]]
+
+
+class BenchRatingsPublic(BaseModel):
+    torque_Nm: float
+    speed_rad_per_s: float
+
+
+class BenchPublic(BaseModel):
+    name: str
+    description: str
+    interface: str
+    channel: str
+    command_period_s: float
+    heartbeat_period_s: float
+    feedback_timeout_s: float
+    ratings: BenchRatingsPublic

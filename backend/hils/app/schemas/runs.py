@@ -1,0 +1,154 @@
+"""Runs, their events, live status, traces, comparisons (``routes/runs.py``, ``run_traces.py``).
+
+A run's row (``RunPublic``) is what the ``runs`` table holds; while the run is active ``live``
+adds what the run manager sees now. Numbers that are not finite (a diverged solver's NaN) are
+sent as null in traces and comparisons.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+RUN_ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
+
+
+class RunEventPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    t_s: float | None = Field(description="run time [s] (the trace's time_s) it refers to")
+    kind: str = Field(description="note, state, warning, warning_cleared, trip, refused, ...")
+    text: str
+    user: str | None
+    created_at: datetime
+
+
+class RunLive(BaseModel):
+    """An active run as the run manager sees it now."""
+
+    status: str
+    run_state: int = Field(description="0 idle 1 armed 2 running 3 stopping 4 stopped 5 faulted")
+    run_state_name: str
+    time_s: float | None = Field(description="plant time of the newest telemetry row [s]")
+    rows_recorded: int
+    rows_lost: int
+    stop_requested: bool
+    health: dict[str, Any] = Field(
+        description="lateness_p99_us, step_time_p99_us, missed_periods, can_rx_rejected, ..."
+    )
+
+
+class RunPublic(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: str
+    campaign_id: int | None
+    campaign_name: str
+    mode: str
+    status: str = Field(
+        description="created, starting, running, completed, stopped, faulted, aborted, failed"
+    )
+    cause: str
+    created_by: str | None
+    created_at: datetime
+    started_at: datetime | None
+    ended_at: datetime | None
+    statistics: dict[str, Any] | None
+    first_trip: dict[str, Any] | None
+    live: RunLive | None = None
+
+
+class RunDetail(RunPublic):
+    document: dict[str, Any] = Field(description="the campaign document frozen at start")
+    events: list[RunEventPublic]
+
+
+class NoteCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    text: str = Field(min_length=1, max_length=4000, description="no NUL characters")
+    t_s: float | None = Field(
+        None,
+        allow_inf_nan=False,
+        ge=-1e9,
+        le=1e9,
+        description="run time [s] it refers to; unset: the live run's current time",
+    )
+
+
+    @field_validator("text")
+    @classmethod
+    def _no_nul(cls, v: str) -> str:
+        if "\x00" in v:  # PostgreSQL text cannot hold it
+            raise ValueError("must not contain NUL characters")
+        return v
+
+
+class StopPublic(BaseModel):
+    run_id: str
+    status: str
+    message: str
+
+
+class EstopPublic(BaseModel):
+    stopped: list[str] = Field(description="ids of the HILS runs that were sent the e-stop")
+    message: str
+
+
+class SignalInfo(BaseModel):
+    name: str
+    unit: str = Field(description="from the name's suffix; empty for codes and counters")
+
+
+class SignalsPublic(BaseModel):
+    run_id: str
+    source: Literal["trace.parquet", "trace.arrow"] = Field(
+        description="trace.arrow while a HILS run is recording, trace.parquet when it is done"
+    )
+    signals: list[SignalInfo]
+
+
+class TracePublic(BaseModel):
+    """A window of a trace, min/max-decimated (``hils.app.decimate``): every signal has one
+    value per entry of ``time_s``; each bucket contributes its minimum and maximum."""
+
+    run_id: str
+    source: str
+    t0: float | None
+    t1: float | None
+    max_points: int
+    samples_in_window: int
+    bucket_samples: int
+    decimated: bool
+    time_s: list[float | None]
+    signals: dict[str, list[float | None]]
+    units: dict[str, str]
+
+
+class SignalDifferencePublic(BaseModel):
+    signal: str
+    run_id: str
+    column: str = Field(description="the column read in that run (HILS: the measured speed)")
+    reference_column: str
+    rms_difference: float | None
+    max_abs_difference: float | None
+    mean_difference: float | None
+    reference_range: float | None
+    rms_pct_of_range: float | None
+    max_abs_pct_of_range: float | None
+    unit: str
+
+
+class ComparePublic(BaseModel):
+    """``run_ids[1:]`` against ``run_ids[0]`` on its time grid over the common interval."""
+
+    reference_run_id: str
+    run_ids: list[str]
+    signals: list[str]
+    t_start_s: float
+    t_end_s: float
+    samples: int
+    differences: list[SignalDifferencePublic]

@@ -1,0 +1,84 @@
+"""First start: the ``admin`` account and the demo campaigns.
+
+The admin password is ``HILS_ADMIN_PASSWORD`` (``Settings.admin_password``) or, when unset,
+generated and printed once to stdout; it is never written anywhere else. Demo campaigns are
+the ``models/campaigns/*.toml`` files, seeded only when the database holds no campaign at all.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from hils.realtime.campaign import CampaignError, check_campaign, load_campaign
+
+from . import audit
+from .security import generate_password, hash_password
+from .settings import Settings
+from .tables import Campaign, User
+
+ADMIN_USERNAME = "admin"
+log = logging.getLogger("hils.app")
+
+
+def seed_admin(db: Session, settings: Settings) -> str | None:
+    """Create ``admin`` if no admin exists; returns the generated password (None if given)."""
+    if db.scalar(select(func.count()).select_from(User).where(User.role == "admin")):
+        return None
+    given = settings.admin_password.get_secret_value() if settings.admin_password else ""
+    password = given or generate_password()
+    existing = db.scalar(select(User).where(User.username == ADMIN_USERNAME))
+    if existing is not None:  # an 'admin' demoted to another role: restore it
+        existing.role, existing.active = "admin", True
+        existing.password_hash = hash_password(password)
+    else:
+        db.add(User(username=ADMIN_USERNAME, password_hash=hash_password(password), role="admin"))
+    audit.record(db, None, "user.seed_admin", f"user:{ADMIN_USERNAME}", {})
+    db.commit()
+    return None if given else password
+
+
+def seed_campaigns(db: Session, models_dir: Path) -> list[str]:
+    """Insert the demo campaign files if there is no campaign yet; returns the names added."""
+    if db.scalar(select(func.count()).select_from(Campaign)):
+        return []
+    added = []
+    for path in sorted((models_dir / "campaigns").glob("*.toml")):
+        try:
+            c = load_campaign(path)
+            check_campaign(c, models_dir)
+        except CampaignError as exc:
+            log.warning("demo campaign %s skipped: %s", path.name, exc)
+            continue
+        db.add(
+            Campaign(
+                name=c.name,
+                document=c.to_dict(),
+                mode=c.mode,
+                machine=c.machine,
+                cycle=c.cycle,
+                created_by=None,
+            )
+        )
+        audit.record(db, None, "campaign.seed", f"campaign:{c.name}", {"file": path.name})
+        added.append(c.name)
+    db.commit()
+    return added
+
+
+def seed(db: Session, settings: Settings) -> None:
+    password = seed_admin(db, settings)
+    if password is not None:
+        # printed once, to stdout only (not to the log): the operator copies it from the console
+        print(
+            f"hils: created user '{ADMIN_USERNAME}' with password: {password}\n"
+            "hils: set HILS_ADMIN_PASSWORD to choose it; change it under Users.",
+            file=sys.stdout,
+            flush=True,
+        )
+    if settings.seed_demo_campaigns:
+        seed_campaigns(db, settings.models_dir)

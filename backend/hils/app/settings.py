@@ -1,0 +1,70 @@
+"""The console's settings, read in one place: environment variables with the prefix ``HILS_``.
+
+``HILS_DATABASE_URL``, ``HILS_DATA_DIR``, ``HILS_RUNS_DIR``, ``HILS_TOKEN_LIFETIME_S``,
+``HILS_ADMIN_PASSWORD``, ``HILS_HOST``, ``HILS_PORT``, ``HILS_VISER_PORT``, ``HILS_MODELS_DIR``,
+``HILS_FRONTEND_DIR``, ... (the fields below). Tests build ``Settings(...)`` with keyword
+arguments instead; nothing else in ``hils.app`` reads the environment.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field, SecretStr, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+DEFAULT_MODELS_DIR = REPO_ROOT / "models"
+DEFAULT_FRONTEND_DIR = REPO_ROOT / "frontend" / "dist"
+TWELVE_HOURS_S = 12 * 3600
+
+
+class Settings(BaseSettings):
+    """Every setting of ``hils serve``; the defaults are the embedded, single-machine console."""
+
+    model_config = SettingsConfigDict(env_prefix="HILS_", extra="ignore")
+
+    database_url: str = Field(
+        "",
+        description="SQLAlchemy URL; unset: SQLite at <data_dir>/hils.db (WAL). PostgreSQL: "
+        "postgresql+psycopg://user:password@host:5432/db",
+    )
+    data_dir: Path = Field(Path("data"), description="database (SQLite) and run data")
+    runs_dir: Path = Field(Path("data/runs"), description="run directories; unset: <data_dir>/runs")
+    token_lifetime_s: int = Field(TWELVE_HOURS_S, ge=60, le=30 * 24 * 3600)
+    admin_password: SecretStr | None = Field(
+        None, description="password of the seeded 'admin' account; unset: generated and printed"
+    )
+    host: str = Field("127.0.0.1", description="address uvicorn binds (loopback by default)")
+    port: int = Field(8000, ge=0, le=65535)
+    viser_port: int = Field(8081, ge=0, le=65535, description="3D scene, on 127.0.0.1; 0: any")
+    models_dir: Path = Field(DEFAULT_MODELS_DIR, description="machines, cycles, benches")
+    frontend_dir: Path = Field(DEFAULT_FRONTEND_DIR, description="built frontend, served at /")
+    bench_can_port: int | None = Field(
+        None,
+        ge=1,
+        le=65535,
+        description="a virtual bench already listening on 127.0.0.1:<port> (docker-compose's "
+        "virtual-bench service); unset: the console starts one on demand",
+    )
+    seed_demo_campaigns: bool = Field(True, description="seed models/campaigns/*.toml if empty")
+    cookie_secure: bool = Field(False, description="mark the session cookie Secure (behind TLS)")
+    log_level: str = Field("info")
+    password_hash_time_cost: int = Field(3, ge=1, le=20, description="argon2 passes")
+    password_hash_memory_kib: int = Field(65536, ge=8, le=4 * 1024 * 1024, description="argon2")
+
+    @model_validator(mode="after")
+    def _derive_paths(self) -> Settings:
+        """Unset ``database_url``/``runs_dir`` follow ``data_dir``, so one variable moves both."""
+        if not self.database_url:
+            self.database_url = f"sqlite:///{self.data_dir / 'hils.db'}"
+        if "runs_dir" not in self.model_fields_set:
+            self.runs_dir = self.data_dir / "runs"
+        return self
+
+
+@lru_cache(maxsize=1)
+def get_settings() -> Settings:
+    """The settings from the environment (read once per process)."""
+    return Settings()

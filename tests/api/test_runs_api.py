@@ -1,0 +1,238 @@
+"""Run routes: start, list, read, stop, e-stop, notes; roles allowed and refused; audit.
+
+HILS runs here use the stand-in session of ``runs_support`` (no real-time worker, no bench);
+simulation runs are real (a spawned simulation process, ~3 s). ``test_runs_e2e.py`` runs the
+real HILS loop.
+"""
+
+from __future__ import annotations
+
+import pytest
+from sqlalchemy import select
+
+from hils.app.tables import AuditLog, RunEvent
+
+from .runs_support import FakeHilsSession, campaign_ids, use_fake_hils, wait_final, wait_live
+
+
+@pytest.fixture
+def fake_hils(monkeypatch):
+    use_fake_hils(monkeypatch)
+
+
+def _actions(client) -> list[str]:
+    with client.app.state.session_factory() as db:
+        return list(db.scalars(select(AuditLog.action).order_by(AuditLog.id)))
+
+
+def _start(client, headers, name):
+    ids = campaign_ids(client, headers)
+    return client.post(f"/api/campaigns/{ids[name]}/runs", headers=headers)
+
+
+def test_every_run_route_needs_login(client):
+    for method, path in [
+        ("post", "/api/campaigns/1/runs"),
+        ("get", "/api/runs"),
+        ("get", "/api/runs/x"),
+        ("post", "/api/runs/x/stop"),
+        ("post", "/api/estop"),
+        ("post", "/api/runs/x/notes"),
+        ("get", "/api/runs/x/signals"),
+        ("get", "/api/runs/x/trace"),
+        ("get", "/api/runs/x/export"),
+        ("get", "/api/runs/compare?ids=a,b"),
+        ("get", "/metrics"),
+    ]:
+        r = getattr(client, method)(path)
+        assert r.status_code == 401, (method, path, r.status_code)
+
+
+def test_simulation_run_by_an_engineer(client, login):
+    eng = login(client, "engineer")
+    viewer = login(client, "viewer")
+    assert _start(client, viewer, "demo-simulation").status_code == 403
+    r = _start(client, eng, "demo-simulation")
+    assert r.status_code == 201, r.text
+    run = r.json()
+    assert run["status"] in ("created", "starting", "running") and run["mode"] == "simulation"
+    assert run["created_by"] == "engineer-user" and run["campaign_name"] == "demo-simulation"
+    rec = wait_final(client, run["id"], viewer)
+    assert rec["status"] == "completed", rec["cause"]
+    assert rec["statistics"]["rows"] > 10_000 and rec["ended_at"] and rec["started_at"]
+    assert rec["document"]["campaign"]["name"] == "demo-simulation"  # frozen at start
+    listed = client.get("/api/runs", headers=viewer).json()
+    assert [x["id"] for x in listed] == [run["id"]]
+    assert client.get("/api/runs?status=completed&mode=simulation", headers=viewer).json()
+    assert client.get("/api/runs?mode=hils", headers=viewer).json() == []
+    cid = run["campaign_id"]
+    assert len(client.get(f"/api/runs?campaign_id={cid}", headers=viewer).json()) == 1
+    assert client.get("/api/runs?since=2999-01-01T00:00:00Z", headers=viewer).json() == []
+    assert len(client.get("/api/runs?until=2999-01-01T00:00:00Z", headers=viewer).json()) == 1
+    r = client.get("/api/runs?since=2020-01-01T00:00:00", headers=viewer)
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "since"
+    r = client.get("/api/runs?status=nope", headers=viewer)
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "status"
+    assert client.post(f"/api/runs/{run['id']}/stop", headers=eng).status_code == 409
+    acts = _actions(client)
+    assert "run.start" in acts and "run.end" in acts
+
+
+def test_hils_run_needs_an_operator_and_one_at_a_time(client, login, fake_hils):
+    eng, op, viewer = (login(client, r) for r in ("engineer", "operator", "viewer"))
+    r = _start(client, eng, "demo-hils")
+    assert r.status_code == 403 and "operator" in r.json()["detail"]
+    r = _start(client, op, "demo-hils")
+    assert r.status_code == 201, r.text
+    run_id = r.json()["id"]
+    second = _start(client, op, "demo-hils")
+    assert second.status_code == 409 and run_id in second.json()["detail"]
+    live = wait_live(client, run_id, viewer)["live"]
+    assert live["run_state_name"] == "running" and live["rows_recorded"] > 0
+    assert client.get("/api/runs", headers=viewer).json()[0]["live"]["status"] == "running"
+    # notes: engineer and operator, at the live time; viewers may not
+    r = client.post(f"/api/runs/{run_id}/notes", json={"text": "boom up"}, headers=eng)
+    assert r.status_code == 201, r.text
+    assert (
+        r.json()["kind"] == "note" and r.json()["t_s"] > 0 and r.json()["user"] == "engineer-user"
+    )
+    r = client.post(f"/api/runs/{run_id}/notes", json={"text": "at 1 s", "t_s": 1.0}, headers=op)
+    assert r.status_code == 201 and r.json()["t_s"] == 1.0
+    assert (
+        client.post(f"/api/runs/{run_id}/notes", json={"text": "x"}, headers=viewer).status_code
+        == 403
+    )
+    r = client.post(f"/api/runs/{run_id}/notes", json={"text": ""}, headers=eng)
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "text"
+    # stop: not an engineer's for a HILS run
+    assert client.post(f"/api/runs/{run_id}/stop", headers=eng).status_code == 403
+    r = client.post(f"/api/runs/{run_id}/stop", headers=op)
+    assert r.status_code == 200 and r.json()["status"] == "stopping"
+    rec = wait_final(client, run_id, viewer)
+    assert rec["status"] == "stopped" and rec["cause"] == "operator stop"
+    kinds = [e["kind"] for e in rec["events"]]
+    assert kinds.count("note") == 2 and "state" in kinds  # worker events copied at the end
+    assert FakeHilsSession.instances[0].commands == ["stop"]
+    assert _start(client, op, "demo-hils").status_code == 201  # the bench is free again
+    client.post("/api/estop", headers=op)
+    acts = _actions(client)
+    assert {"run.start", "run.note", "run.stop", "run.end", "run.estop"} <= set(acts)
+
+
+def test_estop(client, login, fake_hils):
+    op, eng, admin = (login(client, r) for r in ("operator", "engineer", "admin"))
+    assert client.post("/api/estop", headers=eng).status_code == 403
+    r = client.post("/api/estop", headers=op)
+    assert r.status_code == 200 and r.json()["stopped"] == []
+    assert "nothing" in r.json()["message"]
+    run_id = _start(client, op, "demo-hils").json()["id"]
+    wait_live(client, run_id, op, 0.05)
+    r = client.post("/api/estop", headers=admin)
+    assert r.status_code == 200 and r.json()["stopped"] == [run_id]
+    rec = wait_final(client, run_id, op)
+    assert rec["status"] == "faulted" and rec["first_trip"]["cause"] == "e-stop"
+    assert "estop" in FakeHilsSession.instances[0].commands
+    with client.app.state.session_factory() as db:
+        entries = list(db.scalars(select(AuditLog).where(AuditLog.action == "run.estop")))
+        assert [e.username for e in entries] == ["operator-user", "admin"]
+        assert entries[1].detail == {"runs": [run_id]}
+
+
+def test_bad_requests_name_the_field(client, login):
+    eng = login(client, "engineer")
+    assert client.post("/api/campaigns/9999/runs", headers=eng).status_code == 404
+    r = client.post("/api/campaigns/0/runs", headers=eng)
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "campaign_id"
+    assert client.get("/api/runs/nope", headers=eng).status_code == 404
+    r = client.get("/api/runs/..%2F..%2Fetc", headers=eng)
+    assert r.status_code in (404, 422)
+    r = client.get("/api/runs?limit=0", headers=eng)
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "limit"
+    assert client.post("/api/runs/nope/stop", headers=eng).status_code == 404
+    assert client.post("/api/runs/nope/notes", json={"text": "x"}, headers=eng).status_code == 404
+
+
+def test_a_campaign_that_no_longer_checks_is_422_naming_the_field(client, login):
+    eng = login(client, "engineer")
+    cid = campaign_ids(client, eng)["demo-simulation"]
+    from hils.app.tables import Campaign
+
+    with client.app.state.session_factory() as db:  # e.g. a machine file edited since
+        row = db.get(Campaign, cid)
+        row.document = {**row.document, "solver": {"dt_s": 5.0, "scheme": "monolithic"}}
+        db.commit()
+    r = client.post(f"/api/campaigns/{cid}/runs", headers=eng)
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "solver.dt_s"
+    assert client.get("/api/runs", headers=eng).json() == []  # no row for a run never started
+
+
+def test_notes_on_a_finished_run_have_no_time_unless_given(client, login, fake_hils):
+    op = login(client, "operator")
+    run_id = _start(client, op, "demo-hils").json()["id"]
+    wait_live(client, run_id, op, 0.05)
+    client.post(f"/api/runs/{run_id}/stop", headers=op)
+    wait_final(client, run_id, op)
+    r = client.post(f"/api/runs/{run_id}/notes", json={"text": "review"}, headers=op)
+    assert r.status_code == 201 and r.json()["t_s"] is None
+    with client.app.state.session_factory() as db:
+        notes = list(db.scalars(select(RunEvent).where(RunEvent.kind == "note")))
+        assert [n.text for n in notes] == ["review"]
+
+
+def test_server_shutdown_stops_an_active_hils_run(app_settings, login, fake_hils):
+    from fastapi.testclient import TestClient
+
+    from hils.app.main import create_app
+    from hils.app.tables import Run
+
+    with TestClient(create_app(app_settings)) as client:
+        op = login(client, "operator")
+        run_id = _start(client, op, "demo-hils").json()["id"]
+        wait_live(client, run_id, op, 0.05)
+        factory = client.app.state.session_factory
+    assert FakeHilsSession.instances[0].commands == ["stop"]  # controlled stop, no e-stop needed
+    with factory() as db:
+        row = db.get(Run, run_id)
+        assert row.status == "stopped" and row.ended_at is not None
+
+
+def test_one_virtual_bench_started_on_demand_and_restarted_if_it_died(client, monkeypatch):
+    import hils.bench.bench_process as bp
+    from hils.realtime.campaign import load_campaign
+
+    started = []
+
+    class FakeProc:
+        def __init__(self):
+            self.code = None
+
+        def poll(self):
+            return self.code
+
+    class FakeBench:
+        def __init__(self, bench, machine, log_path=None):
+            self.proc = None
+            self.args = (bench, machine)
+
+        def start(self):
+            self.proc = FakeProc()
+            started.append(self)
+            return {"host": "127.0.0.1", "can_port": 5000 + len(started)}
+
+        def stop(self):
+            self.proc.code = 0
+
+    monkeypatch.setattr(bp, "VirtualBenchProcess", FakeBench)
+    manager = client.app.state.run_manager
+    c = load_campaign(app_models(client) / "campaigns" / "demo-hils.toml")
+    assert manager._ensure_bench(c) == {"host": "127.0.0.1", "can_port": 5001}
+    assert manager._ensure_bench(c)["can_port"] == 5001 and len(started) == 1  # kept
+    started[0].proc.code = -9  # it died
+    assert manager._ensure_bench(c)["can_port"] == 5002
+    assert started[0].args == ("virtual-bench", "excavator-20t")
+    manager._stop_bench()
+    assert started[1].proc.code == 0 and manager.bench is None
+
+
+def app_models(client):
+    return client.app.state.settings.models_dir
