@@ -2,18 +2,16 @@
 
 The lifespan applies the Alembic migrations, seeds the first start (admin, demo campaigns),
 marks runs left unfinished by a previous server as aborted, then starts the run manager
-(``hils.app.run_manager.RunManager(settings, session_factory)``, ``await start()``/``stop()``)
-and the 3D scene (``hils.app.scene.SceneService(settings)``, ``start()``/``stop()``) when those
-modules exist. ``app.state`` holds ``settings``, ``engine``, ``session_factory``,
-``run_manager`` and ``scene`` (None when absent). Routers come from ``hils.app.routes.ROUTERS``;
+(``hils.app.run_manager.RunManager``) and the 3D scene (``hils.app.scene.SceneService``), which
+follows live runs. At shutdown the runs are stopped first (a HILS run's torque ramps to zero),
+then the scene. ``app.state`` holds ``settings``, ``engine``, ``session_factory``,
+``run_manager`` and ``scene``. Routers come from ``hils.app.routes.ROUTERS``;
 the 3D view's client and relay are mounted at /viser (``hils.app.viser_relay``); the built
 frontend (``settings.frontend_dir``) is served at / when it exists.
 """
 
 from __future__ import annotations
 
-import importlib
-import inspect
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -51,22 +49,6 @@ class SPAStaticFiles(StaticFiles):
             if exc.status_code != 404 or "." in last or path.startswith("api"):
                 raise
             return await super().get_response("index.html", scope)
-
-
-def _optional(module: str, attr: str) -> Any:
-    """``module.attr`` if the module exists (it is written by another part of the project)."""
-    try:
-        mod = importlib.import_module(module)
-    except ModuleNotFoundError as exc:
-        if exc.name == module:
-            return None
-        raise
-    return getattr(mod, attr, None)
-
-
-async def _maybe_await(x: Any) -> None:
-    if inspect.isawaitable(x):
-        await x
 
 
 def recover_stale_runs(session_factory: Any) -> int:
@@ -108,44 +90,42 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     with session_factory() as db:
         seed(db, settings)
     recover_stale_runs(session_factory)
+    from .run_manager import RunManager
+    from .scene import SceneService
+
     try:
-        manager_cls = _optional("hils.app.run_manager", "RunManager")
-        if manager_cls is not None:
-            manager = manager_cls(settings, session_factory)
-            await manager.start()
-            app.state.run_manager = manager
-        scene_cls = _optional("hils.app.scene", "SceneService")
-        if scene_cls is not None:
-            scene = scene_cls(settings)
-            await _maybe_await(scene.start())
-            app.state.scene = scene
+        manager = RunManager(settings, session_factory)
+        await manager.start()
+        app.state.run_manager = manager
+        scene = SceneService(settings)
+        scene.start()
+        app.state.scene = scene
+        manager.scene = scene  # the 3D view follows live runs
         yield
     finally:
-        if app.state.scene is not None:
-            try:
-                await _maybe_await(app.state.scene.stop())
-            except Exception:
-                log.exception("scene stop failed")
+        # runs first: a HILS run's torque ramps to zero before anything else goes down
         if app.state.run_manager is not None:
             try:
                 await app.state.run_manager.stop()
             except Exception:
                 log.exception("run manager stop failed")
+        if app.state.scene is not None:
+            try:
+                app.state.scene.stop()
+            except Exception:
+                log.exception("scene stop failed")
         engine.dispose()
 
 
 def _mount_viser(app: FastAPI) -> None:
-    """The 3D view's client at /viser/ and its WebSocket relay at /viser, behind the login
-    (``hils.app.viser_relay.mount_viser``, when that module exists)."""
-    mount = _optional("hils.app.viser_relay", "mount_viser")
-    if mount is None:
-        return
+    """The 3D view's client at /viser/ and its WebSocket relay at /viser, behind the login."""
+    from .viser_relay import mount_viser
 
     def authenticate(token: str | None) -> User | None:
         with app.state.session_factory() as db:
             return user_from_token(db, token)
 
-    mount(app, None, authenticate)
+    mount_viser(app, None, authenticate)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

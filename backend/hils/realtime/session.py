@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import signal
+import threading
 import time
 import uuid
 from pathlib import Path
@@ -84,6 +85,7 @@ class RunSession:
         self.rows_recorded = 0
         self.rows_lost = 0
         self.run_state = 0
+        self._send_lock = threading.Lock()
 
     # ------------------------------------------------------------------ start
     def start(self) -> None:
@@ -175,9 +177,12 @@ class RunSession:
 
     # ------------------------------------------------------------------ commands
     def send(self, *cmd: Any) -> None:
-        if self.conn is not None and not self.done:
-            with contextlib.suppress(OSError, EOFError):
-                self.conn.send(cmd)
+        """Send a command to the worker (any thread: a stop from a web route may overlap the
+        poll thread's "exit"; the lock keeps the pipe's messages whole)."""
+        with self._send_lock:
+            if self.conn is not None and not self.done:
+                with contextlib.suppress(OSError, EOFError):
+                    self.conn.send(cmd)
 
     def stop(self) -> None:
         """Controlled stop (torque ramps to zero, then the drives are disabled)."""

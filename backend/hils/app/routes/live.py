@@ -17,7 +17,7 @@ import contextlib
 import json
 from typing import Any
 
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, WebSocket
 from starlette.concurrency import run_in_threadpool
 
 from ..deps import token_from_websocket, user_from_token
@@ -84,14 +84,19 @@ async def live(ws: WebSocket) -> None:
         asyncio.create_task(_send(ws, client)),
         asyncio.create_task(_receive(ws, client)),
     ]
+    for t in tasks:  # a viewer that went away is not an error: retrieve and drop it
+        t.add_done_callback(_retrieve)
     try:
         await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
     finally:
         manager.hub.disconnect(client)
         for t in tasks:
             t.cancel()
-        for t in tasks:
-            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError):
-                await t
-        with contextlib.suppress(RuntimeError):
+        await asyncio.wait(tasks)  # not gather: a cancellation from outside must propagate as is
+        with contextlib.suppress(Exception):
             await ws.close()
+
+
+def _retrieve(task: asyncio.Task[None]) -> None:
+    if not task.cancelled():
+        task.exception()

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import tempfile
 from pathlib import Path as FsPath
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from fastapi import APIRouter, HTTPException, Query, status
@@ -38,8 +38,9 @@ from ..trace_store import (
 )
 from .runs import RunIdPath, run_row
 
+Responses = dict[int | str, dict[str, Any]]
 router = APIRouter(tags=["runs"])
-NO_TRACE = {404: {"description": "no such run, or it has no trace yet"}}
+NO_TRACE: Responses = {404: {"description": "no such run, or it has no trace yet"}}
 MAX_SIGNALS = 200
 MAX_COMPARE_RUNS = 8
 LIST_TEXT = Annotated[str | None, Query(max_length=4000, description="comma separated names")]

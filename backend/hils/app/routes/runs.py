@@ -10,7 +10,7 @@ through starting/running to its final status. Every state change is in the audit
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Path, Query, Request, status
 from sqlalchemy import select
@@ -37,10 +37,11 @@ from ..tables import Campaign as CampaignRow
 from ..tables import Run, RunEvent, User
 from .campaigns import validate_campaign_document
 
+Responses = dict[int | str, dict[str, Any]]
 router = APIRouter(tags=["runs"])
 RunIdPath = Annotated[str, Path(pattern=RUN_ID_PATTERN, description="run id")]
-NOT_FOUND = {404: {"description": "no such run"}}
-CONFLICT = {409: {"description": "a HILS run is active (or too many simulation runs)"}}
+NOT_FOUND: Responses = {404: {"description": "no such run"}}
+CONFLICT: Responses = {409: {"description": "a HILS run is active (or too many simulation runs)"}}
 Status = Literal[STATUSES]  # type: ignore[valid-type]
 MAX_LIST = 1000
 

@@ -78,7 +78,6 @@ class NoteCreate(BaseModel):
         description="run time [s] it refers to; unset: the live run's current time",
     )
 
-
     @field_validator("text")
     @classmethod
     def _no_nul(cls, v: str) -> str:
