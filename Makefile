@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export HILS_NUMBA_CACHE ?= $(CURDIR)/.cache/numba
 
-.PHONY: run test bench lint venv clean frontend test-frontend chromium openapi
+.PHONY: run test bench lint venv clean frontend test-frontend chromium openapi postgres
 NPM ?= npm
 CHROMIUM ?= /usr/bin/chromium
 # what the built console depends on (make run rebuilds it when one changed)
@@ -24,7 +24,7 @@ venv: $(STAMP)
 run: $(STAMP) frontend/dist/index.html
 	$(BIN)/hils serve
 
-test: $(STAMP) test-frontend
+test: $(STAMP) test-frontend postgres
 	$(BIN)/python -m pytest -n 2 --dist loadfile tests --ignore=tests/benchmarks
 
 # the browser console (frontend/): a clean install from package-lock.json, then the build
@@ -39,6 +39,13 @@ frontend/dist/index.html: $(FRONTEND_SOURCES)
 # build the console, then its unit tests (vitest); the browser tests (tests/e2e) run in `make test`
 test-frontend: frontend chromium
 	cd frontend && $(NPM) test
+
+# the API tests run against PostgreSQL too (127.0.0.1:5432, trust auth, database "test"):
+# start the machine's cluster when it is down (a no-op where it runs or is not installed)
+postgres:
+	@pg_isready -q -h 127.0.0.1 -p 5432 2>/dev/null || { \
+	  command -v pg_ctlcluster >/dev/null && ls /etc/postgresql >/dev/null 2>&1 && \
+	  pg_ctlcluster --skip-systemctl-redirect $$(ls /etc/postgresql) main start || true; }
 
 # Debian's Chromium for the browser tests (a project install step: never `playwright install`)
 chromium:

@@ -1,0 +1,294 @@
+/**
+ * What the console knows live: the active HILS run, its state, health and alarms, a ring of
+ * recent samples for the plots, the link's state, the data's age and the gaps seen.
+ *
+ * Components re-render on `subscribe` (state messages: a few per second, link changes);
+ * sample batches only bump `dataVersion` and wake `onData` listeners, which the plots read
+ * once per animation frame — a batch never re-renders the page.
+ */
+import type { ApiClient } from "../api/client";
+import type { RunEventPublic } from "../api/types";
+import { Observable } from "../observable";
+import type {
+  BatchMessage,
+  HelloMessage,
+  LiveAlarm,
+  LiveHealth,
+  LiveMessage,
+  LiveRunInfo,
+  LiveRunState,
+} from "./messages";
+import { RingBuffer } from "./ring";
+import { type LinkInfo, LiveSocket, liveUrl } from "./socket";
+
+/** Signals the console plots and its health strip read (time first). */
+export const LIVE_SIGNALS = [
+  "time_s",
+  "speed_request_rad_per_s",
+  "speed_measured_rad_per_s",
+  "torque_command_Nm",
+  "torque_measured_Nm",
+  "boom_stroke_m",
+  "arm_stroke_m",
+  "bucket_stroke_m",
+  "pump1_pressure_Pa",
+  "pump2_pressure_Pa",
+  "boom_head_pressure_Pa",
+  "arm_head_pressure_Pa",
+  "swing_angle_rad",
+  "run_state",
+] as const;
+
+export const RING_SECONDS = 60;
+const MAX_RING = 1 << 15;
+const NOTES_POLL_MS = 4000;
+const FINAL = new Set(["completed", "stopped", "faulted", "aborted", "failed"]);
+
+export interface LatchedTrip {
+  run_id: string | null;
+  text: string;
+  t_s: number | null;
+  at: number; // wall time (ms) first seen
+}
+
+export interface LiveNote {
+  t_s: number;
+  text: string;
+  user: string | null;
+  kind: string;
+}
+
+export class LiveStore extends Observable {
+  run: LiveRunInfo | null = null;
+  lastRunId: string | null = null;
+  state: LiveRunState = {};
+  health: LiveHealth = {};
+  alarms: LiveAlarm[] = [];
+  link: LinkInfo = { state: "idle", attempt: 0, retryInMs: null, reason: "" };
+  samplesPerS = 200;
+  ring: RingBuffer;
+  readonly names: readonly string[];
+  dataVersion = 0;
+  lastBatchAt: number | null = null; // wall ms the newest batch arrived
+  lastMessageAt: number | null = null;
+  serverLagS: number | null = null; // server_time_s - pushed_time_s of the newest batch
+  lastSeq: number | null = null;
+  gapsSeen = 0; // dropped/resynced or missing batches
+  droppedResyncs = 0;
+  latched: LatchedTrip | null = null;
+  notes: LiveNote[] = [];
+  limits: Record<string, unknown> | null = null; // the active run's campaign limits
+  private socket: LiveSocket | null = null;
+  private notesTimer: ReturnType<typeof setInterval> | null = null;
+  private readonly dataListeners = new Set<() => void>();
+
+  constructor(
+    private readonly api: ApiClient | null = null,
+    private readonly onUnauthorized: () => void = () => {},
+    names: readonly string[] = LIVE_SIGNALS,
+  ) {
+    super();
+    this.names = names;
+    this.ring = new RingBuffer(names, this.capacityFor(this.samplesPerS));
+  }
+
+  private capacityFor(samplesPerS: number): number {
+    return Math.min(MAX_RING, Math.max(1024, Math.ceil(samplesPerS * RING_SECONDS)));
+  }
+
+  /** Sample period of the stream [s] (rows are strided to `samplesPerS`). */
+  get samplePeriodS(): number {
+    return 1 / this.samplesPerS;
+  }
+
+  /** A time step above this in the data is drawn as a gap [s]. */
+  get gapThresholdS(): number {
+    return Math.max(0.05, 5 * this.samplePeriodS);
+  }
+
+  get active(): boolean {
+    return this.run !== null;
+  }
+
+  /** The newest sample time, or null. */
+  newestT(): number | null {
+    const span = this.ring.span();
+    return span ? span[1] : null;
+  }
+
+  /** Seconds since the newest batch arrived (null: none yet). */
+  dataAgeS(now = Date.now()): number | null {
+    return this.lastBatchAt === null ? null : (now - this.lastBatchAt) / 1000;
+  }
+
+  onData(fn: () => void): () => void {
+    this.dataListeners.add(fn);
+    return () => this.dataListeners.delete(fn);
+  }
+
+  start(url = liveUrl()): void {
+    if (this.socket) return;
+    this.socket = new LiveSocket({
+      url,
+      signals: this.names,
+      onMessage: (m) => this.handle(m),
+      onLink: (l) => {
+        this.link = l;
+        this.changed();
+      },
+      onUnauthorized: () => this.onUnauthorized(),
+    });
+    this.socket.start();
+  }
+
+  stop(): void {
+    this.socket?.stop();
+    this.socket = null;
+    if (this.notesTimer) clearInterval(this.notesTimer);
+    this.notesTimer = null;
+  }
+
+  acknowledgeTrip(): void {
+    this.latched = null;
+    this.changed();
+  }
+
+  addNote(ev: RunEventPublic): void {
+    if (ev.t_s === null || ev.t_s === undefined) return;
+    this.notes = [...this.notes, { t_s: ev.t_s, text: ev.text, user: ev.user, kind: ev.kind }];
+    this.changed();
+    this.bump();
+  }
+
+  handle(msg: LiveMessage): void {
+    this.lastMessageAt = Date.now();
+    switch (msg.type) {
+      case "hello":
+      case "resync":
+        this.hello(msg);
+        break;
+      case "run":
+        this.startRun(msg);
+        break;
+      case "run_ended":
+        if (this.run?.run_id === msg.run_id) {
+          this.lastRunId = msg.run_id;
+          this.run = null;
+        }
+        this.state = { ...this.state, status: msg.status };
+        this.changed();
+        break;
+      case "state":
+        this.applyState(msg.state, msg.health, msg.alarms);
+        break;
+      case "batch":
+        this.batch(msg);
+        break;
+      case "error":
+        break;
+    }
+  }
+
+  private hello(msg: HelloMessage): void {
+    if (msg.samples_per_s && msg.samples_per_s !== this.samplesPerS) {
+      this.samplesPerS = msg.samples_per_s;
+      this.ring = new RingBuffer(this.names, this.capacityFor(this.samplesPerS));
+    }
+    if (msg.type === "resync") {
+      this.droppedResyncs++;
+      this.gapsSeen++;
+      this.lastSeq = null;
+    }
+    if (msg.run && msg.run.run_id !== this.run?.run_id) this.startRun(msg.run);
+    else if (!msg.run && this.run) {
+      this.lastRunId = this.run.run_id;
+      this.run = null;
+    }
+    this.applyState(msg.state, msg.health, msg.alarms);
+  }
+
+  private startRun(run: LiveRunInfo): void {
+    const same = this.run?.run_id === run.run_id;
+    this.run = { run_id: run.run_id, mode: run.mode, columns: run.columns, row_rate_hz: run.row_rate_hz };
+    if (!same) {
+      this.ring.clear();
+      this.lastSeq = null;
+      this.notes = [];
+      this.limits = null;
+      this.latched = null; // a new run was started: the operator saw the last trip
+      this.bump();
+      void this.loadRun(run.run_id);
+      // notes written by others (another operator's console) show up within a few seconds
+      if (this.notesTimer) clearInterval(this.notesTimer);
+      this.notesTimer = setInterval(() => {
+        if (this.run) void this.loadRun(this.run.run_id);
+        else if (this.notesTimer) {
+          clearInterval(this.notesTimer);
+          this.notesTimer = null;
+        }
+      }, NOTES_POLL_MS);
+    }
+    this.changed();
+  }
+
+  /** The run's limits (for the plots' limit lines) and the notes written before we joined. */
+  private async loadRun(runId: string): Promise<void> {
+    if (!this.api) return;
+    try {
+      const detail = await this.api.get("/api/runs/{run_id}", { path: { run_id: runId } });
+      if (this.run?.run_id !== runId) return;
+      const limits = (detail.document as { limits?: Record<string, unknown> }).limits;
+      const limitsChanged = this.limits === null && limits !== undefined;
+      if (limitsChanged) this.limits = limits ?? null;
+      const seen = new Set(this.notes.map((n) => `${n.t_s}|${n.text}`));
+      const fresh = detail.events.filter((e) => e.kind === "note" && e.t_s != null && !seen.has(`${e.t_s}|${e.text}`));
+      if (fresh.length) {
+        this.notes = [...this.notes, ...fresh.map((e) => ({ t_s: e.t_s!, text: e.text, user: e.user, kind: e.kind }))];
+      }
+      if (fresh.length || limitsChanged) {
+        this.changed();
+        this.bump();
+      }
+    } catch {
+      /* limits lines are optional; errors surface elsewhere */
+    }
+  }
+
+  private applyState(state: LiveRunState, health: LiveHealth, alarms: LiveAlarm[]): void {
+    this.state = state ?? {};
+    if (health && Object.keys(health).length) this.health = health;
+    else if (this.state.status && FINAL.has(this.state.status)) this.health = { ...this.health };
+    this.alarms = alarms ?? [];
+    const trip = this.alarms.find((a) => a.level === "trip");
+    if (trip && !this.latched) {
+      this.latched = {
+        run_id: this.state.run_id ?? this.run?.run_id ?? null,
+        text: trip.text,
+        t_s: trip.t_s ?? null,
+        at: Date.now(),
+      };
+    }
+    this.changed();
+  }
+
+  private batch(msg: BatchMessage): void {
+    if (!this.run || msg.run_id !== this.run.run_id) return;
+    if (this.lastSeq !== null && msg.seq > this.lastSeq + 1) this.gapsSeen++;
+    this.lastSeq = msg.seq;
+    const cols = this.names.map((n) => msg.signals[n]);
+    this.ring.pushColumns(cols);
+    this.lastBatchAt = Date.now();
+    this.serverLagS =
+      msg.pushed_time_s !== null ? Math.max(0, msg.server_time_s - msg.pushed_time_s) : null;
+    this.bump();
+  }
+
+  private bump(): void {
+    this.dataVersion++;
+    for (const fn of this.dataListeners) fn();
+  }
+}
+
+export function isFinalStatus(status: string | undefined): boolean {
+  return status !== undefined && FINAL.has(status);
+}

@@ -1,0 +1,198 @@
+/** Runs: the list with filters; tick two or more to compare them. */
+import { useEffect, useState } from "preact/hooks";
+import type { CampaignPublic, RunPublic } from "../api/types";
+import { ErrorText } from "../components/ErrorText";
+import { navigate, onLinkClick } from "../router";
+import type { Session } from "../session";
+
+const STATUSES = ["created", "starting", "running", "completed", "stopped", "faulted", "aborted", "failed"] as const;
+type Status = (typeof STATUSES)[number];
+
+interface Filters {
+  campaign_id: string;
+  status: string;
+  mode: string;
+  since: string; // yyyy-mm-dd
+  until: string;
+}
+
+function iso(day: string, endOfDay: boolean): string | undefined {
+  if (!day) return undefined;
+  const d = new Date(`${day}T00:00:00`);
+  if (Number.isNaN(d.getTime())) return undefined;
+  if (endOfDay) d.setDate(d.getDate() + 1);
+  return d.toISOString();
+}
+
+export function duration(r: RunPublic): string {
+  if (!r.started_at) return "–";
+  const end = r.ended_at ? new Date(r.ended_at).getTime() : Date.now();
+  const s = (end - new Date(r.started_at).getTime()) / 1000;
+  return s < 120 ? `${s.toFixed(1)} s` : `${(s / 60).toFixed(1)} min`;
+}
+
+export function RunsPage({ session }: { session: Session }) {
+  const api = session.api;
+  const params = new URLSearchParams(window.location.search);
+  const [filters, setFilters] = useState<Filters>({
+    campaign_id: params.get("campaign_id") ?? "",
+    status: params.get("status") ?? "",
+    mode: params.get("mode") ?? "",
+    since: params.get("since") ?? "",
+    until: params.get("until") ?? "",
+  });
+  const [rows, setRows] = useState<RunPublic[] | null>(null);
+  const [campaigns, setCampaigns] = useState<CampaignPublic[]>([]);
+  const [picked, setPicked] = useState<string[]>([]);
+  const [error, setError] = useState<unknown>(null);
+
+  useEffect(() => {
+    api.get("/api/campaigns").then(setCampaigns).catch(() => {});
+  }, []);
+
+  useEffect(() => {
+    let stop = false;
+    const load = async () => {
+      try {
+        const list = await api.get("/api/runs", {
+          query: {
+            campaign_id: filters.campaign_id ? Number(filters.campaign_id) : null,
+            status: (filters.status || null) as Status | null,
+            mode: (filters.mode || null) as "hils" | "simulation" | null,
+            since: iso(filters.since, false) ?? null,
+            until: iso(filters.until, true) ?? null,
+            limit: 200,
+          },
+        });
+        if (!stop) {
+          setRows(list);
+          setError(null);
+        }
+      } catch (e) {
+        if (!stop) setError(e);
+      }
+    };
+    void load();
+    const id = setInterval(load, 4000);
+    return () => {
+      stop = true;
+      clearInterval(id);
+    };
+  }, [filters]);
+
+  const set = (k: keyof Filters, v: string) => {
+    const next = { ...filters, [k]: v };
+    setFilters(next);
+    const q = new URLSearchParams(Object.entries(next).filter(([, x]) => x) as [string, string][]).toString();
+    window.history.replaceState(null, "", `/runs${q ? `?${q}` : ""}`);
+  };
+  const toggle = (id: string) => setPicked(picked.includes(id) ? picked.filter((x) => x !== id) : [...picked, id]);
+
+  return (
+    <main class="page" aria-labelledby="runs-title">
+      <div class="page-head">
+        <h1 id="runs-title">Runs</h1>
+        <button
+          type="button"
+          class="primary"
+          disabled={picked.length < 2}
+          onClick={() => navigate(`/compare?ids=${picked.map(encodeURIComponent).join(",")}`)}
+          data-testid="compare-selected"
+        >
+          Compare {picked.length >= 2 ? `${picked.length} runs` : "(tick two)"}
+        </button>
+      </div>
+      <form class="filters" onSubmit={(e) => e.preventDefault()} aria-label="Filters">
+        <label class="field">
+          <span>Campaign</span>
+          <select value={filters.campaign_id} onChange={(e) => set("campaign_id", (e.target as HTMLSelectElement).value)}>
+            <option value="">any</option>
+            {campaigns.map((c) => (
+              <option key={c.id} value={c.id}>
+                {c.name}
+              </option>
+            ))}
+          </select>
+        </label>
+        <label class="field">
+          <span>Status</span>
+          <select value={filters.status} onChange={(e) => set("status", (e.target as HTMLSelectElement).value)}>
+            <option value="">any</option>
+            {STATUSES.map((s) => (
+              <option key={s}>{s}</option>
+            ))}
+          </select>
+        </label>
+        <label class="field">
+          <span>Mode</span>
+          <select value={filters.mode} onChange={(e) => set("mode", (e.target as HTMLSelectElement).value)} data-testid="filter-mode">
+            <option value="">any</option>
+            <option>hils</option>
+            <option>simulation</option>
+          </select>
+        </label>
+        <label class="field">
+          <span>Since</span>
+          <input type="date" value={filters.since} onChange={(e) => set("since", (e.target as HTMLInputElement).value)} />
+        </label>
+        <label class="field">
+          <span>Until</span>
+          <input type="date" value={filters.until} onChange={(e) => set("until", (e.target as HTMLInputElement).value)} />
+        </label>
+      </form>
+      <ErrorText error={error} />
+      {rows === null ? (
+        <p>Loading…</p>
+      ) : rows.length === 0 ? (
+        <p>No runs match.</p>
+      ) : (
+        <table class="list" data-testid="run-list">
+          <thead>
+            <tr>
+              <th scope="col">
+                <span class="sr-only">Compare</span>
+              </th>
+              <th scope="col">Run</th>
+              <th scope="col">Campaign</th>
+              <th scope="col">Mode</th>
+              <th scope="col">Status</th>
+              <th scope="col">By</th>
+              <th scope="col">Started</th>
+              <th scope="col">Duration</th>
+              <th scope="col">Missed periods</th>
+            </tr>
+          </thead>
+          <tbody>
+            {rows.map((r) => (
+              <tr key={r.id} data-run={r.id} data-mode={r.mode} data-status={r.status}>
+                <td>
+                  <input
+                    type="checkbox"
+                    checked={picked.includes(r.id)}
+                    onChange={() => toggle(r.id)}
+                    aria-label={`Compare run ${r.id}`}
+                  />
+                </td>
+                <td>
+                  <a href={`/runs/${encodeURIComponent(r.id)}`} onClick={onLinkClick}>
+                    {r.id}
+                  </a>
+                </td>
+                <td>{r.campaign_name}</td>
+                <td>{r.mode}</td>
+                <td class={`status ${r.status}`}>
+                  {r.status}
+                  {r.cause ? <div class="sub">{r.cause}</div> : null}
+                </td>
+                <td>{r.created_by ?? "–"}</td>
+                <td>{r.started_at ? new Date(r.started_at).toLocaleString() : "–"}</td>
+                <td>{duration(r)}</td>
+                <td>{String((r.statistics as { missed_periods?: number } | null)?.missed_periods ?? "–")}</td>
+              </tr>
+            ))}
+          </tbody>
+        </table>
+      )}
+    </main>
+  );
+}

@@ -1,0 +1,108 @@
+import { describe, expect, it } from "vitest";
+import type { BenchPublic, CampaignPublic, HealthPublic } from "../src/api/types";
+import { limitsCheck, permissivesOf } from "../src/components/Permissives";
+import { LiveStore } from "../src/live/store";
+
+const bench: BenchPublic = {
+  name: "virtual-bench",
+  description: "",
+  interface: "socketcand",
+  channel: "vcan0",
+  command_period_s: 0.001,
+  heartbeat_period_s: 0.1,
+  feedback_timeout_s: 0.02,
+  ratings: { torque_Nm: 800, speed_rad_per_s: 230 },
+};
+const health: HealthPublic = { status: "ok", version: "0", database: "ok", run_manager: true, scene: true };
+
+function campaign(limits: Record<string, unknown>, mode: "hils" | "simulation" = "hils"): CampaignPublic {
+  return {
+    id: 1,
+    name: "c",
+    description: "",
+    mode,
+    machine: "m",
+    cycle: "y",
+    document: { campaign: { name: "c" }, limits },
+    created_by: null,
+    created_at: "",
+    updated_at: "",
+  };
+}
+
+function liveStore(linkOpen: boolean): LiveStore {
+  const s = new LiveStore(null);
+  if (linkOpen) {
+    s.link = { state: "open", attempt: 0, retryInMs: null, reason: "" };
+    s.handle({ type: "state", run_id: null, state: {}, health: {}, alarms: [] });
+  }
+  return s;
+}
+
+describe("start permissives", () => {
+  it("all green: manager up, bench free, link delivering, limits within the rating", () => {
+    const checks = permissivesOf({ campaign: campaign({ motor_speed: { trip_rad_per_s: 225 } }), bench, health, store: liveStore(true) });
+    expect(checks.map((c) => [c.id, c.ok])).toEqual([
+      ["bench", true],
+      ["link", true],
+      ["limits", true],
+    ]);
+  });
+
+  it("a limit above the bench rating, a lost link or a busy bench block Start", () => {
+    expect(limitsCheck(campaign({ shaft_torque: { trip_Nm: 900 } }), bench)).toMatchObject({ ok: false });
+    const store = liveStore(false);
+    expect(permissivesOf({ campaign: campaign({}), bench, health, store }).find((c) => c.id === "link")!.ok).toBe(false);
+    const busy = liveStore(true);
+    busy.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000 });
+    expect(permissivesOf({ campaign: campaign({}), bench, health, store: busy }).find((c) => c.id === "bench")!.ok).toBe(false);
+  });
+
+  it("a latched trip must be acknowledged first", () => {
+    const store = liveStore(true);
+    store.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000 });
+    store.handle({
+      type: "state",
+      run_id: "r1",
+      state: { status: "faulted" },
+      health: {},
+      alarms: [{ level: "trip", text: "first trip: feedback timeout", t_s: 27.5 }],
+    });
+    store.handle({ type: "state", run_id: "r1", state: {}, health: {}, alarms: [] }); // latched, not cleared
+    expect(store.latched?.text).toBe("first trip: feedback timeout");
+    const trip = permissivesOf({ campaign: campaign({}), bench, health, store }).find((c) => c.id === "trip");
+    expect(trip?.ok).toBe(false);
+    store.acknowledgeTrip();
+    expect(permissivesOf({ campaign: campaign({}), bench, health, store }).find((c) => c.id === "trip")).toBeUndefined();
+  });
+});
+
+describe("live store", () => {
+  it("fills the ring from batches of the current run and counts missing batches as gaps", () => {
+    const s = new LiveStore(null, () => {}, ["time_s", "speed_measured_rad_per_s"]);
+    s.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000 });
+    const batch = (seq: number, t0: number) => ({
+      type: "batch" as const,
+      run_id: "r1",
+      seq,
+      server_time_s: 10,
+      pushed_time_s: 9.98,
+      rows_in_batch: 25,
+      stride: 5,
+      signals: { time_s: [t0, t0 + 0.005], speed_measured_rad_per_s: [1, null] },
+      min: {},
+      max: {},
+    });
+    s.handle(batch(1, 0));
+    s.handle(batch(2, 0.01));
+    s.handle(batch(5, 0.5)); // two batches lost
+    s.handle({ ...batch(6, 0.6), run_id: "other" }); // not this run: ignored
+    expect(s.ring.length).toBe(6);
+    expect(s.gapsSeen).toBe(1);
+    expect(s.serverLagS).toBeCloseTo(0.02, 6);
+    expect(Number.isNaN(s.ring.get(1, 1))).toBe(true);
+    s.handle({ type: "run_ended", run_id: "r1", status: "stopped" });
+    expect(s.run).toBeNull();
+    expect(s.state.status).toBe("stopped");
+  });
+});
