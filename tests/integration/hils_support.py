@@ -24,10 +24,27 @@ def hils_campaign(**limits: Any) -> Campaign:
     return parse_campaign(doc)
 
 
+_STARTED: list[RunSession] = []
+
+
 def start(campaign: Campaign, run_dir: Path) -> RunSession:
+    """Start a session; ``cleanup_sessions`` (autouse in the HILS test modules) ends it even
+    when the test fails, so no worker or SCHED_FIFO bench outlives its test."""
     s = RunSession(campaign, run_dir)
+    _STARTED.append(s)
     s.start()
     return s
+
+
+def cleanup_sessions() -> None:
+    while _STARTED:
+        s = _STARTED.pop()
+        if not s.done:
+            s.stop()
+            try:
+                s.wait(timeout_s=30)
+            finally:
+                s._cleanup_processes()
 
 
 def run_to(session: RunSession, plant_time_s: float, timeout_s: float = 120.0) -> None:

@@ -11,11 +11,25 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from hils_support import SWING_ACCELERATION_T_S, hils_campaign, run_to, start, trace
+from hils_support import (
+    SWING_ACCELERATION_T_S,
+    cleanup_sessions,
+    hils_campaign,
+    run_to,
+    start,
+    trace,
+)
 
 from hils.realtime.recorder import read_ipc_stream
 
 pytestmark = pytest.mark.usefixtures("realtime_lock")
+
+
+@pytest.fixture(autouse=True)
+def _end_sessions():
+    yield
+    cleanup_sessions()
+
 
 TIMEOUT_S = 0.020  # models/benches/virtual-bench.toml feedback_timeout_s
 BENCH_TIMEOUT_S = 0.020  # ... command_timeout_s (the bench's own watchdog)

@@ -75,8 +75,10 @@ def test_hils_reproduces_the_simulation(runs):
     speed_err = _rms_pct(hils["speed_measured_rad_per_s"], speed_ref)
     torque_err = _rms_pct(hils["shaft_torque_Nm"], torque_ref)
     meter_err = _rms_pct(hils["torque_measured_Nm"], torque_ref)
-    print(f"\nHILS vs simulation, RMS % of range: speed {speed_err:.3f}, plant torque "
-          f"{torque_err:.3f}, torque meter {meter_err:.3f}")
+    print(
+        f"\nHILS vs simulation, RMS % of range: speed {speed_err:.3f}, plant torque "
+        f"{torque_err:.3f}, torque meter {meter_err:.3f}"
+    )
     assert speed_err < ACCURACY_RMS_PCT
     assert torque_err < ACCURACY_RMS_PCT
     assert meter_err < ACCURACY_RMS_PCT

@@ -23,6 +23,7 @@ Scheduled faults for headless runs: ``--fault KIND[=VALUE]@T_S`` on ``hils bench
 
 from __future__ import annotations
 
+import contextlib
 import json
 import socket
 import threading
@@ -114,12 +115,16 @@ class ControlServer:
         return self
 
     def _serve(self) -> None:
+        """One thread for every client, one client at a time (tests and the console send a few
+        requests): no thread is created while the bench runs. Creating one per connection in
+        the SCHED_FIFO bench stalled its loop for ~20 ms, tripping the worker's watchdog."""
         while True:
             try:
                 conn, _ = self.sock.accept()
             except OSError:
                 return
-            threading.Thread(target=self._client, args=(conn,), daemon=True).start()
+            with contextlib.suppress(OSError, ValueError):
+                self._client(conn)
 
     def _client(self, conn: socket.socket) -> None:
         with conn, conn.makefile("rwb") as f:

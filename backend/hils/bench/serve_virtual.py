@@ -126,7 +126,9 @@ def serve_virtual_bench(
         # bench's loop past the worker's 20 ms watchdog (priority inversion, measured).
         from hils.realtime.clock import apply_realtime_policy
 
-        granted = apply_realtime_policy(BENCH_CPU, BENCH_FIFO_PRIORITY, True)
+        # Memory is not locked: mlockall(MCL_FUTURE) makes every later allocation (a thread
+        # stack, a socket buffer) fault in at once while the bench loop waits.
+        granted = apply_realtime_policy(BENCH_CPU, BENCH_FIFO_PRIORITY, False)
     hub = HubProcess(host, port, BENCH_FIFO_PRIORITY if realtime else 0)
     bus = open_bus(settings.bus, host=host, port=hub.port)
     time.sleep(HUB_SETTLE_S)  # the hub delivers frames to a new client after its settle time
