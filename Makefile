@@ -56,7 +56,7 @@ openapi: $(STAMP)
 	$(BIN)/python scripts/dump_openapi.py
 	cd frontend && $(NPM) run gen:api
 
-bench: $(STAMP)
+bench: $(STAMP) frontend/dist/index.html chromium
 	$(BIN)/python -m tests.benchmarks.run_all
 
 lint: $(STAMP)

@@ -119,6 +119,10 @@ def main() -> None:
 
     realtime_bench.print_section(table, args.quick)
 
+    from tests.benchmarks import frontend_bench  # the console in headless Chromium
+
+    frontend_bench.print_section(table, args.quick)
+
 
 def schemes_section(quick: bool) -> None:
     """Monolithic vs the co-simulation baseline over the whole cycle: cost per simulated second

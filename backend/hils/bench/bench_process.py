@@ -22,17 +22,6 @@ START_TIMEOUT_S = 180.0  # a cold numba cache compiles the motor kernels first (
 STOP_TIMEOUT_S = 5.0
 
 
-PR_SET_PDEATHSIG = 1  # prctl option: signal the child when its parent dies
-
-
-def _die_with_parent() -> None:
-    """In the child before exec: SIGTERM when the process that started it dies, so a crashed
-    console or test never leaves a SCHED_FIFO bench running."""
-    import ctypes
-
-    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
 class VirtualBenchProcess:
     """``hils bench virtual`` in its own process; ``announce`` holds its ports once started."""
 
@@ -67,9 +56,7 @@ class VirtualBenchProcess:
 
     def start(self, timeout_s: float = START_TIMEOUT_S) -> dict[str, Any]:
         log = open(self.log_path, "ab") if self.log_path else subprocess.DEVNULL  # noqa: SIM115
-        self.proc = subprocess.Popen(
-            self.args, stdout=subprocess.PIPE, stderr=log, preexec_fn=_die_with_parent
-        )
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=log)
         assert self.proc.stdout is not None
         sel = selectors.DefaultSelector()
         sel.register(self.proc.stdout, selectors.EVENT_READ)

@@ -87,7 +87,8 @@ class HubProcess:
 
 
 def _die_with_parent() -> None:
-    """In the hub child before exec: SIGTERM when the bench dies (even by SIGKILL)."""
+    """In the hub child before exec: SIGTERM when the bench dies (even by SIGKILL). The signal
+    follows the creating *thread*: the bench starts its hub from its main thread."""
     import ctypes
 
     ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)

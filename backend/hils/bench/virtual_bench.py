@@ -22,6 +22,7 @@ disabling).
 
 from __future__ import annotations
 
+import os
 import time
 from collections import deque
 from collections.abc import Mapping
@@ -37,6 +38,7 @@ from .settings import BenchSettings
 
 PHYSICS_STEP_S = 0.00025  # E: 4 sub-steps per 1 ms period, well inside the 200 Hz current loop
 MAX_CATCH_UP_STEPS = 400  # after a stall longer than 100 ms the bench drops the lost time
+PARENT_CHECK_LOOPS = 1000  # ~1 s: the bench exits when the process that started it died
 MAX_FRAMES_PER_ANSWER = 64  # frames handled before an answer is forced out
 FREE_RUN_PERIODS = 1.5  # publish on its own when no command came for this many periods
 NS_PER_S = 1_000_000_000
@@ -300,7 +302,12 @@ class VirtualBench:
         answered once, with the newest commands, instead of building a backlog.
         """
         free_run_ns = int(FREE_RUN_PERIODS * self.period_ns)
+        parent = os.getppid()
+        loops = 0
         while self.running:
+            loops += 1
+            if loops % PARENT_CHECK_LOOPS == 0 and os.getppid() != parent:
+                break  # whoever started the bench is gone (a crashed console or test)
             now = time.monotonic_ns()
             due = self.last_publish_ns + free_run_ns
             if self.delayed:
