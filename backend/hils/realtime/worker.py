@@ -147,6 +147,9 @@ class HilsLoop:
         self.pending_events: list[tuple[float, str, str]] = []
         self.auto_start = cfg.auto_start
         self.parent_lost = False
+        self.recording = False
+        self.finish_requested = False
+        self.start_refused = ""
 
     # ------------------------------------------------------------------ parent link
     def _send(self, msg: tuple) -> None:
@@ -200,8 +203,6 @@ class HilsLoop:
         self._send(("ready", {"realtime": self.realtime, "pid": _pid()}))
         period_ns = int(round(self.dt_s * NS_PER_S))
         clock = PeriodicClock(period_ns)
-        self.recording = False
-        self.finish_requested = False
         tail = 0
         misses_seen = settled_since = 0
         arm_deadline = time.monotonic() + ARM_TIMEOUT_S
@@ -322,7 +323,7 @@ class HilsLoop:
             "plant_steps": self.plant.steps,
             "plant_time_s": self.plant.time_s,
             "plant_error": self.plant.error,
-            "start_refused": getattr(self, "start_refused", ""),
+            "start_refused": self.start_refused,
             "periods": clock.periods,
             "missed_periods": clock.misses,
             "overruns": clock.overruns,
