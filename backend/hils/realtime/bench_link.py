@@ -55,14 +55,10 @@ class BenchLink:
         self.inverter: dict[str, Any] = {}
         self.dyno: dict[str, Any] = {}
         self.bench_state = -1
-        self.last_inverter_ns = 0
-        self.last_dyno_ns = 0
-        self.last_heartbeat_ns = 0
         self.tx_errors = 0
         self.sent_frames = 0
         self.round_trip_us = Histogram()
         self._dyno_sent_ns = [0] * COUNTER_MODULO
-        self._last_dyno_counter = -1
 
     # ------------------------------------------------------------------ receive
     def on_frame(self, msg: can.Message, now_ns: int) -> None:
@@ -73,18 +69,15 @@ class BenchLink:
         if name == "InverterFeedback":
             self.inverter = values
             self.speed_measured_rad_per_s = float(values["SpeedMeasured"])
-            self.last_inverter_ns = now_ns
         elif name == "DynoFeedback":
             self.dyno = values
             self.torque_measured_Nm = float(values["TorqueMeasured"])
-            self.last_dyno_ns = now_ns
             echo = int(values.get("CommandEcho", -1))
             if 0 <= echo < COUNTER_MODULO and self._dyno_sent_ns[echo]:
                 self.round_trip_us.add((now_ns - self._dyno_sent_ns[echo]) / 1000.0)
                 self._dyno_sent_ns[echo] = 0
         elif name == "BenchHeartbeat":
             self.bench_state = int(values["BenchState"])
-            self.last_heartbeat_ns = now_ns
 
     def poll(self) -> int:
         """Take every frame waiting on the bus without blocking; returns how many."""
@@ -113,7 +106,8 @@ class BenchLink:
 
     # ------------------------------------------------------------------ state
     def feedback_age_s(self, now_ns: int) -> float:
-        oldest = min(self.last_inverter_ns, self.last_dyno_ns)
+        last = self.rx.last_rx_ns  # stamped by the Receiver when it accepts a frame
+        oldest = min(last["InverterFeedback"], last["DynoFeedback"])
         if oldest == 0:
             return math.inf
         return (now_ns - oldest) / NS_PER_S

@@ -238,13 +238,14 @@ class HilsLoop:
             else:
                 torque_req = 0.0
                 speed_req = 0.0
+            age = link.feedback_age_s(t0)
             cmd = safety.update(
                 plant.time_s,
                 speed,
                 link.torque_measured_Nm,
                 torque_req,
                 speed_req,
-                link.feedback_age_s(t0),
+                age,
                 plant.ok,
                 link.inverter_fault,
                 link.dyno_fault,
@@ -267,7 +268,6 @@ class HilsLoop:
             row[C["speed_request_rad_per_s"]] = speed_req
             row[C["torque_request_Nm"]] = torque_req
             row[C["command_enable"]] = 1.0 if cmd.enable else 0.0
-            age = link.feedback_age_s(t0)
             row[C["feedback_age_ms"]] = age * 1e3 if math.isfinite(age) else -1.0
             row[C["can_rx_rejected"]] = link.rx_rejected
             row[C["can_tx_errors"]] = link.tx_errors
