@@ -11,6 +11,7 @@ import pytest
 
 from hils.physics import compiled as cp
 from hils.physics.assembly import assemble_reference
+from hils.physics.compiled_data import local_buffers, workspace
 from hils.physics.cycle import load_cycle
 from hils.physics.linkage_params import stroke_limits
 from hils.physics.machine import load_machine
@@ -68,9 +69,9 @@ def test_compiled_assembly_equals_reference(machine, seed, amp) -> None:
     q, v, a, u = _random_state(m, rng, amp)
     n = model.n
     groups = cp.pack(model)
-    ws = cp.Workspace(n)
+    ws, le = workspace(n), local_buffers()
     g, M, C, K = np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
-    cp.assemble(groups, q, v, a, u, g, M, C, K, ws.le, ws.ws[11], ws.ws[12])
+    cp.assemble(groups, q, v, a, u, g, M, C, K, le, ws.pn, ws.ctx)
     gr, Mr, Cr, Kr = assemble_reference(model, q, v, a, u)
     assert np.all(np.isfinite(gr)) and np.any(Kr != 0.0)
     _close(g, gr, 1e-12, "g")

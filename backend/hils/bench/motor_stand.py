@@ -37,7 +37,9 @@ from numba import njit
 
 from hils.physics import kernels_motor as kmo
 from hils.physics.assembly import Model
-from hils.physics.compiled import Workspace, newmark_step, pack
+from hils.physics.bound_call import BoundCall
+from hils.physics.compiled import newmark_step, pack
+from hils.physics.compiled_data import Prescribed, State, integrator, local_buffers, workspace
 from hils.physics.element import Element, Kind
 from hils.physics.machine import MOTOR_DOFS, MOTOR_SPEED_INPUT
 from hils.physics.motor_params import pack_current_pi, pack_motor, pack_speed_pi
@@ -112,15 +114,17 @@ class MotorStand:
         self._speed_i = model.index("theta_m")
         self.groups = pack(model)
         free, pres = model.free_and_prescribed()
-        p = build_pattern(model, free, pres)
-        self.pat = (p.row_ptr, p.col, p.free, p.pres, p.pos, p.l_ptr, p.l_row, p.u_ptr, p.u_col)
-        self.work = Workspace(model.n)
-        self.empty = np.zeros(0)
-        self.reaction = np.zeros(0)
+        self.pat = build_pattern(model, free, pres)
+        self.ws = workspace(model.n)
+        self.le = local_buffers()
+        self.f = np.zeros(model.n)  # the dyno's torque on theta_m [N m]
+        self.prescribed = Prescribed(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))  # none
+        self.integrator = integrator(step_s, self.settings.beta, self.settings.gamma)
         self.u = np.zeros(1)
         self.lag_factor = 1.0 - math.exp(-step_s / dyno.torque_lag_s)
         self._dyno = np.zeros(1)
         self.reset()
+        self._advance = BoundCall(_advance, *self._advance_args(1, 0.0))
 
     def warm_up(self) -> None:
         """Compile (or load from numba's cache) every kernel the stand calls, then reset: a
@@ -135,6 +139,7 @@ class MotorStand:
         self.q = np.zeros(n)
         self.v = np.zeros(n)
         self.a = np.zeros(n)
+        self.state = State(self.q, self.v, self.a)
         self.t_s = 0.0
         self.dyno_torque_Nm = 0.0
 
@@ -154,102 +159,62 @@ class MotorStand:
     def electromagnetic_torque_Nm(self) -> float:
         return float(kmo.motor_torque(self.motor_params, self.v[self._motor_idx]))
 
-    def advance(
-        self, n_steps: int, speed_target_rad_per_s: float, torque_command_Nm: float
-    ) -> bool:
-        """``n_steps`` sub-steps with held commands in one compiled call (``step`` costs a
-        numba dispatch per sub-step, ~40 us of argument unboxing; this pays it once)."""
-        if n_steps <= 0:
-            return True
-        s = self.settings
-        self.u[0] = speed_target_rad_per_s
-        self._dyno[0] = self.dyno_torque_Nm
-        ok = _advance(
+    def _advance_args(self, n_steps: int, torque_command_Nm: float) -> tuple:
+        return (
             n_steps,
             self.lag_factor,
-            torque_command_Nm,
+            float(torque_command_Nm),
             self._dyno,
             self._speed_i,
             self.groups,
             self.pat,
-            self.q,
-            self.v,
-            self.a,
+            self.state,
             self.u,
-            self.work.f,
-            self.empty,
-            s.dt_s,
-            s.beta,
-            s.gamma,
-            self.work.ws,
-            self.work.le,
-            self.reaction,
+            self.f,
+            self.prescribed,
+            self.integrator,
+            self.ws,
+            self.le,
         )
+
+    def advance(
+        self, n_steps: int, speed_target_rad_per_s: float, torque_command_Nm: float
+    ) -> bool:
+        """``n_steps`` sub-steps with held commands in one compiled call (``step`` costs a
+        call per sub-step; this pays it once)."""
+        if n_steps <= 0:
+            return True
+        self.u[0] = speed_target_rad_per_s
+        self._dyno[0] = self.dyno_torque_Nm
+        ok = self._advance(*self._advance_args(int(n_steps), torque_command_Nm))
         self.dyno_torque_Nm = float(self._dyno[0])
-        self.t_s += n_steps * s.dt_s
+        self.t_s += n_steps * self.integrator.dt
         if not ok:
             self.reset()
         return bool(ok)
 
     def step(self, speed_target_rad_per_s: float, torque_command_Nm: float, enable: bool) -> bool:
         """One sub-step; returns False if the solver failed (the state is then reset)."""
-        s = self.settings
         self.dyno_torque_Nm += self.lag_factor * (torque_command_Nm - self.dyno_torque_Nm)
         self.u[0] = speed_target_rad_per_s if enable else 0.0
-        f = self.work.f
+        f = self.f
         f[self._speed_i] = -self.dyno_torque_Nm
         ok = newmark_step(
-            self.groups,
-            self.pat,
-            self.q,
-            self.v,
-            self.a,
-            self.u,
-            f,
-            self.empty,
-            self.empty,
-            self.empty,
-            s.dt_s,
-            s.beta,
-            s.gamma,
-            self.work.ws,
-            self.work.le,
-            self.reaction,
-        )
-        self.t_s += s.dt_s
+            self.groups, self.pat, self.state, self.u, f, self.prescribed, self.integrator,
+            self.ws, self.le,
+        )  # fmt: skip
+        self.t_s += self.integrator.dt
         if not ok:
             self.reset()
         return bool(ok)
 
 
 @njit(cache=True)
-def _advance(
-    n,
-    lag,
-    torque_cmd,
-    dyno,
-    i_speed,
-    groups,
-    pat,
-    q,
-    v,
-    a,
-    u,
-    f,
-    empty,
-    dt,
-    beta,
-    gamma,
-    ws,
-    le,
-    reaction,
-):
+def _advance(n, lag, torque_cmd, dyno, i_speed, groups, pat, st, u, f, pr, it, ws, le):
     """``n`` sub-steps: the dyno's exact first-order lag, then one Newmark step each."""
     for _ in range(n):
         dyno[0] += lag * (torque_cmd - dyno[0])
         f[i_speed] = -dyno[0]
-        if not newmark_step(
-            groups, pat, q, v, a, u, f, empty, empty, empty, dt, beta, gamma, ws, le, reaction
-        ):
+        if not newmark_step(groups, pat, st, u, f, pr, it, ws, le):
             return False
     return True

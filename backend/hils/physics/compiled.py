@@ -1,19 +1,20 @@
 """The compiled path: packed element groups, assembly and the Newmark step in numba.
 
-``pack(model)`` turns a Model into one group per element kind: a parameter matrix ``P`` (one row
-per element) and a DOF-index matrix ``D`` (global index per local slot, -1 unused). The step
-function takes everything as arguments (never module globals, so numba's cache cannot freeze a
-stale parameter) and allocates nothing: the workspace is preallocated by ``Workspace``.
+``pack(model)`` turns a Model into one ``Group`` per element kind (``compiled_data.Groups``): a
+parameter matrix ``P`` (one row per element) and a DOF-index matrix ``D`` (global index per
+local slot, -1 unused). The step function takes everything as arguments (never module globals,
+so numba's cache cannot freeze a stale parameter), as the named structures of
+``compiled_data``, and allocates nothing: the workspace is preallocated by
+``compiled_data.workspace``.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from .assembly import Model
+from .compiled_data import Group, Groups
 from .element import Kind
 from .kernels_hydraulic import (
     line_kernel,
@@ -43,13 +44,13 @@ from .switching import (
 )
 
 
-def pack(model: Model) -> tuple[np.ndarray, ...]:
-    """Packed groups ``(P_0, D_0, P_1, D_1, ...)`` in ``Kind`` order."""
-    out: list[np.ndarray] = []
+def pack(model: Model) -> Groups:
+    """Packed groups, one ``Group`` per ``Kind`` (empty groups for kinds the model lacks)."""
+    out: list[Group] = []
     for kind in Kind:
         els = [e for e in model.elements if e.kind == kind]
         if not els:
-            out += [np.zeros((0, 1)), np.full((0, 1), -1, dtype=np.int64)]
+            out.append(Group(np.zeros((0, 1)), np.full((0, 1), -1, dtype=np.int64)))
             continue
         npar = max(len(e.params) for e in els)
         nloc = max(len(e.dofs) for e in els)
@@ -58,8 +59,8 @@ def pack(model: Model) -> tuple[np.ndarray, ...]:
         for i, e in enumerate(els):
             P[i, : len(e.params)] = e.params
             D[i, : len(e.dofs)] = model.local_index(e)
-        out += [np.ascontiguousarray(P), np.ascontiguousarray(D)]
-    return tuple(out)
+        out.append(Group(np.ascontiguousarray(P), np.ascontiguousarray(D)))
+    return Groups(*out)
 
 
 @njit(cache=True)
@@ -69,8 +70,8 @@ def assemble(groups, q, v, a, u, g, M, C, K, le, pn, ctx):
     M[:, :] = 0.0
     C[:, :] = 0.0
     K[:, :] = 0.0
-    seg = np.zeros(groups[8].shape[0], dtype=np.int64)
-    lseg = np.zeros(groups[20].shape[0] + groups[22].shape[0], dtype=np.int64)
+    seg = np.zeros(groups.valve_pwl.P.shape[0], dtype=np.int64)
+    lseg = np.zeros(groups.speed_pi.P.shape[0] + groups.current_pi.P.shape[0], dtype=np.int64)
     add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg)
 
 
@@ -83,68 +84,68 @@ def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg):
     check and relief valves read (through ``ctx``) to know their segment; ``seg`` receives the
     segment each valve used, ``lseg`` the limiter segments of the inverter controllers.
     """
-    qe, ve, ae, ge, Me, Ce, Ke = le
-    P, D = groups[0], groups[1]
+    qe, ve, ae, ge, Me, Ce, Ke = le.qe, le.ve, le.ae, le.ge, le.Me, le.Ce, le.Ke
+    P, D = groups.linkage
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, True, True, True)
         linkage_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, True, True, True)
-    P, D = groups[2], groups[3]
+    P, D = groups.volume
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, False, True)
         volume_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         pn[e] = volume_pressure(P[e], qe)
         scatter_local(D, e, le, g, M, C, K, False, False, True)
-    P, D = groups[4], groups[5]
+    P, D = groups.line
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, True, True, False)
         line_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, True, True, False)
-    P, D = groups[6], groups[7]
+    P, D = groups.orifice
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, False)
         orifice_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, False)
-    P, D = groups[8], groups[9]
+    P, D = groups.valve_pwl
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, False)
         ctx[0] = node_pressure_difference(P[e], pn)
         seg[e] = pwd_segment_of_pressure(P[e], ctx[0])
         pwd_kernel(P[e], qe, ve, ae, ctx, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, False)
-    P, D = groups[10], groups[11]
+    P, D = groups.cylinder_mech
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, True)
         cylinder_mech_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, True)
-    P, D = groups[12], groups[13]
+    P, D = groups.reducer
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, True)
         reducer_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, True)
-    P, D = groups[14], groups[15]
+    P, D = groups.bearing
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, False)
         bearing_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, False)
-    P, D = groups[16], groups[17]
+    P, D = groups.soil
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, True)
         soil_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, True)
-    P, D = groups[18], groups[19]
+    P, D = groups.motor
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, True, True, False)
         motor_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, True, True, False)
-    P, D = groups[20], groups[21]
+    P, D = groups.speed_pi
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, True)
         lseg[e] = speed_pi_segment(P[e], qe, ve, u)
         speed_pi_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, True)
-    ns = groups[20].shape[0]
-    P, D = groups[22], groups[23]
+    ns = groups.speed_pi.P.shape[0]
+    P, D = groups.current_pi
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, True)
         lseg[ns + e] = current_pi_segment(P[e], qe, ve, u)
@@ -153,15 +154,14 @@ def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg):
 
 
 @njit(cache=True)
-def newmark_step(
-    groups, pat, q, v, a, u_next, f_next, qp, vp, ap, dt, beta, gamma, ws, le, reaction
-):
+def newmark_step(groups, pat, st, u_next, f_next, pr, it, ws, le):
     """One Newmark step in place (equations in ``newmark.py``), walking the sparsity pattern.
 
-    ``pat = (row_ptr, col, free, pres, pos, l_ptr, l_row, u_ptr, u_col)`` from
-    ``sparsity.build_pattern``. ``q, v, a`` are overwritten with step n+1; ``reaction`` receives
-    the prescribed rows' reactions and ``ws[11]`` the node pressures at n+1. Returns False if a
-    pivot vanished or the state is not finite.
+    ``groups``: ``Groups``; ``pat``: ``sparsity.Pattern``; ``st``: the ``State`` at step n,
+    overwritten with step n+1; ``pr``: the ``Prescribed`` motion of step n+1, whose
+    ``reaction`` receives the prescribed rows' reactions; ``it``: the ``Integrator``; ``ws``
+    (``Workspace``) receives in ``ws.pn`` the node pressures at n+1; ``le``: ``Local``
+    scratch. Returns False if a pivot vanished or the state is not finite.
 
     Valve segments: each check/relief valve is linearized on the segment its pressure puts it in
     at step n. If the solution puts it in another segment at n+1 (a valve crossing its cracking
@@ -172,8 +172,9 @@ def newmark_step(
     lines every step and passes spurious reverse flow. The current and voltage limiters of the
     inverter controllers (simulation mode) are switched the same way, one segment at a time.
     """
-    g, M, C, K, fbar, w, z, y, A, b, scale, pn, ctx, seg, qn, vn, an, lseg = ws
-    row_ptr, col = pat[0], pat[1]
+    q, v, a = st.q, st.v, st.a
+    g, M, C, K, qn, vn, an = ws.g, ws.M, ws.C, ws.K, ws.qn, ws.vn, ws.an
+    row_ptr, col = pat.row_ptr, pat.col
     n = q.shape[0]
     g[:] = 0.0
     for i in range(n):
@@ -185,24 +186,18 @@ def newmark_step(
         qn[i] = q[i]
         vn[i] = v[i]
         an[i] = a[i]
-    add_elements(groups, q, v, a, u_next, g, M, C, K, le, pn, ctx, seg, lseg)
-    ok = linear_update(
-        pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a
-    )
+    add_elements(groups, q, v, a, u_next, g, M, C, K, le, ws.pn, ws.ctx, ws.seg, ws.lseg)
+    ok = linear_update(pat, ws, f_next, pr, it, st)
     for k in range(MAX_VALVE_PASSES + 1):
-        node_pressures(groups, q, pn, le[0])
+        node_pressures(groups, q, ws.pn, le.qe)
         if k == MAX_VALVE_PASSES or not ok:
             break
-        switched_valves = switch_valve_segments(groups, vn, g, C, ws)
-        switched_limiters = switch_limiter_segments(
-            groups, qn, vn, an, q, v, u_next, g, C, K, le, lseg, k
-        )
+        switched_valves = switch_valve_segments(groups, ws)
+        switched_limiters = switch_limiter_segments(groups, ws, st, u_next, le, k)
         if not (switched_valves or switched_limiters):
             break
-        ok = linear_update(
-            pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a
-        )
-    pres = pat[3]
+        ok = linear_update(pat, ws, f_next, pr, it, st)
+    pres, fbar, reaction = pat.pres, ws.fbar, pr.reaction
     for k in range(pres.shape[0]):
         i = pres[k]
         acc = fbar[i] - f_next[i]
@@ -220,10 +215,16 @@ MAX_VALVE_PASSES = 4
 
 
 @njit(cache=True)
-def linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gamma, ws, q, v, a):
-    """Corrective force, predictors, effective system and its solve: state n -> n+1."""
-    row_ptr, col, free, pres, pos, l_ptr, l_row, u_ptr, u_col = pat
-    fbar, w, z, y, A, b, scale = ws[4], ws[5], ws[6], ws[7], ws[8], ws[9], ws[10]
+def linear_update(pat, ws, f_next, pr, it, st):
+    """Corrective force, predictors, effective system and its solve: from the step-n state
+    kept in ``ws.qn, ws.vn, ws.an`` (with ``ws.g, M, C, K`` assembled there) to ``st`` at n+1."""
+    row_ptr, col, free, pres, pos = pat.row_ptr, pat.col, pat.free, pat.pres, pat.pos
+    l_ptr, l_row, u_ptr, u_col = pat.l_ptr, pat.l_row, pat.u_ptr, pat.u_col
+    g, M, C, K, qn, vn, an = ws.g, ws.M, ws.C, ws.K, ws.qn, ws.vn, ws.an
+    fbar, w, z, y, A, b, scale = ws.fbar, ws.w, ws.z, ws.y, ws.A, ws.b, ws.scale
+    qp, vp, ap = pr.q, pr.v, pr.a
+    dt, beta, gamma = it.dt, it.beta, it.gamma
+    q, v, a = st.q, st.v, st.a
     n = qn.shape[0]
     nf = free.shape[0]
     for i in range(n):
@@ -271,44 +272,3 @@ def linear_update(pat, g, M, C, K, qn, vn, an, f_next, qp, vp, ap, dt, beta, gam
         q[i] = z[i] + c2 * b[ii]
         v[i] = w[i] + c1 * b[ii]
     return ok
-
-
-@dataclass
-class Workspace:
-    """Preallocated arrays of the compiled step for a model of n DOFs."""
-
-    n: int
-
-    def __post_init__(self) -> None:
-        n = self.n
-        nl = 16
-        self.ws = (
-            np.zeros(n),
-            np.zeros((n, n)),
-            np.zeros((n, n)),
-            np.zeros((n, n)),
-            np.zeros(n),
-            np.zeros(n),
-            np.zeros(n),
-            np.zeros(n),
-            np.zeros((n, n)),
-            np.zeros(n),
-            np.zeros(n),
-            np.zeros(n),  # node pressures at step n (at most one node per DOF)
-            np.zeros(1),  # valve context
-            np.zeros(n, dtype=np.int64),  # segment of each valve
-            np.zeros(n),  # q, v, a at step n
-            np.zeros(n),
-            np.zeros(n),
-            np.zeros(n, dtype=np.int64),  # limiter segments of the inverter controllers
-        )
-        self.f = np.zeros(n)  # external forces at n+1 (none in the excavator model)
-        self.le = (
-            np.zeros(nl),
-            np.zeros(nl),
-            np.zeros(nl),
-            np.zeros(nl),
-            np.zeros((nl, nl)),
-            np.zeros((nl, nl)),
-            np.zeros((nl, nl)),
-        )

@@ -36,18 +36,31 @@ pump pressures from the hydraulic side (its own node pressures at the end of its
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
 from .assembly import Model
-from .compiled import Workspace, assemble, newmark_step, node_pressures, pack
+from .bound_call import BoundCall
+from .compiled import assemble, newmark_step, node_pressures, pack
+from .compiled_data import (
+    Groups,
+    Local,
+    Prescribed,
+    State,
+    Workspace,
+    integrator,
+    local_buffers,
+    workspace,
+)
 from .cycle import Cycle
 from .element import Kind
 from .machine import CYLINDERS, MECH_DOFS, Machine
 from .newmark import NewmarkSettings
 from .signals import all_finite, evaluate_motor_signals, evaluate_signals
 from .simulation import Simulation, SimulationDiverged, Trace, _interp_row
-from .sparsity import build_pattern
+from .sparsity import Pattern, build_pattern
 
 MECH_KINDS = frozenset({Kind.LINKAGE, Kind.CYLINDER_MECH, Kind.REDUCER, Kind.BEARING, Kind.SOIL})
 HYD_KINDS = frozenset({Kind.VOLUME, Kind.LINE, Kind.ORIFICE, Kind.VALVE_PWL})
@@ -55,37 +68,58 @@ COUPLINGS = ("jacobi", "gauss-seidel")
 STROKE_RUNAWAY = 2.0  # a stroke beyond this many stroke ranges (either sign) is divergence
 
 
+class Side(NamedTuple):
+    """One sub-model's compiled data: packed groups, pattern, state, external forces,
+    prescribed-motion buffers, workspace and local scratch."""
+
+    groups: Groups
+    pat: Pattern
+    st: State
+    f: np.ndarray  # external generalized force at n+1 (the received cylinder forces) [N]
+    pr: Prescribed
+    ws: Workspace
+    le: Local
+
+
+class Coupling(NamedTuple):
+    """How the two sides exchange: where the strokes, the motor and the pumps are."""
+
+    m_xi: np.ndarray  # stroke DOFs in the mechanical side
+    h_xi: np.ndarray  # stroke DOFs in the hydraulic side
+    h_xi_k: np.ndarray  # the strokes among the hydraulic side's prescribed DOFs
+    motor_k: int  # theta_m among the mechanical side's prescribed DOFs
+    pump_k: np.ndarray  # the pumps among the hydraulic side's prescribed DOFs
+    pump_flow: np.ndarray  # [m^3/s]
+    n_sub: int  # hydraulic steps per exchange step
+    gauss_seidel: bool  # False: Jacobi
+
+
+class Combination(NamedTuple):
+    """How the global state and reactions are put together from the two sides."""
+
+    mech_glob: np.ndarray  # global index of each mechanical-side DOF
+    hyd_glob: np.ndarray  # global index of each hydraulic-side DOF (strokes first)
+    nx: int  # number of strokes (shared, taken from the mechanical side)
+    r_side: np.ndarray  # side of each global prescribed DOF (0 mechanical, 1 hydraulic)
+    r_k: np.ndarray  # its index among that side's prescribed DOFs
+
+
 class _Side:
-    """One sub-model with its packed groups, pattern, workspace and prescribed-motion buffers."""
+    """One sub-model with its compiled data (``Side``) and its DOFs' global indices."""
 
     def __init__(self, model: Model, glob: np.ndarray) -> None:
         self.model = model
         self.glob = glob  # global DOF index of each local DOF
-        self.groups = pack(model)
         free, pres = model.free_and_prescribed()
-        p = build_pattern(model, free, pres)
-        self.pat = (p.row_ptr, p.col, p.free, p.pres, p.pos, p.l_ptr, p.l_row, p.u_ptr, p.u_col)
         n, npres = model.n, len(pres)
-        self.work = Workspace(n)
-        self.q, self.v, self.a = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.qp, self.vp, self.ap = np.zeros(npres), np.zeros(npres), np.zeros(npres)
-        self.reaction = np.zeros(npres)
-
-    def pack_tuple(self) -> tuple:
-        w = self.work
-        return (
-            self.groups,
-            self.pat,
-            self.q,
-            self.v,
-            self.a,
-            w.f,
-            self.qp,
-            self.vp,
-            self.ap,
-            w.ws,
-            w.le,
-            self.reaction,
+        self.packed = Side(
+            groups=pack(model),
+            pat=build_pattern(model, free, pres),
+            st=State(np.zeros(n), np.zeros(n), np.zeros(n)),
+            f=np.zeros(n),
+            pr=Prescribed(np.zeros(npres), np.zeros(npres), np.zeros(npres), np.zeros(npres)),
+            ws=workspace(n),
+            le=local_buffers(),
         )
 
 
@@ -102,22 +136,26 @@ def _sub_model(full: Model, dofs: list[str], kinds: frozenset, prescribed: list[
 
 
 @njit(cache=True)
-def _macro_step(mech, hyd, cpl, u, motor_speed, dt, beta, gamma, force, xi0, xv0):
-    """One exchange step of both sides in place; returns False on a failed solve.
+def _macro_step(mech, hyd, cpl, u, motor_speed, it, ith, force, xi0, xv0):
+    """One exchange step of both sides (``Side``) in place; False on a failed solve.
 
-    ``cpl = (m_xi, h_xi, h_xi_k, motor_k, pump_k, pump_flow, n_sub, gauss_seidel)``;
+    ``cpl``: the ``Coupling``; ``it``, ``ith``: the mechanical and hydraulic ``Integrator``;
     ``force`` holds F (hydraulic reaction on the strokes) and is updated to its new value.
     """
-    m_xi, h_xi, h_xi_k, motor_k, pump_k, pump_flow, n_sub, gs = cpl
-    gm, pm, qm, vm, am, fm, qpm, vpm, apm, wsm, lem, rm = mech
-    gh, ph, qh, vh, ah, fh, qph, vph, aph, wsh, leh, rh = hyd
+    m_xi, h_xi, h_xi_k, motor_k = cpl.m_xi, cpl.h_xi, cpl.h_xi_k, cpl.motor_k
+    pump_k, pump_flow, n_sub, gs = cpl.pump_k, cpl.pump_flow, cpl.n_sub, cpl.gauss_seidel
+    qm, vm, fm = mech.st.q, mech.st.v, mech.f
+    qpm, vpm, apm = mech.pr.q, mech.pr.v, mech.pr.a
+    qh, vh, ah = hyd.st.q, hyd.st.v, hyd.st.a
+    qph, vph, aph = hyd.pr.q, hyd.pr.v, hyd.pr.a
+    dt = it.dt
     nx = m_xi.shape[0]
     for c in range(nx):
         xi0[c] = qm[m_xi[c]]
         xv0[c] = vm[m_xi[c]]
         fm[m_xi[c]] = -force[c]  # ZOH: the cylinder force received at t_n, held over the step
     # mechanical side: theta_m prescribed from the motor speed exactly as Simulation does
-    presm = pm[3]
+    presm = mech.pat.pres
     for k in range(presm.shape[0]):
         qpm[k] = qm[presm[k]]
         vpm[k] = vm[presm[k]]
@@ -126,16 +164,15 @@ def _macro_step(mech, hyd, cpl, u, motor_speed, dt, beta, gamma, force, xi0, xv0
     qpm[motor_k] = qm[i] + 0.5 * dt * (vm[i] + motor_speed)
     vpm[motor_k] = motor_speed
     apm[motor_k] = (motor_speed - vm[i]) / dt
-    ok = newmark_step(gm, pm, qm, vm, am, u, fm, qpm, vpm, apm, dt, beta, gamma, wsm, lem, rm)
-    if not ok:
+    if not newmark_step(mech.groups, mech.pat, mech.st, u, fm, mech.pr, it, mech.ws, mech.le):
         return False
     # hydraulic side: receives the strokes and velocities of t_n (its stroke DOFs overwritten)
-    presh = ph[3]
+    presh = hyd.pat.pres
     for c in range(nx):
         qh[h_xi[c]] = xi0[c]
         vh[h_xi[c]] = xv0[c]
         ah[h_xi[c]] = 0.0
-    dth = dt / n_sub
+    dth = ith.dt
     for s in range(1, n_sub + 1):
         for k in range(presh.shape[0]):
             qph[k] = qh[presh[k]]
@@ -150,20 +187,27 @@ def _macro_step(mech, hyd, cpl, u, motor_speed, dt, beta, gamma, force, xi0, xv0
             vel = (qm[m_xi[c]] - xi0[c]) / dt if gs else xv0[c]
             qph[h_xi_k[c]] = xi0[c] + s * dth * vel
             vph[h_xi_k[c]] = vel
-        ok = newmark_step(gh, ph, qh, vh, ah, u, fh, qph, vph, aph, dth, beta, gamma, wsh, leh, rh)
-        if not ok:
+        if not newmark_step(hyd.groups, hyd.pat, hyd.st, u, hyd.f, hyd.pr, ith, hyd.ws, hyd.le):
             return False
     for c in range(nx):
-        force[c] = rh[h_xi_k[c]]
+        force[c] = hyd.pr.reaction[h_xi_k[c]]
     return True
 
 
 @njit(cache=True)
-def _combine(mech, hyd, comb, q, v, a, reaction, xi_max):
-    """Global state and reactions from the two sides; False if it ran away or is not finite."""
-    mech_glob, hyd_glob, nx, r_side, r_k = comb
-    qm, vm, am, rm = mech[2], mech[3], mech[4], mech[11]
-    qh, vh, ah, rh = hyd[2], hyd[3], hyd[4], hyd[11]
+def _combine(mech, hyd, comb, st, reaction, xi_max):
+    """Global state ``st`` and reactions from the two sides; False if it ran away or is not
+    finite."""
+    q, v, a = st.q, st.v, st.a
+    mech_glob, hyd_glob, nx, r_side, r_k = (
+        comb.mech_glob,
+        comb.hyd_glob,
+        comb.nx,
+        comb.r_side,
+        comb.r_k,
+    )
+    qm, vm, am, rm = mech.st.q, mech.st.v, mech.st.a, mech.pr.reaction
+    qh, vh, ah, rh = hyd.st.q, hyd.st.v, hyd.st.a, hyd.pr.reaction
     for k in range(mech_glob.shape[0]):
         i = mech_glob[k]
         q[i], v[i], a[i] = qm[k], vm[k], am[k]
@@ -182,43 +226,44 @@ def _combine(mech, hyd, comb, q, v, a, reaction, xi_max):
 
 
 @njit(cache=True)
-def _cosim_loop(mech, hyd, cpl, comb, q, v, a, reaction, xi_max, force, u, sig, table, pn, qe,
-                full, le, t0, n_steps, cyc_t, cyc_u, cyc_motor, dt, beta, gamma,
-                trace):  # fmt: skip
-    kind, ii, jj, aa, bb, cc = table
+def _signals(mech, hyd, st, reaction, u, sig, spec, pn, qe, full, le, t):
+    """The Simulation's signals of the combined state (node pressures from the hydraulic side,
+    swing kinetic energy and loss powers from the whole model ``full``)."""
+    node_pressures(hyd.groups, hyd.st.q, pn, qe)
+    evaluate_signals(t, st.q, st.v, reaction, u, pn, spec, sig)
+    evaluate_motor_signals(full, st.q, st.v, u, spec, sig, le, pn)
+    return all_finite(sig)
+
+
+@njit(cache=True)
+def _cosim_loop(mech, hyd, cpl, comb, st, reaction, xi_max, force, u, sig, spec, pn, qe, full,
+                le, t0, n_steps, cyc_t, cyc_u, cyc_motor, it, ith, trace):  # fmt: skip
     nx = force.shape[0]
     xi0, xv0 = np.zeros(nx), np.zeros(nx)
     row = np.zeros(cyc_u.shape[1])
     for n in range(n_steps):
-        t = t0 + (n + 1) * dt
+        t = t0 + (n + 1) * it.dt
         _interp_row(cyc_t, cyc_u, t, row)
         for j in range(u.shape[0]):
             u[j] = row[j]
-        ok = _macro_step(mech, hyd, cpl, u, row[cyc_motor], dt, beta, gamma, force, xi0, xv0)
-        ok = ok and _combine(mech, hyd, comb, q, v, a, reaction, xi_max)
+        ok = _macro_step(mech, hyd, cpl, u, row[cyc_motor], it, ith, force, xi0, xv0)
+        ok = ok and _combine(mech, hyd, comb, st, reaction, xi_max)
         if not ok:
             return n
-        node_pressures(hyd[0], hyd[2], pn, qe)
-        evaluate_signals(t, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, sig)
-        evaluate_motor_signals(full, q, v, u, kind, ii, sig, le, pn)
-        if not all_finite(sig):
+        if not _signals(mech, hyd, st, reaction, u, sig, spec, pn, qe, full, le, t):
             return n
         trace[n, :] = sig
     return n_steps
 
 
 @njit(cache=True)
-def _cosim_step(mech, hyd, cpl, comb, q, v, a, reaction, xi_max, force, u, sig, table, pn, qe,
-                full, le, t_next, motor_speed, dt, beta, gamma):  # fmt: skip
-    kind, ii, jj, aa, bb, cc = table
+def _cosim_step(mech, hyd, cpl, comb, st, reaction, xi_max, force, u, sig, spec, pn, qe, full,
+                le, t_next, motor_speed, it, ith):  # fmt: skip
     nx = force.shape[0]
     xi0, xv0 = np.zeros(nx), np.zeros(nx)
-    ok = _macro_step(mech, hyd, cpl, u, motor_speed, dt, beta, gamma, force, xi0, xv0)
-    ok = ok and _combine(mech, hyd, comb, q, v, a, reaction, xi_max)
-    node_pressures(hyd[0], hyd[2], pn, qe)
-    evaluate_signals(t_next, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, sig)
-    evaluate_motor_signals(full, q, v, u, kind, ii, sig, le, pn)
-    return ok and all_finite(sig)
+    ok = _macro_step(mech, hyd, cpl, u, motor_speed, it, ith, force, xi0, xv0)
+    ok = ok and _combine(mech, hyd, comb, st, reaction, xi_max)
+    return _signals(mech, hyd, st, reaction, u, sig, spec, pn, qe, full, le, t_next) and ok
 
 
 class CoSimulation:
@@ -284,45 +329,49 @@ class CoSimulation:
             np.array([full.index(d) for d in hyd_dofs], dtype=np.int64),
         )
         for s in (mech, hyd):
-            s.q[:], s.v[:], s.a[:] = sim.q[s.glob], sim.v[s.glob], sim.a[s.glob]
-        hyd.a[: len(xi)] = 0.0
+            st = s.packed.st
+            st.q[:], st.v[:], st.a[:] = sim.q[s.glob], sim.v[s.glob], sim.a[s.glob]
+        hyd.packed.st.a[: len(xi)] = 0.0
         self.mech, self.hyd = mech, hyd
         hp, mp = hyd.model.prescribed, mech.model.prescribed
-        self.cpl = (
-            np.arange(len(xi), dtype=np.int64),  # xi in the mechanical side
-            np.arange(len(xi), dtype=np.int64),  # xi in the hydraulic side
-            np.array([hp.index(d) for d in xi], dtype=np.int64),
-            mp.index("theta_m"),
-            np.array([hp.index(d) for d in pumps], dtype=np.int64),
-            np.array(list(m.pump_flows_m3_per_s.values())),
-            self.n_sub,
-            self.coupling == "gauss-seidel",
+        self.cpl = Coupling(
+            m_xi=np.arange(len(xi), dtype=np.int64),
+            h_xi=np.arange(len(xi), dtype=np.int64),
+            h_xi_k=np.array([hp.index(d) for d in xi], dtype=np.int64),
+            motor_k=mp.index("theta_m"),
+            pump_k=np.array([hp.index(d) for d in pumps], dtype=np.int64),
+            pump_flow=np.array(list(m.pump_flows_m3_per_s.values())),
+            n_sub=self.n_sub,
+            gauss_seidel=self.coupling == "gauss-seidel",
         )
         r_side = np.array([0 if d in mp else 1 for d in full.prescribed], dtype=np.int64)
         r_k = np.array(
             [mp.index(d) if d in mp else hp.index(d) for d in full.prescribed], dtype=np.int64
         )
-        self.comb = (mech.glob, hyd.glob, len(xi), r_side, r_k)
+        self.comb = Combination(mech.glob, hyd.glob, len(xi), r_side, r_k)
         self.xi_max = np.array([STROKE_RUNAWAY * m.cylinders[c].stroke_m for c in CYLINDERS])
         self.force = self._chamber_forces()
-        self.q, self.v, self.a = sim.q.copy(), sim.v.copy(), sim.a.copy()
+        self.state = State(sim.q.copy(), sim.v.copy(), sim.a.copy())
+        self.q, self.v, self.a = self.state
         self.reaction = sim.reaction.copy()
         self.u = sim.u.copy()
         self.sig = sim.sig.copy()
         self.t = sim.t
         self.pn = np.zeros(full.n)
         self.qe = np.zeros(16)
-        t = self.signals
-        self.table = (t.kind, t.i, t.j, t.a, t.b, t.c)
+        ns = self.settings
+        self.it = integrator(ns.dt_s, ns.beta, ns.gamma)
+        self.ith = integrator(ns.dt_s / self.n_sub, ns.beta, ns.gamma)
+        self._step_call = BoundCall(_cosim_step, *self._step_args(0.0))
 
     def _chamber_forces(self) -> np.ndarray:
         """F_0: the chambers' generalized force on each stroke at the initial state."""
-        h = self.hyd
-        n = h.model.n
+        h = self.hyd.packed
+        n = self.hyd.model.n
         g, M, C, K = np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
-        ws = h.work.ws
-        assemble(h.groups, h.q, h.v, h.a, self.sim.u, g, M, C, K, h.work.le, ws[11], ws[12])
-        return g[self.cpl[1]].copy()
+        st, ws = h.st, h.ws
+        assemble(h.groups, st.q, st.v, st.a, self.sim.u, g, M, C, K, h.le, ws.pn, ws.ctx)
+        return g[self.cpl.h_xi].copy()
 
     @property
     def cylinder_forces_N(self) -> np.ndarray:
@@ -331,40 +380,32 @@ class CoSimulation:
 
     def _args(self) -> tuple:
         return (
-            self.mech.pack_tuple(),
-            self.hyd.pack_tuple(),
+            self.mech.packed,
+            self.hyd.packed,
             self.cpl,
             self.comb,
-            self.q,
-            self.v,
-            self.a,
+            self.state,
             self.reaction,
             self.xi_max,
             self.force,
             self.u,
             self.sig,
-            self.table,
+            self.signals.spec,
             self.pn,
             self.qe,
             self.sim.groups,  # the whole model: swing kinetic energy and loss-power signals
-            self.sim.work.le,
+            self.sim.le,
         )
+
+    def _step_args(self, motor_speed: float) -> tuple:
+        return (*self._args(), self.t + self.it.dt, float(motor_speed), self.it, self.ith)
 
     def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None) -> np.ndarray:
         """One exchange step with the live inputs; returns the signal vector (reused)."""
         if pilots_Pa is not None:
             self.u[:] = pilots_Pa
-        s = self.settings
-        args = (
-            *self._args(),
-            self.t + s.dt_s,
-            float(motor_speed_rad_per_s),
-            s.dt_s,
-            s.beta,
-            s.gamma,
-        )
-        ok = _cosim_step(*args)
-        self.t += s.dt_s
+        ok = self._step_call(*self._step_args(motor_speed_rad_per_s))
+        self.t += self.it.dt
         if not ok:
             raise SimulationDiverged(f"co-simulation diverged at t = {self.t:.4f} s")
         return self.sig
@@ -393,9 +434,8 @@ class CoSimulation:
             cyc_t,
             cyc_u,
             len(order) - 1,
-            s.dt_s,
-            s.beta,
-            s.gamma,
+            self.it,
+            self.ith,
             data[1:],
         )
         done = _cosim_loop(*args)

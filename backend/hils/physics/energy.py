@@ -60,29 +60,29 @@ def energy_terms(groups, q, v, u, pn, out):
 @njit(cache=True)
 def stored_energies(groups, q, v, pn, out, qe, ve):
     """Add the kinetic and potential terms into ``out``; node pressures into ``pn``."""
-    P, D = groups[0], groups[1]
+    P, D = groups.linkage
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
         _local(D, e, v, ve)
         out[E_KINETIC] += kinetic_energy(qe[:4], ve[:4], P[e])
         out[E_GRAVITY] += potential_energy(qe[:4], P[e])
-    P, D = groups[2], groups[3]
+    P, D = groups.volume
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
         out[E_HYDRAULIC] += kh.volume_energy(P[e], qe)
         pn[e] = kh.volume_pressure(P[e], qe)
-    P, D = groups[4], groups[5]
+    P, D = groups.line
     for e in range(P.shape[0]):
         Q = v[D[e, 0]]
         out[E_KINETIC] += 0.5 * P[e][kh.LINE_INERTANCE] * Q * Q
-    P, D = groups[10], groups[11]
+    P, D = groups.cylinder_mech
     for e in range(P.shape[0]):
         out[E_ELASTIC] += km.cylinder_mech_energy(P[e], q[D[e, 0]])
-    P, D = groups[12], groups[13]
+    P, D = groups.reducer
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
         out[E_ELASTIC] += km.reducer_energy(P[e], qe)
-    P, D = groups[16], groups[17]
+    P, D = groups.soil
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
         out[E_ELASTIC] += ks.soil_energy(P[e], qe[:4])
@@ -96,17 +96,17 @@ def dissipated_powers(groups, q, v, u, pn, out, qe, ve):
     ve`` are local scratch (length >= 16). Cheap enough for every real-time step: no energies,
     no allocation.
     """
-    P, D = groups[4], groups[5]
+    P, D = groups.line
     for e in range(P.shape[0]):
         Q = v[D[e, 0]]
         dp, _ = kh.line_loss(P[e], Q)
         out[P_THROTTLING] += dp * Q
-    P, D = groups[6], groups[7]
+    P, D = groups.orifice
     for e in range(P.shape[0]):
         Q = v[D[e, 0]]
         dp, _ = kh.orifice_loss(P[e], Q, kh.orifice_area(P[e], u))
         out[P_THROTTLING] += dp * Q
-    P, D = groups[8], groups[9]
+    P, D = groups.valve_pwl
     for e in range(P.shape[0]):
         p = P[e]
         Q = v[D[e, 0]]
@@ -114,19 +114,19 @@ def dissipated_powers(groups, q, v, u, pn, out, qe, ve):
         dpn = (pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)
         dp, _ = kh.pwd_law(p, Q, kh.pwd_segment_of_pressure(p, dpn))
         out[P_THROTTLING] += dp * Q
-    P, D = groups[10], groups[11]
+    P, D = groups.cylinder_mech
     for e in range(P.shape[0]):
         out[P_FRICTION] += km.cylinder_mech_dissipation(P[e], q[D[e, 0]], v[D[e, 0]])
-    P, D = groups[12], groups[13]
+    P, D = groups.reducer
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
         _local(D, e, v, ve)
         out[P_FRICTION] += km.reducer_dissipation(P[e], qe, ve)
-    P, D = groups[14], groups[15]
+    P, D = groups.bearing
     for e in range(P.shape[0]):
         _local(D, e, v, ve)
         out[P_FRICTION] += km.bearing_dissipation(P[e], ve)
-    P, D = groups[16], groups[17]
+    P, D = groups.soil
     for e in range(P.shape[0]):
         _local(D, e, q, qe)
         _local(D, e, v, ve)

@@ -49,7 +49,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import reference_rhs as kr
-from .compiled import Workspace, assemble
+from .bound_call import BoundCall
+from .compiled import assemble
+from .compiled_data import local_buffers, workspace
 from .cycle import Cycle
 from .machine import MOTOR_DOFS, Machine
 from .newmark import NewmarkSettings
@@ -114,7 +116,8 @@ class ReferenceODE:
         self.q = np.array(sim.q if q0 is None else q0, dtype=np.float64)
         self.v = np.array(sim.v if v0 is None else v0, dtype=np.float64)
         self.a = np.zeros(n)
-        self.work = Workspace(n)
+        self.ws = workspace(n)
+        self.le = local_buffers()
         self.u = np.zeros(len(model.input_names))
         cyc_t, cyc_u, motor_col = sim._cycle_arrays()
         self.cyc_t, self.cyc_u, self.motor_col = cyc_t, cyc_u, motor_col
@@ -135,22 +138,12 @@ class ReferenceODE:
         self.pump_flow = np.array(list(machine.pump_flows_m3_per_s.values()))
         self.pump_q0 = self.q[self.pump_i].copy()
         # massive / massless split of the free DOFs from the M rows at the initial state
-        ws = self.work.ws
+        ws = self.ws
         assemble(
-            self.groups,
-            self.q,
-            self.v,
-            self.a,
-            self.u,
-            ws[0],
-            ws[1],
-            ws[2],
-            ws[3],
-            self.work.le,
-            ws[11],
-            ws[12],
-        )
-        M, C = ws[1], ws[2]
+            self.groups, self.q, self.v, self.a, self.u, ws.g, ws.M, ws.C, ws.K, self.le, ws.pn,
+            ws.ctx,
+        )  # fmt: skip
+        M, C = ws.M, ws.C
         # the q-axis circuit (simulation mode): its inductance block L_q [[1, -1], [-1, 1]] on
         # (Q_q, Q_cq) is singular. Change of variables: the y slot of Q_q holds the differential
         # i_oq = i_q - i_cq (mass: the Q_q row, -L_q a_cq dropped with a_cq = 0); Q_cq is
@@ -227,58 +220,63 @@ class ReferenceODE:
         self.y0 = np.concatenate([self.q[self.free], vh])
 
     # ------------------------------------------------------------------ compiled calls
-    def _args(self) -> tuple:
-        return (
-            self.groups,
-            self.q,
-            self.v,
-            self.a,
-            self.u,
-            self.row,
-            self.work.ws,
-            self.work.le,
-            self.free,
-            self.heavy,
-            self.light,
-            self.cyc_t,
-            self.cyc_u,
-            self.motor_col,
-            self.motor_cum,
-            self.motor_i,
-            self.theta_ref,
-            self.pump_i,
-            self.pump_q0,
-            self.pump_flow,
-            self.t0,
-            self.Mmm,
-            self.bm,
-            self.scale,
-            self.stats_arr,
-            self.ltol,
-            self.lrow2,
-            self.ltied,
-            self.hadd,
+    def problem(self) -> kr.ReferenceProblem:
+        """The kernels' view of this reference (arrays shared, not copied)."""
+        return kr.ReferenceProblem(
+            groups=self.groups,
+            q=self.q,
+            v=self.v,
+            a=self.a,
+            u=self.u,
+            row=self.row,
+            ws=self.ws,
+            le=self.le,
+            free=self.free,
+            heavy=self.heavy,
+            light=self.light,
+            cyc_t=self.cyc_t,
+            cyc_u=self.cyc_u,
+            motor_col=self.motor_col,
+            motor_cum=self.motor_cum,
+            motor_i=self.motor_i,
+            theta_ref=self.theta_ref,
+            pump_i=self.pump_i,
+            pump_q0=self.pump_q0,
+            pump_flow=self.pump_flow,
+            t0=self.t0,
+            Mmm=self.Mmm,
+            bm=self.bm,
+            scale=self.scale,
+            stats=self.stats_arr,
+            ltol=self.ltol,
+            lrow2=self.lrow2,
+            ltied=self.ltied,
+            hadd=self.hadd,
         )
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        return kr.rhs(t, y, *self._args())
+        return kr.rhs(t, y, self.problem())
 
     def jac(self, t: float, y: np.ndarray) -> np.ndarray:
-        return kr.jac(t, y, *self._args())
+        return kr.jac(t, y, self.problem())
 
     def make_rhs(self):
-        args = self._args()
+        """``f(t, y)`` for the solver, bound once (a plain call would re-type the problem's
+        tuples on each of the solver's thousands of evaluations: ``bound_call``)."""
+        pb = self.problem()
+        call = BoundCall(kr.rhs, 0.0, self.y0, pb)
 
         def f(t: float, y: np.ndarray) -> np.ndarray:
-            return kr.rhs(t, y, *args)
+            return call(float(t), np.ascontiguousarray(y, dtype=np.float64), pb)
 
         return f
 
     def make_jac(self):
-        args = self._args()
+        pb = self.problem()
+        call = BoundCall(kr.jac, 0.0, self.y0, pb)
 
         def j(t: float, y: np.ndarray) -> np.ndarray:
-            return kr.jac(t, y, *args)
+            return call(float(t), np.ascontiguousarray(y, dtype=np.float64), pb)
 
         return j
 
@@ -298,7 +296,7 @@ class ReferenceODE:
 
     def state_at(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Global (q, v, a) at (t, y): massless flows solved, prescribed motion set."""
-        ok = kr.full_state(t, np.ascontiguousarray(y), *self._args())
+        ok = kr.full_state(t, np.ascontiguousarray(y), self.problem())
         if not ok:
             raise ReferenceFailed(f"massless-branch Newton failed at t = {t:.6f} s")
         return self.q.copy(), self.v.copy(), self.a.copy()
@@ -313,8 +311,8 @@ class ReferenceODE:
             self.v,
             self.a,
             self.u,
-            self.work.ws,
-            self.work.le,
+            self.ws,
+            self.le,
             self.pres,
             self.cyc_t,
             self.cyc_u,

@@ -4,16 +4,20 @@ The state ``y = [q_free, v_massive]`` of the first-order form is mapped to the f
 by ``full_state``: the prescribed motion at t (``set_prescribed``), the massless flows by a
 scalar Newton iteration per branch (``solve_massless``) and the massive accelerations from
 ``M_mm a_m = -r_m``. ``rhs`` and ``jac`` give ``dy/dt`` and its analytic Jacobian;
-``reactions`` the prescribed rows of g at the solved state. All kernels share one argument
-list after ``(t, y)``, built by ``ReferenceODE._args``.
+``reactions`` the prescribed rows of g at the solved state. ``rhs``, ``jac`` and
+``full_state`` take ``(t, y, pb)`` with the ``ReferenceProblem`` ``pb`` built by
+``ReferenceODE``.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from .compiled import assemble
+from .compiled_data import Groups, Local, Workspace
 from .linsolve import solve_scaled
 from .simulation import _interp_row
 
@@ -21,6 +25,40 @@ NEWTON_ABS_TOL = 1e-14  # [m^3/s] flow increment of the massless-branch Newton i
 NEWTON_ABS_TOL_MOTOR = 1e-10  # [A], [rad/s]: motor currents and controller rates
 NEWTON_REL_TOL = 1e-12  # relative to the flow
 NEWTON_MAX_IT = 60
+
+
+class ReferenceProblem(NamedTuple):
+    """Everything the reference's kernels read or fill besides ``(t, y)``."""
+
+    groups: Groups  # the machine's packed elements
+    q: np.ndarray  # global state, filled from y (scratch)
+    v: np.ndarray
+    a: np.ndarray
+    u: np.ndarray  # inputs at t (scratch)
+    row: np.ndarray  # the cycle's row at t (scratch)
+    ws: Workspace  # assembly workspace
+    le: Local  # element scratch
+    free: np.ndarray  # free DOFs (their q are in y)
+    heavy: np.ndarray  # free DOFs with mass (their v are in y)
+    light: np.ndarray  # massless free DOFs (flows solved by Newton), triangular order
+    cyc_t: np.ndarray  # cycle time axis [s]
+    cyc_u: np.ndarray  # cycle inputs and, in column motor_col, the motor speed target
+    motor_col: int
+    motor_cum: np.ndarray  # cumulative integral of the motor speed target [rad]
+    motor_i: int  # theta_m's DOF when prescribed (HILS plant), else -1
+    theta_ref: float  # motor angle at the cycle's angle 0 [rad]
+    pump_i: np.ndarray  # pump displacement DOFs
+    pump_q0: np.ndarray  # their values at t0 [m^3]
+    pump_flow: np.ndarray  # [m^3/s]
+    t0: float  # start time [s]
+    Mmm: np.ndarray  # mass block of the heavy DOFs (scratch)
+    bm: np.ndarray  # its right-hand side (scratch)
+    scale: np.ndarray  # its row scaling (scratch)
+    stats: np.ndarray  # state evaluations, Newton iterations, max, failures, Jacobians
+    ltol: np.ndarray  # Newton tolerance of each light DOF
+    lrow2: np.ndarray  # second row summed into a light DOF's row (-1: none)
+    ltied: np.ndarray  # DOF whose rate moves with a light flow (-1: none)
+    hadd: np.ndarray  # light DOF added to a heavy DOF's rate (-1: none)
 
 
 @njit(cache=True)
@@ -61,25 +99,12 @@ def speed_slope(ts, s, t):
 
 
 @njit(cache=True)
-def set_prescribed(
-    t,
-    q,
-    v,
-    u,
-    row,
-    cyc_t,
-    cyc_u,
-    motor_col,
-    motor_cum,
-    motor_i,
-    theta_ref,
-    pump_i,
-    pump_q0,
-    pump_flow,
-    t0,
-):
+def set_prescribed(t, pb):
     """Inputs u(t) and the prescribed motion at t (pumps linear; motor angle = integral of the
     cycle's speed if ``motor_i >= 0``, i.e. HILS plant; in simulation mode it is free)."""
+    q, v, u, row, cyc_t, cyc_u = pb.q, pb.v, pb.u, pb.row, pb.cyc_t, pb.cyc_u
+    motor_col, motor_cum, motor_i, theta_ref = pb.motor_col, pb.motor_cum, pb.motor_i, pb.theta_ref
+    pump_i, pump_q0, pump_flow, t0 = pb.pump_i, pb.pump_q0, pb.pump_flow, pb.t0
     _interp_row(cyc_t, cyc_u, t, row)
     for j in range(u.shape[0]):
         u[j] = row[j]
@@ -110,8 +135,8 @@ def solve_massless(groups, q, v, a, u, ws, le, light, stats, ltol, lrow2, ltied)
     Leaves ``g, M, C, K`` assembled at the final flows (the last increment is below tolerance).
     Returns the number of iterations, or -1 if it did not converge.
     """
-    g, M, C, K = ws[0], ws[1], ws[2], ws[3]
-    pn, ctx = ws[11], ws[12]
+    g, M, C, K = ws.g, ws.M, ws.C, ws.K
+    pn, ctx = ws.pn, ws.ctx
     nl = light.shape[0]
     coupled = False
     for k in range(nl):
@@ -158,39 +183,7 @@ def solve_massless(groups, q, v, a, u, ws, le, light, stats, ltol, lrow2, ltied)
 
 
 @njit(cache=True)
-def full_state(
-    t,
-    y,
-    groups,
-    q,
-    v,
-    a,
-    u,
-    row,
-    ws,
-    le,
-    free,
-    heavy,
-    light,
-    cyc_t,
-    cyc_u,
-    motor_col,
-    motor_cum,
-    motor_i,
-    theta_ref,
-    pump_i,
-    pump_q0,
-    pump_flow,
-    t0,
-    Mmm,
-    bm,
-    scale,
-    stats,
-    ltol,
-    lrow2,
-    ltied,
-    hadd,
-):
+def full_state(t, y, pb):
     """Full state at (t, y): prescribed motion, massless flows, massive accelerations in ``a``.
 
     The y slot of a heavy DOF with ``hadd[k] >= 0`` is the differential part of its rate (the
@@ -198,25 +191,19 @@ def full_state(
     (the light ``a`` are zero, so the row's ``-L_q a_cq`` vanishes). Returns False if the
     Newton iteration or the mass solve failed.
     """
+    groups, q, v, a, u, ws = pb.groups, pb.q, pb.v, pb.a, pb.u, pb.ws
+    le, free, heavy, light, Mmm, bm = pb.le, pb.free, pb.heavy, pb.light, pb.Mmm, pb.bm
+    scale, stats, ltol, lrow2, ltied, hadd = (
+        pb.scale,
+        pb.stats,
+        pb.ltol,
+        pb.lrow2,
+        pb.ltied,
+        pb.hadd,
+    )
     nf = free.shape[0]
     nh = heavy.shape[0]
-    set_prescribed(
-        t,
-        q,
-        v,
-        u,
-        row,
-        cyc_t,
-        cyc_u,
-        motor_col,
-        motor_cum,
-        motor_i,
-        theta_ref,
-        pump_i,
-        pump_q0,
-        pump_flow,
-        t0,
-    )
+    set_prescribed(t, pb)
     for k in range(nf):
         q[free[k]] = y[k]
     for k in range(nh):
@@ -229,7 +216,7 @@ def full_state(
     if solve_massless(groups, q, v, a, u, ws, le, light, stats, ltol, lrow2, ltied) < 0:
         stats[3] += 1
         return False
-    g, M = ws[0], ws[1]
+    g, M = ws.g, ws.M
     for ii in range(nh):
         i = heavy[ii]
         bm[ii] = -g[i]
@@ -242,75 +229,12 @@ def full_state(
 
 
 @njit(cache=True)
-def rhs(
-    t,
-    y,
-    groups,
-    q,
-    v,
-    a,
-    u,
-    row,
-    ws,
-    le,
-    free,
-    heavy,
-    light,
-    cyc_t,
-    cyc_u,
-    motor_col,
-    motor_cum,
-    motor_i,
-    theta_ref,
-    pump_i,
-    pump_q0,
-    pump_flow,
-    t0,
-    Mmm,
-    bm,
-    scale,
-    stats,
-    ltol,
-    lrow2,
-    ltied,
-    hadd,
-):
+def rhs(t, y, pb):
     """``dy/dt = [v_free, a_massive]`` at (t, y)."""
+    v, a, free, heavy = pb.v, pb.a, pb.free, pb.heavy
     nf = free.shape[0]
     nh = heavy.shape[0]
-    ok = full_state(
-        t,
-        y,
-        groups,
-        q,
-        v,
-        a,
-        u,
-        row,
-        ws,
-        le,
-        free,
-        heavy,
-        light,
-        cyc_t,
-        cyc_u,
-        motor_col,
-        motor_cum,
-        motor_i,
-        theta_ref,
-        pump_i,
-        pump_q0,
-        pump_flow,
-        t0,
-        Mmm,
-        bm,
-        scale,
-        stats,
-        ltol,
-        lrow2,
-        ltied,
-        hadd,
-    )
+    ok = full_state(t, y, pb)
     dy = np.empty(nf + nh)
     if not ok:
         dy[:] = np.nan
@@ -323,85 +247,24 @@ def rhs(
 
 
 @njit(cache=True)
-def jac(
-    t,
-    y,
-    groups,
-    q,
-    v,
-    a,
-    u,
-    row,
-    ws,
-    le,
-    free,
-    heavy,
-    light,
-    cyc_t,
-    cyc_u,
-    motor_col,
-    motor_cum,
-    motor_i,
-    theta_ref,
-    pump_i,
-    pump_q0,
-    pump_flow,
-    t0,
-    Mmm,
-    bm,
-    scale,
-    stats,
-    ltol,
-    lrow2,
-    ltied,
-    hadd,
-):
+def jac(t, y, pb):
     """Analytic ``d(dy/dt)/dy`` from the assembled C and K (re-assembled with the solved a, so
     the linkage's dM/dq a term is in K). The massless flows' sensitivities solve the light
     block (diagonal in HILS-plant mode; triangular with the motor's circuit and controllers)."""
+    groups, q, v, a, u = pb.groups, pb.q, pb.v, pb.a, pb.u
+    ws, le, free, heavy, light = pb.ws, pb.le, pb.free, pb.heavy, pb.light
+    Mmm, stats, lrow2, ltied, hadd = pb.Mmm, pb.stats, pb.lrow2, pb.ltied, pb.hadd
     nf = free.shape[0]
     nh = heavy.shape[0]
     nl = light.shape[0]
     n = nf + nh
     J = np.zeros((n, n))
-    ok = full_state(
-        t,
-        y,
-        groups,
-        q,
-        v,
-        a,
-        u,
-        row,
-        ws,
-        le,
-        free,
-        heavy,
-        light,
-        cyc_t,
-        cyc_u,
-        motor_col,
-        motor_cum,
-        motor_i,
-        theta_ref,
-        pump_i,
-        pump_q0,
-        pump_flow,
-        t0,
-        Mmm,
-        bm,
-        scale,
-        stats,
-        ltol,
-        lrow2,
-        ltied,
-        hadd,
-    )
+    ok = full_state(t, y, pb)
     if not ok:
         J[:, :] = np.nan
         return J
-    g, M, C, K = ws[0], ws[1], ws[2], ws[3]
-    assemble(groups, q, v, a, u, g, M, C, K, le, ws[11], ws[12])
+    g, M, C, K = ws.g, ws.M, ws.C, ws.K
+    assemble(groups, q, v, a, u, g, M, C, K, le, ws.pn, ws.ctx)
     stats[4] += 1
     pos = np.full(q.shape[0], -1, dtype=np.int64)
     for k in range(nf):
@@ -466,7 +329,7 @@ def reactions(t, groups, q, v, a, u, ws, le, pres, cyc_t, cyc_u, motor_col, moto
     """Prescribed rows of g at the solved state (free rows are satisfied): the reactions."""
     if motor_i >= 0:
         a[motor_i] = speed_slope(cyc_t, cyc_u[:, motor_col], t)
-    g, M, C, K = ws[0], ws[1], ws[2], ws[3]
-    assemble(groups, q, v, a, u, g, M, C, K, le, ws[11], ws[12])
+    g, M, C, K = ws.g, ws.M, ws.C, ws.K
+    assemble(groups, q, v, a, u, g, M, C, K, le, ws.pn, ws.ctx)
     for k in range(pres.shape[0]):
         reaction[k] = g[pres[k]]

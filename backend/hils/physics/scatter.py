@@ -7,13 +7,14 @@ from numba import njit
 
 @njit(cache=True)
 def gather_local(D, e, q, v, a, le, has_m, has_c, has_k):
-    """Local state of element ``e`` of a group into the scratch ``le``; zero its outputs.
+    """Local state of element ``e`` of a group into the scratch ``le`` (``compiled_data.Local``);
+    zero its outputs.
 
     ``has_m, has_c, has_k`` say which matrices the element kind writes (the others stay zero
     and are neither cleared nor scattered).
     """
     nloc = D.shape[1]
-    qe, ve, ae, ge, Me, Ce, Ke = le
+    qe, ve, ae, ge, Me, Ce, Ke = le.qe, le.ve, le.ae, le.ge, le.Me, le.Ce, le.Ke
     for i in range(nloc):
         k = D[e, i]
         if k >= 0:
@@ -38,7 +39,7 @@ def gather_local(D, e, q, v, a, le, has_m, has_c, has_k):
 def scatter_local(D, e, le, g, M, C, K, has_m, has_c, has_k):
     """Add element ``e``'s local result from ``le`` into the global arrays."""
     nloc = D.shape[1]
-    _, _, _, ge, Me, Ce, Ke = le
+    ge, Me, Ce, Ke = le.ge, le.Me, le.Ce, le.Ke
     for i in range(nloc):
         gi = D[e, i]
         if gi < 0:

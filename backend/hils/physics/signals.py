@@ -15,6 +15,7 @@ from numba import njit
 
 from . import kernels_inverter as kinv
 from . import kernels_motor as kmo
+from .compiled_data import SignalSpec
 from .energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, dissipated_powers
 from .linkage import swing_inertia
 
@@ -70,6 +71,11 @@ class SignalTable:
     b: np.ndarray
     c: np.ndarray
 
+    @property
+    def spec(self) -> SignalSpec:
+        """The compiled step's view of the table."""
+        return SignalSpec(self.kind, self.i, self.j, self.a, self.b, self.c)
+
     @classmethod
     def build(cls, rows: list[tuple], c: float = 0.0) -> SignalTable:
         """Rows ``(name, kind, i, j, a, b[, c])``; ``c`` defaults to the bulk modulus that
@@ -96,8 +102,10 @@ def piston_force(area, p, kappa):
 
 
 @njit(cache=True)
-def evaluate_signals(t, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, out):
-    """Fill ``out`` with every signal at the current state; ``pn`` holds its node pressures."""
+def evaluate_signals(t, q, v, reaction, u, pn, spec, out):
+    """Fill ``out`` with every signal at the current state; ``pn`` holds its node pressures,
+    ``spec`` (``compiled_data.SignalSpec``) says how each signal is computed."""
+    kind, ii, jj, aa, bb, cc = spec.kind, spec.i, spec.j, spec.a, spec.b, spec.c
     for s in range(kind.shape[0]):
         k = kind[s]
         if k == SIG_TIME:
@@ -120,24 +128,25 @@ def evaluate_signals(t, q, v, reaction, u, pn, kind, ii, jj, aa, bb, cc, out):
 
 
 @njit(cache=True)
-def evaluate_motor_signals(groups, q, v, u, kind, ii, out, le, pn):
-    """Fill the rows that need element parameters: SIG_SWING_KE from the linkage (group 0),
-    SIG_ENERGY from ``energy.dissipated_powers`` and SIG_MOTOR from the motor (group 18) and
-    current-PI (group 22) elements. ``pn`` holds the node pressures of this state."""
-    qe, ve = le[0], le[1]
-    Pl, Dl = groups[0], groups[1]
+def evaluate_motor_signals(groups, q, v, u, spec, out, le, pn):
+    """Fill the rows that need element parameters: SIG_SWING_KE from the linkage,
+    SIG_ENERGY from ``energy.dissipated_powers`` and SIG_MOTOR from the motor and current-PI
+    elements. ``pn`` holds the node pressures of this state; ``le`` is ``Local`` scratch."""
+    kind, ii = spec.kind, spec.i
+    qe, ve = le.qe, le.ve
+    Pl, Dl = groups.linkage
     for k in range(4):
         qe[k] = q[Dl[0, k]]
     ke = 0.5 * swing_inertia(qe[:4], Pl[0]) * v[Dl[0, 3]] ** 2
-    terms = le[4][0, :N_TERMS]  # scratch row (the kernels' local matrix, unused here)
+    terms = le.Me[0, :N_TERMS]  # scratch row (the kernels' local matrix, unused here)
     terms[:] = 0.0
-    dissipated_powers(groups, q, v, u, pn, terms, le[0], le[1])
+    dissipated_powers(groups, q, v, u, pn, terms, le.qe, le.ve)
     for s in range(kind.shape[0]):
         if kind[s] == SIG_SWING_KE:
             out[s] = ke
         elif kind[s] == SIG_ENERGY:
             out[s] = terms[ii[s]]
-    Pm, Dm, Pc, Dc = groups[18], groups[19], groups[22], groups[23]
+    (Pm, Dm), (Pc, Dc) = groups.motor, groups.current_pi
     if Pm.shape[0] == 0:
         return
     for k in range(Dm.shape[1]):
@@ -145,7 +154,7 @@ def evaluate_motor_signals(groups, q, v, u, kind, ii, out, le, pn):
         ve[k] = v[Dm[0, k]]
     p = Pm[0]
     iq, _, _, i_d = kmo.motor_currents(p, ve)
-    qc, vc = le[2], le[3]
+    qc, vc = le.ae, le.ge  # scratch: the motor's local state is in qe, ve
     for k in range(Dc.shape[1]):
         qc[k] = q[Dc[0, k]]
         vc[k] = v[Dc[0, k]]

@@ -27,13 +27,9 @@ from .assembly import (
     valve_segments,
 )
 from .assembly import node_pressures as node_pressures_reference
-from .compiled import (
-    MAX_VALVE_PASSES,
-    Workspace,
-    assemble,
-    node_pressures,
-    pack,
-)
+from .bound_call import BoundCall
+from .compiled import MAX_VALVE_PASSES, assemble, node_pressures, pack
+from .compiled_data import Drive, Prescribed, State, integrator, local_buffers, workspace
 from .cycle import Cycle
 from .initial_state import holding_pressures
 from .machine import CYLINDERS, MOTOR_DOFS, MOTOR_SPEED_INPUT, Machine
@@ -126,20 +122,19 @@ class Simulation:
                 p0.get(node, 0.0) * V / e.params[kh.VOL_KAPPA] + e.params[kh.VOL_V_SLOPE] * xi
             )
         self.groups = pack(model)
-        self._set_split()
-        self.pump_k = np.array(
-            [model.prescribed.index(d) for d in m.pump_flows_m3_per_s], dtype=np.int64
-        )
-        self.pump_flow = np.array(list(m.pump_flows_m3_per_s.values()))
-        self.motor_k = self._motor_k()
-        self.work = Workspace(n)
-        npres = len(self.pres)
-        self.qp, self.vp, self.ap = np.zeros(npres), np.zeros(npres), np.zeros(npres)
-        self.reaction = np.zeros(npres)
+        self.state = State(self.q, self.v, self.a)
+        self.spec = self.signals.spec
+        s = self.settings
+        self.integrator = integrator(s.dt_s, s.beta, s.gamma)
+        self.ws = workspace(n)
+        self.le = local_buffers()
+        self.f = np.zeros(n)  # external forces at n+1 (none in the excavator model)
         self.u = np.zeros(len(model.input_names))
         self.sig = np.zeros(len(self.signals.names))
         self.qe = np.zeros(kh.MAX_PORTS + 1)
-        self.v[[model.index(d) for d in m.pump_flows_m3_per_s]] = self.pump_flow
+        self.t = -PRE_ROLL_S
+        self._set_split()
+        self.v[[model.index(d) for d in m.pump_flows_m3_per_s]] = self.drive.pump_flow
         self.t = -PRE_ROLL_S
         self._pre_roll()
         self.t = 0.0
@@ -156,8 +151,8 @@ class Simulation:
         g, M, C, K = (np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)))
         a0 = self.a.copy()
         a0[self.free] = 0.0
-        ws = self.work.ws
-        assemble(self.groups, self.q, self.v, a0, self.u, g, M, C, K, self.work.le, ws[11], ws[12])
+        ws = self.ws
+        assemble(self.groups, self.q, self.v, a0, self.u, g, M, C, K, self.le, ws.pn, ws.ctx)
         # the q-axis circuit's inductance block L_q [[1, -1], [-1, 1]] is singular: the motor
         # starts at rest with zero currents, whose rates are consistent with V_q = 0
         electrical = {self.model.index(d) for d in MOTOR_DOFS if d in self.model.dof_names}
@@ -165,7 +160,7 @@ class Simulation:
             [i for i in self.free if M[i, i] > 0.0 and i not in electrical], dtype=np.int64
         )
         r = g - M @ a0
-        self.a[heavy] = np.linalg.solve(M[np.ix_(heavy, heavy)], self.work.f[heavy] - r[heavy])
+        self.a[heavy] = np.linalg.solve(M[np.ix_(heavy, heavy)], self.f[heavy] - r[heavy])
 
     def set_state(
         self,
@@ -180,23 +175,52 @@ class Simulation:
         self.t = float(t)
         self.q[:], self.v[:], self.a[:] = q, v, a
         if reaction is not None:
-            self.reaction[:] = reaction
+            self.prescribed.reaction[:] = reaction
         if u is not None:
             self.u[:] = u
         self._update_signals()
 
-    def _set_split(self) -> None:
-        """Free/prescribed split, sparsity pattern and elimination order for the current model."""
-        free, pres = self.model.free_and_prescribed()
-        p = build_pattern(self.model, free, pres)
-        self.pattern = p
-        self.free, self.pres = p.free, p.pres
-        self.pat = (p.row_ptr, p.col, p.free, p.pres, p.pos, p.l_ptr, p.l_row, p.u_ptr, p.u_col)
+    @property
+    def reaction(self) -> np.ndarray:
+        """Reactions of the prescribed DOFs at the current step (order of ``self.pres``)."""
+        return self.prescribed.reaction
 
-    def _motor_k(self) -> int:
-        """Index of theta_m among the prescribed DOFs (-1: the motor is simulated)."""
-        p = self.model.prescribed
-        return p.index("theta_m") if "theta_m" in p else -1
+    def _set_split(self) -> None:
+        """Free/prescribed split, sparsity pattern, elimination order, prescribed-motion
+        buffers, live-input placement and the bound hot-path call for the current model."""
+        model = self.model
+        free, pres = model.free_and_prescribed()
+        p = build_pattern(model, free, pres)
+        self.pattern = self.pat = p
+        self.free, self.pres = p.free, p.pres
+        npres = len(self.pres)
+        self.prescribed = Prescribed(np.zeros(npres), np.zeros(npres), np.zeros(npres),
+                                     np.zeros(npres))  # fmt: skip
+        p_names = model.prescribed
+        self.drive = Drive(
+            p_names.index("theta_m") if "theta_m" in p_names else -1,
+            np.array([p_names.index(d) for d in self.machine.pump_flows_m3_per_s], dtype=np.int64),
+            np.array(list(self.machine.pump_flows_m3_per_s.values())),
+        )
+        self._hot = BoundCall(advance_and_signals, *self._hot_args(0.0, self.u))
+
+    def _hot_args(self, motor_speed: float, u: np.ndarray) -> tuple:
+        return (
+            self.groups,
+            self.pat,
+            self.state,
+            u,
+            float(motor_speed),
+            self.drive,
+            self.prescribed,
+            self.integrator,
+            self.ws,
+            self.le,
+            self.f,
+            self.t + self.integrator.dt,
+            self.sig,
+            self.spec,
+        )
 
     def _pre_roll(self) -> None:
         """Hold the mechanism while the circuit settles (valves neutral, pumps delivering)."""
@@ -206,18 +230,9 @@ class Simulation:
             held.append("theta_m")
         for d in held:
             model.prescribe(d)
-        free, pres, pat = self.free, self.pres, self.pat
+        kept = (self.pat, self.pattern, self.free, self.pres, self.prescribed, self.drive,
+                self._hot)  # fmt: skip
         self._set_split()
-        npres = len(self.pres)
-        qp, vp, ap, reac = self.qp, self.vp, self.ap, self.reaction
-        self.qp, self.vp, self.ap = np.zeros(npres), np.zeros(npres), np.zeros(npres)
-        self.reaction = np.zeros(npres)
-        pump_k = self.pump_k
-        self.pump_k = np.array(
-            [model.prescribed.index(d) for d in self.machine.pump_flows_m3_per_s], dtype=np.int64
-        )
-        motor_k = self.motor_k
-        self.motor_k = self._motor_k()
         try:
             dt = self.settings.dt_s
             for _ in range(int(round(PRE_ROLL_S / dt))):
@@ -225,9 +240,8 @@ class Simulation:
         finally:
             for d in held:
                 model.release(d)
-            self.free, self.pres, self.pat = free, pres, pat
-            self.qp, self.vp, self.ap, self.reaction = qp, vp, ap, reac
-            self.pump_k, self.motor_k = pump_k, motor_k
+            (self.pat, self.pattern, self.free, self.pres, self.prescribed, self.drive,
+             self._hot) = kept  # fmt: skip
         for i in range(model.n):
             if model.dof_names[i] in held:
                 self.a[i] = 0.0
@@ -235,41 +249,11 @@ class Simulation:
     # ------------------------------------------------------------------ stepping
     def _step(self, motor_speed: float, u: np.ndarray) -> None:
         """One step; the compiled path also refreshes ``self.sig`` (one call: the hot path)."""
-        s, t = self.settings, self.signals
         if self.compiled:
-            ok = advance_and_signals(
-                self.groups,
-                self.pat,
-                self.q,
-                self.v,
-                self.a,
-                u,
-                float(motor_speed),
-                self.motor_k,
-                self.pump_k,
-                self.pump_flow,
-                self.qp,
-                self.vp,
-                self.ap,
-                s.dt_s,
-                s.beta,
-                s.gamma,
-                self.work.ws,
-                self.work.le,
-                self.reaction,
-                self.work.f,
-                self.t + s.dt_s,
-                self.sig,
-                t.kind,
-                t.i,
-                t.j,
-                t.a,
-                t.b,
-                t.c,
-            )
+            ok = self._hot(*self._hot_args(motor_speed, u))
         else:
             ok = self._step_reference(float(motor_speed), u)
-        self.t += s.dt_s
+        self.t += self.settings.dt_s
         if not ok:
             raise SimulationDiverged(f"solver diverged at t = {self.t:.4f} s")
 
@@ -277,10 +261,10 @@ class Simulation:
         pres = self.pres
         qp, vp, ap = self.q[pres].copy(), self.v[pres].copy(), np.zeros(len(pres))
         dt = self.settings.dt_s
-        for m, k in enumerate(self.pump_k):
-            qp[k] += dt * self.pump_flow[m]
-            vp[k] = self.pump_flow[m]
-        k = self.motor_k
+        for m, k in enumerate(self.drive.pump_k):
+            qp[k] += dt * self.drive.pump_flow[m]
+            vp[k] = self.drive.pump_flow[m]
+        k = self.drive.motor_k
         if k >= 0:
             i = pres[k]
             qp[k] = self.q[i] + 0.5 * dt * (self.v[i] + motor_speed)
@@ -319,30 +303,15 @@ class Simulation:
             correct,
             MAX_VALVE_PASSES,
         )
-        self.q[:], self.v[:], self.a[:], self.reaction[:] = q, v, a, r
+        self.q[:], self.v[:], self.a[:], self.prescribed.reaction[:] = q, v, a, r
         return bool(np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
 
     def _update_signals(self) -> None:
-        t = self.signals
-        pn = self.work.ws[11]
+        pn = self.ws.pn
         node_pressures(self.groups, self.q, pn, self.qe)
-        evaluate_signals(
-            self.t,
-            self.q,
-            self.v,
-            self.reaction,
-            self.u,
-            pn,
-            t.kind,
-            t.i,
-            t.j,
-            t.a,
-            t.b,
-            t.c,
-            self.sig,
-        )
+        evaluate_signals(self.t, self.q, self.v, self.reaction, self.u, pn, self.spec, self.sig)
         evaluate_motor_signals(
-            self.groups, self.q, self.v, self.u, t.kind, t.i, self.sig, self.work.le, pn
+            self.groups, self.q, self.v, self.u, self.spec, self.sig, self.le, pn
         )
 
     def step(self, motor_speed_rad_per_s: float, pilots_Pa: np.ndarray | None = None) -> np.ndarray:
@@ -353,7 +322,7 @@ class Simulation:
         """
         if pilots_Pa is not None:
             self.u[: len(pilots_Pa)] = pilots_Pa
-        if self.motor_k < 0:
+        if self.drive.motor_k < 0:
             self.u[self.model.input_names.index(MOTOR_SPEED_INPUT)] = motor_speed_rad_per_s
         self._step(motor_speed_rad_per_s, self.u)
         if not self.compiled:
@@ -392,39 +361,24 @@ class Simulation:
                     return Trace(self.signals.names, data[: n + 1], completed=False)
                 data[n + 1] = self.sig
             return Trace(self.signals.names, data)
-        s, t = self.settings, self.signals
         done = run_loop(
             self.groups,
             self.pat,
-            self.q,
-            self.v,
-            self.a,
+            self.state,
             self.t,
             n_steps,
             cyc_t,
             cyc_u,
             motor_col,
-            self.motor_k,
-            self.pump_k,
-            self.pump_flow,
-            self.qp,
-            self.vp,
-            self.ap,
-            s.dt_s,
-            s.beta,
-            s.gamma,
-            self.work.ws,
-            self.work.le,
-            self.reaction,
-            self.work.f,
+            self.drive,
+            self.prescribed,
+            self.integrator,
+            self.ws,
+            self.le,
+            self.f,
             self.u,
             self.sig,
-            t.kind,
-            t.i,
-            t.j,
-            t.a,
-            t.b,
-            t.c,
+            self.spec,
             data[1:],
         )
         self.t += done * dt

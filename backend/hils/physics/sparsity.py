@@ -8,16 +8,16 @@ fill computed once here, so the numeric factorization touches only structural no
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .assembly import Model
 
 
-@dataclass
-class Pattern:
-    """Pattern of the global matrices and symbolic LU of the free block.
+class Pattern(NamedTuple):
+    """Pattern of the global matrices and symbolic LU of the free block (a NamedTuple: the
+    compiled step receives it as is, ``compiled_data``).
 
     Attributes:
         row_ptr, col: CSR pattern of the global M, C, K (all DOFs).

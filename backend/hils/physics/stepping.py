@@ -14,35 +14,23 @@ from .signals import all_finite, evaluate_motor_signals, evaluate_signals
 
 
 @njit(cache=True)
-def advance(
-    groups,
-    pat,
-    q,
-    v,
-    a,
-    u,
-    motor_speed,
-    motor_k,
-    pump_k,
-    pump_flow,
-    qp,
-    vp,
-    ap,
-    dt,
-    beta,
-    gamma,
-    ws,
-    le,
-    reaction,
-    f,
-):
-    """Set the prescribed motion of step n+1 and take one Newmark step."""
-    pres = pat[3]
+def advance(groups, pat, st, u, motor_speed, drive, pr, it, ws, le, f):
+    """Set the prescribed motion of step n+1 (``pr``) and take one Newmark step.
+
+    The prescribed DOFs hold their state, the pumps' displacements advance at their flows
+    (``drive``) and the motor angle follows ``motor_speed`` [rad/s] (trapezoidal) when it is
+    prescribed (HILS-plant mode).
+    """
+    q, v = st.q, st.v
+    qp, vp, ap = pr.q, pr.v, pr.a
+    pres = pat.pres
+    dt = it.dt
     for k in range(pres.shape[0]):
         i = pres[k]
         qp[k] = q[i]
         vp[k] = v[i]
         ap[k] = 0.0
+    pump_k, pump_flow, motor_k = drive.pump_k, drive.pump_flow, drive.motor_k
     for m in range(pump_k.shape[0]):
         k = pump_k[m]
         i = pres[k]
@@ -53,65 +41,16 @@ def advance(
         qp[motor_k] = q[i] + 0.5 * dt * (v[i] + motor_speed)
         vp[motor_k] = motor_speed
         ap[motor_k] = (motor_speed - v[i]) / dt
-    return newmark_step(groups, pat, q, v, a, u, f, qp, vp, ap, dt, beta, gamma, ws, le, reaction)
+    return newmark_step(groups, pat, st, u, f, pr, it, ws, le)
 
 
 @njit(cache=True)
-def advance_and_signals(
-    groups,
-    pat,
-    q,
-    v,
-    a,
-    u,
-    motor_speed,
-    motor_k,
-    pump_k,
-    pump_flow,
-    qp,
-    vp,
-    ap,
-    dt,
-    beta,
-    gamma,
-    ws,
-    le,
-    reaction,
-    f,
-    t_next,
-    sig,
-    kind,
-    ii,
-    jj,
-    aa,
-    bb,
-    cc,
-):
+def advance_and_signals(groups, pat, st, u, motor_speed, drive, pr, it, ws, le, f, t_next, sig,
+                        spec):  # fmt: skip
     """One live step and its signals in a single compiled call (the HILS hot path)."""
-    ok = advance(
-        groups,
-        pat,
-        q,
-        v,
-        a,
-        u,
-        motor_speed,
-        motor_k,
-        pump_k,
-        pump_flow,
-        qp,
-        vp,
-        ap,
-        dt,
-        beta,
-        gamma,
-        ws,
-        le,
-        reaction,
-        f,
-    )
-    evaluate_signals(t_next, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
-    evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le, ws[11])
+    ok = advance(groups, pat, st, u, motor_speed, drive, pr, it, ws, le, f)
+    evaluate_signals(t_next, st.q, st.v, pr.reaction, u, ws.pn, spec, sig)
+    evaluate_motor_signals(groups, st.q, st.v, u, spec, sig, le, ws.pn)
     return ok and all_finite(sig)
 
 
@@ -131,74 +70,21 @@ def interp_row(ts, vals, t, out):
 
 
 @njit(cache=True)
-def run_loop(
-    groups,
-    pat,
-    q,
-    v,
-    a,
-    t0,
-    n_steps,
-    cyc_t,
-    cyc_u,
-    cyc_motor,
-    motor_k,
-    pump_k,
-    pump_flow,
-    qp,
-    vp,
-    ap,
-    dt,
-    beta,
-    gamma,
-    ws,
-    le,
-    reaction,
-    f,
-    u,
-    sig,
-    kind,
-    ii,
-    jj,
-    aa,
-    bb,
-    cc,
-    trace,
-):
-    """Offline loop: inputs interpolated from the cycle, signals written row by row."""
+def run_loop(groups, pat, st, t0, n_steps, cyc_t, cyc_u, cyc_motor, drive, pr, it, ws, le, f, u,
+             sig, spec, trace):  # fmt: skip
+    """Offline loop: inputs interpolated from the cycle (column ``cyc_motor`` of ``cyc_u`` is
+    the motor speed), signals written row by row into ``trace``; returns the steps done."""
     row = np.zeros(cyc_u.shape[1])
     for n in range(n_steps):
-        t = t0 + (n + 1) * dt
+        t = t0 + (n + 1) * it.dt
         interp_row(cyc_t, cyc_u, t, row)
         for j in range(u.shape[0]):
             u[j] = row[j]
-        speed = row[cyc_motor]
-        ok = advance(
-            groups,
-            pat,
-            q,
-            v,
-            a,
-            u,
-            speed,
-            motor_k,
-            pump_k,
-            pump_flow,
-            qp,
-            vp,
-            ap,
-            dt,
-            beta,
-            gamma,
-            ws,
-            le,
-            reaction,
-            f,
-        )
+        ok = advance(groups, pat, st, u, row[cyc_motor], drive, pr, it, ws, le, f)
         if not ok:
             return n
-        evaluate_signals(t, q, v, reaction, u, ws[11], kind, ii, jj, aa, bb, cc, sig)
-        evaluate_motor_signals(groups, q, v, u, kind, ii, sig, le, ws[11])
+        evaluate_signals(t, st.q, st.v, pr.reaction, u, ws.pn, spec, sig)
+        evaluate_motor_signals(groups, st.q, st.v, u, spec, sig, le, ws.pn)
         if not all_finite(sig):
             return n
         trace[n, :] = sig

@@ -27,7 +27,7 @@ def node_pressure_difference(p, pn):
 @njit(cache=True)
 def node_pressures(groups, q, pn, qe):
     """Pressure of every volume node at state q into ``pn`` (``qe`` is local scratch)."""
-    Pv, Dv = groups[2], groups[3]
+    Pv, Dv = groups.volume
     for e in range(Pv.shape[0]):
         for k in range(Dv.shape[1]):
             d = Dv[e, k]
@@ -36,14 +36,15 @@ def node_pressures(groups, q, pn, qe):
 
 
 @njit(cache=True)
-def switch_valve_segments(groups, vn, g, C, ws):
-    """Move valves whose pressure (``ws[11]``, at n+1) lies in another segment onto that line.
+def switch_valve_segments(groups, ws):
+    """Move valves whose pressure (``ws.pn``, at n+1) lies in another segment onto that line.
 
-    Updates ``g`` and ``C`` of their branch rows as if they had been linearized there at step n.
-    Returns True if any valve switched.
+    Updates ``ws.g`` and ``ws.C`` of their branch rows as if they had been linearized there at
+    step n (velocities ``ws.vn``); ``ws.seg`` holds each valve's segment. Returns True if any
+    valve switched.
     """
-    pn, seg = ws[11], ws[13]
-    P, D = groups[8], groups[9]
+    pn, seg, vn, g, C = ws.pn, ws.seg, ws.vn, ws.g, ws.C
+    P, D = groups.valve_pwl
     changed = False
     for e in range(P.shape[0]):
         s1 = pwd_segment_of_pressure(P[e], node_pressure_difference(P[e], pn))
@@ -63,7 +64,7 @@ def _switch_limiter_group(P, D, is_cur, off, qn, vn, an, q, v, u, g, C, K, le, l
     """Limiters of one controller group whose state at n+1 lies in another segment: move them
     one segment toward it on the first pass, onto the linear segment on later passes
     (``kernels_motor.segment_toward`` / ``segment_linear``), re-linearized at step n."""
-    qe, ve, ae, ge, Me, Ce, Ke = le
+    qe, ve, ae, ge, Me, Ce, Ke = le.qe, le.ve, le.ae, le.ge, le.Me, le.Ce, le.Ke
     changed = False
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, an, le, False, False, False)  # state n+1
@@ -82,27 +83,13 @@ def _switch_limiter_group(P, D, is_cur, off, qn, vn, an, q, v, u, g, C, K, le, l
 
 
 @njit(cache=True)
-def switch_limiter_segments(groups, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass):
-    """The inverter controllers' twin of ``switch_valve_segments`` (speed PI, then current PI)."""
-    a = _switch_limiter_group(
-        groups[20], groups[21], False, 0, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass
-    )
-    b = _switch_limiter_group(
-        groups[22],
-        groups[23],
-        True,
-        groups[20].shape[0],
-        qn,
-        vn,
-        an,
-        q,
-        v,
-        u,
-        g,
-        C,
-        K,
-        le,
-        lseg,
-        k_pass,
-    )
+def switch_limiter_segments(groups, ws, st, u, le, k_pass):
+    """The inverter controllers' twin of ``switch_valve_segments`` (speed PI, then current PI):
+    step n in ``ws.qn, vn, an``, step n+1 in ``st``; updates ``ws.g, C, K`` and ``ws.lseg``."""
+    qn, vn, an, q, v, g, C, K, lseg = ws.qn, ws.vn, ws.an, st.q, st.v, ws.g, ws.C, ws.K, ws.lseg
+    Ps, Ds = groups.speed_pi
+    Pc, Dc = groups.current_pi
+    a = _switch_limiter_group(Ps, Ds, False, 0, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass)
+    off = Ps.shape[0]
+    b = _switch_limiter_group(Pc, Dc, True, off, qn, vn, an, q, v, u, g, C, K, le, lseg, k_pass)
     return a or b

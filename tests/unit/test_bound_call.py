@@ -1,0 +1,59 @@
+"""``BoundCall``: a compiled function called through the entry point of one signature.
+
+The hot paths (the HILS step, the co-simulation step, the Radau reference's right-hand side,
+the virtual bench's motor stand) call numba through it; here it is checked to return exactly
+what the dispatcher returns, and the named structures of the step to match ``Kind``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hils.physics.bound_call import BoundCall
+from hils.physics.compiled import pack
+from hils.physics.compiled_data import Groups
+from hils.physics.cycle import load_cycle
+from hils.physics.element import Kind
+from hils.physics.machine import load_machine
+from hils.physics.newmark import NewmarkSettings
+from hils.physics.signals import all_finite
+from hils.physics.simulation import Simulation
+from hils.physics.stepping import advance_and_signals
+
+
+def test_bound_call_equals_the_dispatcher() -> None:
+    x = np.array([1.0, 2.0, np.inf])
+    call = BoundCall(all_finite, x)
+    assert call(x) is all_finite(x) is False
+    y = np.array([1.0, 2.0, 3.0])
+    assert call(y) is all_finite(y) is True
+    with pytest.raises(TypeError, match="bound to 1 arguments, called with 2"):
+        call(x, y)
+
+
+def test_groups_follow_the_element_kinds() -> None:
+    """``Groups`` has one field per ``Kind``, in ``Kind`` order, named after it."""
+    assert Groups._fields == tuple(k.name.lower() for k in Kind)
+    groups = pack(load_machine("excavator-20t").model)
+    assert groups.volume.P.shape[0] == 18 and groups.linkage.P.shape[0] == 1
+    assert groups.motor.P.shape[0] == 0  # HILS-plant mode: the motor is the real one
+
+
+def test_bound_hot_path_equals_a_dispatched_step() -> None:
+    """Two simulations from the same state: one steps through its ``BoundCall``, the other
+    through numba's dispatcher with the same arguments; states and signals bit-identical."""
+    m, c = load_machine("excavator-20t"), load_cycle("digging-90deg")
+    a = Simulation(m, NewmarkSettings(1e-3), cycle=c)
+    b = Simulation(load_machine("excavator-20t"), NewmarkSettings(1e-3), cycle=c)
+    cols = [c.columns.index(n) for n in m.model.input_names]
+    for k in range(200):
+        row = c.at((k + 1) * 1e-3)
+        u = np.ascontiguousarray(row[cols])
+        speed = float(row[c.columns.index("motor_speed_target_rad_per_s")])
+        a.step(speed, u)
+        b.u[: len(u)] = u
+        assert advance_and_signals(*b._hot_args(speed, b.u))
+        b.t += 1e-3
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.v, b.v)
+    assert np.array_equal(a.sig, b.sig)
