@@ -2,7 +2,7 @@
 
 The hot paths (the HILS step, the co-simulation step, the Radau reference's right-hand side,
 the virtual bench's motor stand) call numba through it; here it is checked to return exactly
-what the dispatcher returns, and the named structures of the step to match ``Kind``.
+what the dispatcher returns.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ from hils.physics.bound_call import BoundCall
 from hils.physics.compiled import pack
 from hils.physics.compiled_data import Groups
 from hils.physics.cycle import load_cycle
-from hils.physics.element import Kind
 from hils.physics.machine import load_machine
 from hils.physics.newmark import NewmarkSettings
 from hils.physics.signals import all_finite
@@ -32,10 +31,10 @@ def test_bound_call_equals_the_dispatcher() -> None:
         call(x, y)
 
 
-def test_groups_follow_the_element_kinds() -> None:
-    """``Groups`` has one field per ``Kind``, in ``Kind`` order, named after it."""
-    assert Groups._fields == tuple(k.name.lower() for k in Kind)
+def test_groups_are_named_by_kind() -> None:
+    """``pack`` fills one named ``Group`` per kind (the order: test_element_registry.py)."""
     groups = pack(load_machine("excavator-20t").model)
+    assert isinstance(groups, Groups)
     assert groups.volume.P.shape[0] == 18 and groups.linkage.P.shape[0] == 1
     assert groups.motor.P.shape[0] == 0  # HILS-plant mode: the motor is the real one
 

@@ -55,15 +55,15 @@ from .compiled_data import (
     workspace,
 )
 from .cycle import Cycle
-from .element import Kind
+from .element_kinds import kinds_in
 from .machine import CYLINDERS, MECH_DOFS, Machine
 from .newmark import NewmarkSettings
 from .signals import all_finite, evaluate_motor_signals, evaluate_signals
 from .simulation import Simulation, SimulationDiverged, Trace, _interp_row
 from .sparsity import Pattern, build_pattern
 
-MECH_KINDS = frozenset({Kind.LINKAGE, Kind.CYLINDER_MECH, Kind.REDUCER, Kind.BEARING, Kind.SOIL})
-HYD_KINDS = frozenset({Kind.VOLUME, Kind.LINE, Kind.ORIFICE, Kind.VALVE_PWL})
+MECH_KINDS = kinds_in("mechanical")  # from the registry (element_kinds.KINDS)
+HYD_KINDS = kinds_in("hydraulic")
 COUPLINGS = ("jacobi", "gauss-seidel")
 STROKE_RUNAWAY = 2.0  # a stroke beyond this many stroke ranges (either sign) is divergence
 

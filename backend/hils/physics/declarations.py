@@ -14,22 +14,22 @@ from typing import Any
 
 from . import hydraulics as hyd
 from . import machine_params as mp
-from .linkage_params import LINKAGE_PARAMS
-from .motor_params import INVERTER_PARAMS, MOTOR_PARAMS
+from .element_kinds import fixed_tables
 from .netlist import CHAMBER_PARAMS
 from .params import Param
 
-# single tables of the machine file and their declarations
-FIXED_TABLES: dict[str, list[Param]] = {
-    "fluid": hyd.FLUID_PARAMS,
+# single tables of the machine file and their declarations: those of the element kinds (the
+# registry, ``element_kinds.KINDS``) and those of the machine that no element owns, in the
+# order the console lists them (then the linkage's tables)
+_TABLES: dict[str, list[Param]] = {
+    **fixed_tables(),
     "engine": mp.ENGINE_PARAMS,
-    "reducer": mp.REDUCER_PARAMS,
-    "bearing": mp.BEARING_PARAMS,
-    "soil": mp.SOIL_PARAMS,
     "initial_pose": mp.INITIAL_POSE_PARAMS,
-    "motor": MOTOR_PARAMS,
-    "inverter": INVERTER_PARAMS,
-    **LINKAGE_PARAMS,
+}
+_ORDER = ("fluid", "engine", "reducer", "bearing", "soil", "initial_pose", "motor", "inverter")
+FIXED_TABLES: dict[str, list[Param]] = {
+    **{k: _TABLES[k] for k in _ORDER},
+    **{k: v for k, v in _TABLES.items() if k not in _ORDER},
 }
 BRANCH_ELEMENTS: dict[str, list[Param]] = {
     "line": hyd.LINE_PARAMS,

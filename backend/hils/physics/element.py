@@ -14,49 +14,15 @@ its rows are dropped.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import IntEnum
 
 import numpy as np
 
-from .kernels_hydraulic import line_kernel, orifice_kernel, pwd_kernel, volume_kernel
-from .kernels_inverter import current_pi_kernel, speed_pi_kernel
-from .kernels_linkage import linkage_kernel
-from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
-from .kernels_motor import motor_kernel
-from .kernels_soil import soil_kernel
+from .element_kinds import KINDS, Kind
 
+__all__ = ["KERNELS", "Element", "Kind"]
 
-class Kind(IntEnum):
-    """Element types; each has one kernel. The order is the compiled assembly order."""
-
-    LINKAGE = 0
-    VOLUME = 1
-    LINE = 2
-    ORIFICE = 3
-    VALVE_PWL = 4  # check and relief valves (piecewise-linear dampers)
-    CYLINDER_MECH = 5
-    REDUCER = 6
-    BEARING = 7
-    SOIL = 8
-    MOTOR = 9  # PMSM q-axis circuit + rotor (simulation mode only)
-    SPEED_PI = 10  # inverter speed loop (limiter segments switched like the valves)
-    CURRENT_PI = 11  # inverter current loop
-
-
-KERNELS = {
-    Kind.LINKAGE: linkage_kernel,
-    Kind.VOLUME: volume_kernel,
-    Kind.LINE: line_kernel,
-    Kind.ORIFICE: orifice_kernel,
-    Kind.VALVE_PWL: pwd_kernel,
-    Kind.CYLINDER_MECH: cylinder_mech_kernel,
-    Kind.REDUCER: reducer_kernel,
-    Kind.BEARING: bearing_kernel,
-    Kind.SOIL: soil_kernel,
-    Kind.MOTOR: motor_kernel,
-    Kind.SPEED_PI: speed_pi_kernel,
-    Kind.CURRENT_PI: current_pi_kernel,
-}
+# kernel of each kind (from the registry, ``element_kinds.KINDS``)
+KERNELS = {k: e.kernel for k, e in KINDS.items()}
 
 
 @dataclass(frozen=True)
