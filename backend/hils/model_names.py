@@ -2,7 +2,7 @@
 
 ``list_machines(models_dir)``: the folders of ``<models_dir>/machines`` that hold a
 machine.toml; ``list_cycles(models_dir)``: the CSV files of ``<models_dir>/cycles`` (from
-``hils.physics.cycle``). ``models_dir`` None: the shipped models. Used by the CLI
+``hils.physics.model.cycle``). ``models_dir`` None: the shipped models. Used by the CLI
 (``hils simulate``, ``hils study``, ``hils run``), the campaign check and the REST catalog, so
 every place names the same choices. (Kept outside ``hils.physics``: an edit there starts a new
 numba cache.)
@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hils.physics.cycle import list_cycles
-from hils.physics.machine import default_models_dir
+from hils.physics.model.cycle import list_cycles
+from hils.physics.model.machine import default_models_dir
 
 MACHINE_FILE = "machine.toml"
 

@@ -30,11 +30,11 @@ def _steps(models_dir: Path | None) -> list[tuple[str, Callable[[], object]]]:
     import tomllib
 
     from hils.bench.motor_stand import DynoParams, MotorStand
-    from hils.physics.cycle import load_cycle
-    from hils.physics.machine import load_machine, resolve_machine
-    from hils.physics.motor_params import read_inverter, read_motor
-    from hils.physics.newmark import NewmarkSettings
+    from hils.physics.elements.motor_params import read_inverter, read_motor
+    from hils.physics.model.cycle import load_cycle
+    from hils.physics.model.machine import load_machine, resolve_machine
     from hils.physics.simulation import Simulation
+    from hils.physics.solver.newmark import NewmarkSettings
 
     def plant(mode: str) -> Callable[[], object]:
         def run() -> object:
@@ -46,7 +46,7 @@ def _steps(models_dir: Path | None) -> list[tuple[str, Callable[[], object]]]:
         return run
 
     def cosim() -> object:
-        from hils.physics.cosim import CoSimulation
+        from hils.physics.verification.cosim import CoSimulation
 
         machine = load_machine(DEMO_MACHINE, models_dir, mode="simulation")
         cycle = load_cycle(DEMO_CYCLE, models_dir)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from hils.physics.machine import default_models_dir
+from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import load_campaign
 
 from .runs_support import wait_final

@@ -8,7 +8,7 @@ import pytest
 from sqlalchemy import select
 
 from hils.app.tables import AuditLog, Campaign
-from hils.physics.machine import default_models_dir
+from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import load_campaign
 
 CAMPAIGNS_DIR = default_models_dir() / "campaigns"

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hils.app.catalog import minmax_decimate
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import default_models_dir
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import default_models_dir
 
 MACHINE = "excavator-20t"
 CYCLE = "digging-90deg"

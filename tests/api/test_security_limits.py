@@ -25,7 +25,7 @@ from sqlalchemy import func, select
 from hils.app.body_limit import MIB
 from hils.app.main import create_app
 from hils.app.tables import Campaign, User
-from hils.physics.machine import default_models_dir
+from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import load_campaign
 
 CAMPAIGNS_DIR = default_models_dir() / "campaigns"

@@ -43,13 +43,19 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from hils.physics import reference_rhs as kr
-from hils.physics.convergence import COMPARED, Study, convergence_study, format_table, start_state
-from hils.physics.cycle import Cycle, load_cycle
-from hils.physics.machine import Machine, load_machine
-from hils.physics.newmark import NewmarkSettings
-from hils.physics.reference_ode import ReferenceODE
+from hils.physics.model.cycle import Cycle, load_cycle
+from hils.physics.model.machine import Machine, load_machine
 from hils.physics.simulation import Simulation, _interp_row
+from hils.physics.solver.newmark import NewmarkSettings
+from hils.physics.verification import reference_rhs as kr
+from hils.physics.verification.convergence import (
+    COMPARED,
+    Study,
+    convergence_study,
+    format_table,
+    start_state,
+)
+from hils.physics.verification.reference_ode import ReferenceODE
 
 DT = 1e-3
 WINDOW = (4.5, 6.5)  # [s] of the digging cycle: end of digging, lift and swing start

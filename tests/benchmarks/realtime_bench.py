@@ -30,7 +30,7 @@ from hils.bench.bench_process import VirtualBenchProcess
 from hils.bench.busload import bus_load
 from hils.bench.protocol import REJECT_REASONS
 from hils.bench.settings import load_bench
-from hils.physics.machine import default_models_dir
+from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import load_campaign, parse_campaign
 from hils.realtime.session import RunSession
 

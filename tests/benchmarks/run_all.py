@@ -11,10 +11,10 @@ import time
 
 import numpy as np
 
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation
+from hils.physics.solver.newmark import NewmarkSettings
 
 
 def table(title: str, header: list[str], rows: list[list[str]]) -> None:
@@ -140,7 +140,7 @@ def schemes_section(quick: bool) -> None:
     """Monolithic vs the co-simulation baseline over the whole cycle: cost per simulated second
     at the accuracy each reaches (errors against monolithic Newmark at 0.05 ms, the stability
     study's reference)."""
-    from hils.physics.study import run_scheme, stability_study
+    from hils.physics.verification.study import run_scheme, stability_study
 
     m = load_machine("excavator-20t")
     c = load_cycle("digging-90deg")

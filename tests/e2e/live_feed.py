@@ -106,7 +106,7 @@ class LiveFeed:
 
     def start(self) -> LiveFeed:
         from hils.app.run_phase import CyclePlan
-        from hils.physics.cycle import default_models_dir
+        from hils.physics.model.cycle import default_models_dir
 
         class _C:  # the campaign fields CyclePlan reads
             cycle = "digging-90deg"

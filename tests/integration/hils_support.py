@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 
-from hils.physics.machine import default_models_dir
+from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import Campaign, load_campaign, parse_campaign
 from hils.realtime.session import RunSession
 

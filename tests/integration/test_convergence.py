@@ -13,11 +13,16 @@ import math
 import numpy as np
 import pytest
 
-from hils.physics.compiled import assemble
-from hils.physics.convergence import COMPARED, convergence_rows, convergence_study, format_table
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.reference_ode import ReferenceODE
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
+from hils.physics.solver.compiled import assemble
+from hils.physics.verification.convergence import (
+    COMPARED,
+    convergence_rows,
+    convergence_study,
+    format_table,
+)
+from hils.physics.verification.reference_ode import ReferenceODE
 
 ORDER_DTS = (0.004, 0.002, 0.001, 0.0005)
 STROKES = COMPARED[:3]
@@ -103,8 +108,8 @@ def test_reference_rhs_and_jacobian():
         scale = np.abs(J).max(axis=1) + 1e-300
         assert np.all(np.abs(J[:, k] - col) <= 1e-4 * scale + 1e-9 * np.abs(col)), k
     q, v, a = ode.state_at(t, y)
-    ws = ode.work.ws
-    assemble(ode.groups, q, v, a, ode.u, ws[0], ws[1], ws[2], ws[3], ode.work.le, ws[11], ws[12])
-    g, C = ws[0], ws[2]
+    ws = ode.ws
+    assemble(ode.groups, q, v, a, ode.u, ws.g, ws.M, ws.C, ws.K, ode.le, ws.pn, ws.ctx)
+    g, C = ws.g, ws.C
     for i in ode.light:  # residual of each massless row worth less than its Newton tolerance
         assert abs(g[i]) <= C[i, i] * max(1e-14, 1e-12 * abs(v[i])), ode.model.dof_names[i]

@@ -26,19 +26,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hils.physics import kernels_inverter as kinv
-from hils.physics import kernels_motor as kmo
-from hils.physics.compiled import assemble
-from hils.physics.convergence import (
+from hils.physics.elements import kernels_inverter as kinv
+from hils.physics.elements import kernels_motor as kmo
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
+from hils.physics.simulation import Simulation
+from hils.physics.solver.compiled import assemble
+from hils.physics.solver.newmark import NewmarkSettings
+from hils.physics.verification.convergence import (
     COMPARED_SIMULATION,
     convergence_study,
     format_table,
 )
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
-from hils.physics.reference_ode import ReferenceODE
-from hils.physics.simulation import Simulation
+from hils.physics.verification.reference_ode import ReferenceODE
 
 MODE = "simulation"
 ORDER_DTS = (0.004, 0.002, 0.001, 0.0005)

@@ -13,12 +13,12 @@ import math
 import numpy as np
 import pytest
 
-from hils.physics.cosim import CoSimulation
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation, SimulationDiverged
-from hils.physics.study import REFERENCE_DT, STROKES, _errors, run_scheme
+from hils.physics.solver.newmark import NewmarkSettings
+from hils.physics.verification.cosim import CoSimulation
+from hils.physics.verification.study import REFERENCE_DT, STROKES, _errors, run_scheme
 
 WINDOW_S = 3.0
 DTS = (5e-4, 2.5e-4, 1e-4)

@@ -13,11 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hils.physics.cycle import load_cycle
 from hils.physics.energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, energy_terms
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation
+from hils.physics.solver.newmark import NewmarkSettings
 
 
 def _cumtrapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ from hils.bench.bus import open_bus
 from hils.bench.protocol import REJECT_REASONS
 from hils.bench.settings import load_bench
 from hils.bench.socketcand_client import BenchLinkLost
-from hils.physics.machine import default_models_dir
+from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import load_campaign, parse_campaign
 
 pytestmark = pytest.mark.usefixtures("realtime_lock")

@@ -8,10 +8,10 @@ import pytest
 from click.testing import CliRunner
 
 from hils.cli import main
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation, Trace
+from hils.physics.solver.newmark import NewmarkSettings
 from hils.physics.summary import summarize
 
 

@@ -29,9 +29,15 @@ import pytest
 from click.testing import CliRunner
 
 from hils.cli import main
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.study import ACCURATE, COMPARED, STROKES, format_markdown, stability_study
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
+from hils.physics.verification.study import (
+    ACCURATE,
+    COMPARED,
+    STROKES,
+    format_markdown,
+    stability_study,
+)
 
 DTS = {"monolithic": (1e-3, 1e-2), "cosim": (1e-4, 1e-3, 1e-2)}
 

@@ -13,7 +13,7 @@ from hils.bench import protocol as p
 from hils.bench.faults import FaultInjector
 from hils.bench.settings import load_bench
 from hils.bench.virtual_bench import VirtualBench
-from hils.physics.machine import load_machine
+from hils.physics.model.machine import load_machine
 from hils.realtime.bench_link import BenchLink
 
 MS = 1_000_000

@@ -10,15 +10,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hils.physics.bound_call import BoundCall
-from hils.physics.compiled import pack
-from hils.physics.compiled_data import Groups
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
 from hils.physics.signals import all_finite
 from hils.physics.simulation import Simulation
-from hils.physics.stepping import advance_and_signals
+from hils.physics.solver.bound_call import BoundCall
+from hils.physics.solver.compiled import pack
+from hils.physics.solver.compiled_data import Groups
+from hils.physics.solver.newmark import NewmarkSettings
+from hils.physics.solver.stepping import advance_and_signals
 
 
 def test_bound_call_equals_the_dispatcher() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from hils.bench.settings import load_bench
-from hils.physics.machine import default_models_dir
+from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import CampaignError, check_campaign, load_campaign, parse_campaign
 
 CAMPAIGNS = default_models_dir() / "campaigns"
@@ -84,7 +84,7 @@ def test_model_file_errors_name_the_field(edit, field, words):
 
 
 def test_override_changes_the_loaded_machine():
-    from hils.physics.machine import load_machine
+    from hils.physics.model.machine import load_machine
 
     m = load_machine("excavator-20t", overrides={"motor.rotor_inertia_kg_m2": 0.2})
     assert m.motor["rotor_inertia"] == 0.2

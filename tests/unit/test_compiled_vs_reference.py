@@ -9,14 +9,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hils.physics import compiled as cp
-from hils.physics.assembly import assemble_reference
-from hils.physics.compiled_data import local_buffers, workspace
-from hils.physics.cycle import load_cycle
-from hils.physics.linkage_params import stroke_limits
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
+from hils.physics.elements.linkage_params import stroke_limits
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation
+from hils.physics.solver import compiled as cp
+from hils.physics.solver.assembly import assemble_reference
+from hils.physics.solver.compiled_data import local_buffers, workspace
+from hils.physics.solver.newmark import NewmarkSettings
 
 
 @pytest.fixture(scope="module")
@@ -81,9 +81,9 @@ def test_compiled_assembly_equals_reference(machine, seed, amp) -> None:
 
 def test_compiled_assembly_covers_all_valve_segments(machine) -> None:
     """The random states above do exercise open, closed and reverse valve segments."""
-    from hils.physics import kernels_hydraulic as kh
-    from hils.physics.assembly import node_pressures
-    from hils.physics.element import Kind
+    from hils.physics.elements import kernels_hydraulic as kh
+    from hils.physics.elements.element import Kind
+    from hils.physics.solver.assembly import node_pressures
 
     m = machine
     seen = set()
@@ -126,9 +126,9 @@ def test_compiled_and_reference_simulation_agree_on_digging_cycle(machine) -> No
 
 
 def _valve_segments(model, q):
-    from hils.physics import kernels_hydraulic as kh
-    from hils.physics.assembly import node_pressures
-    from hils.physics.element import Kind
+    from hils.physics.elements import kernels_hydraulic as kh
+    from hils.physics.elements.element import Kind
+    from hils.physics.solver.assembly import node_pressures
 
     pn = node_pressures(model, q)
     out = []

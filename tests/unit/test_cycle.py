@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hils.physics.cycle import (
+from hils.physics.errors import ModelFileError
+from hils.physics.model.cycle import (
     CYCLE_COLUMNS,
     MAX_PILOT_PA,
     VALUE_COLUMNS,
@@ -17,7 +18,6 @@ from hils.physics.cycle import (
     list_cycles,
     load_cycle,
 )
-from hils.physics.errors import ModelFileError
 
 REDUCER_RATIO = 150.0  # docs/parameters-20t.md, "Reducer and slewing bearing"
 HEADER = "time_s,boom_pilot_Pa,arm_pilot_Pa,bucket_pilot_Pa,motor_speed_target_rad_per_s"

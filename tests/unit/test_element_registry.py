@@ -1,6 +1,6 @@
 """The element registry is complete: every kind has everything a kind needs.
 
-``hils.physics.element_kinds.KINDS`` holds one entry per ``Kind``. Numba needs the compiled
+``hils.physics.elements.registry.KINDS`` holds one entry per ``Kind``. Numba needs the compiled
 assembly, the energy bookkeeping and the segment switching written out per kind, so this test
 reads those functions' source and fails, naming the kind and the file, when a kind lacks its
 compiled loop (or has the wrong kernel or gather/scatter flags), its energy blocks, its
@@ -16,13 +16,14 @@ from pathlib import Path
 
 import pytest
 
-from hils.physics import compiled, energy, switching
-from hils.physics.compiled_data import Groups
-from hils.physics.cosim import HYD_KINDS, MECH_KINDS
-from hils.physics.declarations import FIXED_TABLES
-from hils.physics.element import KERNELS
-from hils.physics.element_kinds import KINDS, Kind
-from hils.physics.machine import MODES, load_machine
+from hils.physics import energy
+from hils.physics.elements.element import KERNELS
+from hils.physics.elements.registry import KINDS, Kind
+from hils.physics.model.declarations import FIXED_TABLES
+from hils.physics.model.machine import MODES, load_machine
+from hils.physics.solver import compiled, switching
+from hils.physics.solver.compiled_data import Groups
+from hils.physics.verification.cosim import HYD_KINDS, MECH_KINDS
 
 # the finite-difference test of each kind's linearization (module in tests/unit, function)
 FD_TESTS: dict[Kind, tuple[str, str]] = {

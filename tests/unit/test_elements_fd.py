@@ -20,12 +20,12 @@ import math
 import numpy as np
 import pytest
 
-from hils.physics import hydraulics as hy
-from hils.physics import kernels_hydraulic as kh
-from hils.physics import kernels_mech as km
-from hils.physics.element import Element, Kind
-from hils.physics.linkage import tip_position
-from hils.physics.machine import Machine, load_machine
+from hils.physics.elements import hydraulics as hy
+from hils.physics.elements import kernels_hydraulic as kh
+from hils.physics.elements import kernels_mech as km
+from hils.physics.elements.element import Element, Kind
+from hils.physics.elements.linkage import tip_position
+from hils.physics.model.machine import Machine, load_machine
 
 FD_REL = 1e-6  # see module docstring
 RNG_SEED = 20240601

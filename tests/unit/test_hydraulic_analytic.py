@@ -15,14 +15,14 @@ import math
 import numpy as np
 import pytest
 
-from hils.physics import hydraulics as hy
-from hils.physics import kernels_hydraulic as kh
-from hils.physics.assembly import Model, assemble_reference
-from hils.physics.element import Element, Kind
-from hils.physics.linkage import linkage_force
-from hils.physics.machine import CYLINDERS, load_machine
-from hils.physics.newmark import NewmarkSettings, newmark_step_reference
+from hils.physics.elements import hydraulics as hy
+from hils.physics.elements import kernels_hydraulic as kh
+from hils.physics.elements.element import Element, Kind
+from hils.physics.elements.linkage import linkage_force
+from hils.physics.model.machine import CYLINDERS, load_machine
 from hils.physics.simulation import Simulation
+from hils.physics.solver.assembly import Model, assemble_reference
+from hils.physics.solver.newmark import NewmarkSettings, newmark_step_reference
 
 IN = 0.0254  # m
 LB = 0.45359237  # kg

@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hils.physics import linkage as lk
-from hils.physics.errors import ModelFileError
-from hils.physics.linkage_params import (
+from hils.physics.elements import linkage as lk
+from hils.physics.elements.linkage_params import (
     GEO_SIZE,
     PAYLOAD_MASS,
     read_linkage,
     stroke_limits,
 )
+from hils.physics.errors import ModelFileError
 
 ROOT = Path(__file__).resolve().parents[2]
 TOML = ROOT / "models" / "machines" / "excavator-20t" / "linkage.toml"

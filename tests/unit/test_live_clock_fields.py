@@ -21,7 +21,7 @@ from hils.app.run_phase import (
     CyclePlan,
     phase_of,
 )
-from hils.physics.cycle import default_models_dir
+from hils.physics.model.cycle import default_models_dir
 
 COLUMNS = ["time_s", "shaft_torque_Nm", "run_state"]
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from hils.physics.errors import ModelFileError
-from hils.physics.machine import default_models_dir, load_machine
+from hils.physics.model.machine import default_models_dir, load_machine
 
 SHIPPED = default_models_dir() / "machines" / "excavator-20t" / "machine.toml"
 

@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hils.physics import kernels_inverter as kinv
-from hils.physics import kernels_motor as kmo
-from hils.physics import motor_params as mp
+from hils.physics.elements import kernels_inverter as kinv
+from hils.physics.elements import kernels_motor as kmo
+from hils.physics.elements import motor_params as mp
 from hils.physics.errors import ModelFileError
-from hils.physics.newmark import NewmarkSettings, newmark_step_reference
+from hils.physics.solver.newmark import NewmarkSettings, newmark_step_reference
 
 FRAGMENT = Path(__file__).resolve().parents[2] / "models/machines/excavator-20t/machine.toml"
 J_REFLECTED = 0.15 + 1.2e5 / 150.0**2  # rotor + upper structure through the 150:1 reducer [kg m2]

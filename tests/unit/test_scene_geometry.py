@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from hils.app import scene_geometry as sg
+from hils.physics.elements.linkage_kinematics import pin_positions, tip_position
+from hils.physics.elements.linkage_params import C_LMIN, CYL0, CYL_SIZE, FB_E, FB_G
 from hils.physics.errors import ModelFileError
-from hils.physics.linkage_kinematics import pin_positions, tip_position
-from hils.physics.linkage_params import C_LMIN, CYL0, CYL_SIZE, FB_E, FB_G
 
 TOL_M = 1e-9
 

@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hils.physics.cosim import CoSimulation
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation
+from hils.physics.solver.newmark import NewmarkSettings
+from hils.physics.verification.cosim import CoSimulation
 from hils.realtime import simulation_run
 from hils.realtime.simulation_run import run_in_chunks
 

@@ -12,7 +12,7 @@ from hils.bench.motor_stand import DynoParams, MotorStand
 from hils.bench.protocol import Receiver, Transmitter, load_database
 from hils.bench.settings import load_bench
 from hils.bench.virtual_bench import FAULT_COMMAND_TIMEOUT, VirtualBench
-from hils.physics.machine import load_machine
+from hils.physics.model.machine import load_machine
 
 MS = 1_000_000
 

@@ -20,9 +20,9 @@ import numpy as np
 
 from hils.bench.settings import list_benches, load_bench
 from hils.model_names import list_machines as shipped_machines
-from hils.physics.cycle import CYCLE_COLUMNS, list_cycles, load_cycle
-from hils.physics.declarations import parameter_tables
-from hils.physics.declarations import sub_table as _sub
+from hils.physics.model.cycle import CYCLE_COLUMNS, list_cycles, load_cycle
+from hils.physics.model.declarations import parameter_tables
+from hils.physics.model.declarations import sub_table as _sub
 from hils.realtime.campaign_bounds import CAMPAIGN_BOUNDS
 from hils.realtime.limit_fields import limit_fields
 

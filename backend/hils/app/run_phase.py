@@ -59,7 +59,7 @@ class CyclePlan:
     def of(cls, campaign: Any, models_dir: str | Path | None) -> CyclePlan:
         """From the campaign's cycle file; an unreadable cycle gives an unknown plan (the run
         itself reports the file's error)."""
-        from hils.physics.cycle import load_cycle
+        from hils.physics.model.cycle import load_cycle
 
         try:
             cycle = load_cycle(campaign.cycle, Path(models_dir) if models_dir else None)

@@ -2,7 +2,8 @@
 
 No viser here: plain numbers, so the geometry is tested against the physics on its own.
 
-The joint angles and pin positions come from the physics (``hils.physics.linkage_kinematics``:
+The joint angles and pin positions come from the physics
+(``hils.physics.elements.linkage_kinematics``:
 ``joint_angles``, ``frames``, ``pin_positions``, the same code the plant and the soil element's
 ``tip_position`` use), for the ``geo`` array that ``read_linkage`` packs from the machine file's
 ``[linkage]`` (with a campaign's ``machine_overrides`` applied). Nothing is re-derived here.
@@ -24,9 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hils.physics.errors import ModelFileError
-from hils.physics.linkage_kinematics import PIN_NAMES, frames, joint_angles, pin_positions
-from hils.physics.linkage_params import (
+from hils.physics.elements.linkage_kinematics import PIN_NAMES, frames, joint_angles, pin_positions
+from hils.physics.elements.linkage_params import (
     ARMCYL_BASE_U,
     ARMCYL_BASE_V,
     BKTCYL_BASE_U,
@@ -50,7 +50,8 @@ from hils.physics.linkage_params import (
     LINK_SIZE,
     read_linkage,
 )
-from hils.physics.machine import apply_overrides, resolve_machine
+from hils.physics.errors import ModelFileError
+from hils.physics.model.machine import apply_overrides, resolve_machine
 
 DEFAULT_MACHINE = "excavator-20t"
 CYLINDERS = ("boom", "arm", "bucket")
@@ -114,7 +115,7 @@ class MachineGeometry:
 
     name: str
     file: str
-    geo: np.ndarray  # hils.physics.linkage_params layout
+    geo: np.ndarray  # hils.physics.elements.linkage_params layout
     cylinders: tuple[CylinderGeometry, ...]  # boom, arm, bucket
     initial_strokes_m: tuple[float, float, float]
     initial_swing_angle_rad: float

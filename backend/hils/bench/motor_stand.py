@@ -35,16 +35,22 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from hils.physics import kernels_motor as kmo
-from hils.physics.assembly import Model
-from hils.physics.bound_call import BoundCall
-from hils.physics.compiled import newmark_step, pack
-from hils.physics.compiled_data import Prescribed, State, integrator, local_buffers, workspace
-from hils.physics.element import Element, Kind
-from hils.physics.machine import MOTOR_DOFS, MOTOR_SPEED_INPUT
-from hils.physics.motor_params import pack_current_pi, pack_motor, pack_speed_pi
-from hils.physics.newmark import NewmarkSettings
-from hils.physics.sparsity import build_pattern
+from hils.physics.elements import kernels_motor as kmo
+from hils.physics.elements.element import Element, Kind
+from hils.physics.elements.motor_params import pack_current_pi, pack_motor, pack_speed_pi
+from hils.physics.model.machine import MOTOR_DOFS, MOTOR_SPEED_INPUT
+from hils.physics.solver.assembly import Model
+from hils.physics.solver.bound_call import BoundCall
+from hils.physics.solver.compiled import newmark_step, pack
+from hils.physics.solver.compiled_data import (
+    Prescribed,
+    State,
+    integrator,
+    local_buffers,
+    workspace,
+)
+from hils.physics.solver.newmark import NewmarkSettings
+from hils.physics.solver.sparsity import build_pattern
 
 
 @dataclass(frozen=True)

@@ -152,8 +152,8 @@ def serve_virtual_bench(
 ) -> int:
     import tomllib
 
-    from hils.physics.machine import resolve_machine
-    from hils.physics.motor_params import read_inverter, read_motor
+    from hils.physics.elements.motor_params import read_inverter, read_motor
+    from hils.physics.model.machine import resolve_machine
 
     host = check_loopback(host)
     settings = load_bench(bench, models_dir)

@@ -85,7 +85,7 @@ def bench_virtual(
     from ..bench.settings import load_bench
     from ..bench.socketcand_server import check_loopback
     from ..model_names import list_machines, unknown_name
-    from ..physics.machine import resolve_machine
+    from ..physics.model.machine import resolve_machine
 
     # each option checked here, so that the error names it (before anything is compiled)
     for option, check in (

@@ -14,8 +14,8 @@ import click
 from ..physics.errors import ModelFileError
 
 if TYPE_CHECKING:
-    from ..physics.cycle import Cycle
-    from ..physics.machine import Machine
+    from ..physics.model.cycle import Cycle
+    from ..physics.model.machine import Machine
 from .group import Seconds, bad, main
 
 MIN_DT_S, MAX_DT_S = 1e-5, 0.05  # solver steps the CLI accepts [s]
@@ -26,8 +26,8 @@ MAX_DURATION_S = 1e6
 def load_models(machine: str, cycle: str, mode: str = "hils-plant") -> tuple[Machine, Cycle]:
     """(machine, cycle) or a usage error naming the argument and listing the shipped ones."""
     from ..model_names import list_cycles, list_machines, unknown_name
-    from ..physics.cycle import load_cycle
-    from ..physics.machine import load_machine
+    from ..physics.model.cycle import load_cycle
+    from ..physics.model.machine import load_machine
 
     try:
         m = load_machine(machine, mode=mode)
@@ -114,10 +114,10 @@ def simulate(
     scheme: str,
 ) -> None:
     """Run MACHINE over duty CYCLE offline (names under models/ or file paths)."""
-    from ..physics.cosim import CoSimulation
-    from ..physics.newmark import NewmarkSettings
     from ..physics.simulation import Simulation
+    from ..physics.solver.newmark import NewmarkSettings
     from ..physics.summary import summarize
+    from ..physics.verification.cosim import CoSimulation
     from ..traces import write_trace
     from ..warm_up import compile_notice
 
@@ -228,7 +228,7 @@ def stability(
     coupling: str,
 ) -> None:
     """Monolithic vs co-simulation over step sizes, against a fine reference (paper 2.2)."""
-    from ..physics.study import format_markdown, stability_study, write_study
+    from ..physics.verification.study import format_markdown, stability_study, write_study
 
     m, c = load_models(machine, cycle)
     check_duration(duration_s, c.duration_s)

@@ -16,10 +16,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from . import kernels_hydraulic as kh
-from . import kernels_mech as km
-from . import kernels_soil as ks
-from .linkage import kinetic_energy, potential_energy
+from .elements import kernels_hydraulic as kh
+from .elements import kernels_mech as km
+from .elements import kernels_soil as ks
+from .elements.linkage import kinetic_energy, potential_energy
 
 E_KINETIC = 0  # [J]
 E_GRAVITY = 1  # [J]

@@ -6,9 +6,9 @@ REST, exports). Evaluated by ``signals.evaluate_signals`` / ``evaluate_motor_sig
 
 from __future__ import annotations
 
-from . import kernels_mech as km
-from .element import Kind
-from .machine import CYLINDERS, Machine
+from .elements import kernels_mech as km
+from .elements.element import Kind
+from .model.machine import CYLINDERS, Machine
 from .signals import (
     LOSS_POWER_SIGNALS,
     MOTOR_SIGNALS,

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import kernels_inverter as kinv
-from . import kernels_motor as kmo
-from .compiled_data import SignalSpec
+from .elements import kernels_inverter as kinv
+from .elements import kernels_motor as kmo
+from .elements.linkage import swing_inertia
 from .energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, dissipated_powers
-from .linkage import swing_inertia
+from .solver.compiled_data import SignalSpec
 
 SIG_TIME = 0  # t
 SIG_Q = 1  # q[i] * a

@@ -18,30 +18,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels_hydraulic as kh
-from .assembly import (
-    assemble_reference,
-    limiter_segments,
-    switch_limiters_reference,
-    switch_valves_reference,
-    valve_segments,
-)
-from .assembly import node_pressures as node_pressures_reference
-from .bound_call import BoundCall
-from .compiled import MAX_VALVE_PASSES, assemble, node_pressures, pack
-from .compiled_data import Drive, Prescribed, State, integrator, local_buffers, workspace
-from .cycle import Cycle
-from .initial_state import holding_pressures
-from .machine import CYLINDERS, MOTOR_DOFS, MOTOR_SPEED_INPUT, Machine
-from .newmark import NewmarkSettings, newmark_step_reference
+from .elements import kernels_hydraulic as kh
+from .model.cycle import Cycle
+from .model.initial_state import holding_pressures
+from .model.machine import CYLINDERS, MOTOR_DOFS, MOTOR_SPEED_INPUT, Machine
 from .signal_table import build_signal_table
 from .signals import (
     SignalTable,
     evaluate_motor_signals,
     evaluate_signals,
 )
-from .sparsity import build_pattern
-from .stepping import advance_and_signals, interp_row, run_loop
+from .solver.assembly import (
+    assemble_reference,
+    limiter_segments,
+    switch_limiters_reference,
+    switch_valves_reference,
+    valve_segments,
+)
+from .solver.assembly import node_pressures as node_pressures_reference
+from .solver.bound_call import BoundCall
+from .solver.compiled import MAX_VALVE_PASSES, assemble, node_pressures, pack
+from .solver.compiled_data import Drive, Prescribed, State, integrator, local_buffers, workspace
+from .solver.newmark import NewmarkSettings, newmark_step_reference
+from .solver.sparsity import build_pattern
+from .solver.stepping import advance_and_signals, interp_row, run_loop
 
 _interp_row = interp_row  # kept for modules that imported it from here
 

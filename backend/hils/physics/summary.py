@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .machine import CYLINDERS
+from .model.machine import CYLINDERS
 
 SWING_SPEED_THRESHOLD_RAD_PER_S = 1.0  # motor speed above which the upper structure is swinging
 LOSS_SIGNALS = (

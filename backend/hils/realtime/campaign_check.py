@@ -43,9 +43,9 @@ def check_campaign(
 def _check_overrides(c: Campaign, path: Path, pr: _Problems) -> dict[str, float]:
     """The overrides that name a numeric parameter in its declared range; the others go to
     ``pr`` naming ``machine_overrides.<key>``."""
-    from hils.physics.declarations import declarations_by_key
     from hils.physics.errors import ModelFileError
-    from hils.physics.machine import apply_overrides
+    from hils.physics.model.declarations import declarations_by_key
+    from hils.physics.model.machine import apply_overrides
 
     doc = tomllib.loads(path.read_text())
     declared = declarations_by_key(doc)
@@ -66,7 +66,7 @@ def _check_overrides(c: Campaign, path: Path, pr: _Problems) -> dict[str, float]
 def _check_machine(c: Campaign, models_dir: Path | None) -> None:
     from hils.model_names import list_machines, unknown_name
     from hils.physics.errors import ModelFileError
-    from hils.physics.machine import load_machine, resolve_machine
+    from hils.physics.model.machine import load_machine, resolve_machine
 
     path = resolve_machine(c.machine, models_dir)
     if not path.is_file():
@@ -90,8 +90,8 @@ def _check_machine(c: Campaign, models_dir: Path | None) -> None:
 
 def _check_cycle(c: Campaign, models_dir: Path | None) -> None:
     from hils.model_names import list_cycles, unknown_name
-    from hils.physics.cycle import load_cycle
     from hils.physics.errors import ModelFileError
+    from hils.physics.model.cycle import load_cycle
 
     try:
         load_cycle(c.cycle, models_dir)

@@ -1,6 +1,6 @@
 """The plant side of one HILS step: cycle inputs, the machine model, the load torque request.
 
-The machine runs in ``hils-plant`` mode (``hils.physics.machine``): the motor shaft angle is
+The machine runs in ``hils-plant`` mode (``hils.physics.model.machine``): the motor shaft angle is
 prescribed by the speed measured on the bench and the load torque is the reaction on it,
 ``shaft_torque_Nm`` (positive brakes a positively turning motor, the sign of ``TorqueCmd``).
 
@@ -33,10 +33,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from hils.physics.cycle import load_cycle
-from hils.physics.machine import load_machine
-from hils.physics.newmark import NewmarkSettings
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation, SimulationDiverged
+from hils.physics.solver.newmark import NewmarkSettings
 
 ACCEL_FILTER_S = (
     0.004  # E: 4 ms, above the 1 ms period and the 1 ms dyno lag, far below the swing dynamics

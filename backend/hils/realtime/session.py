@@ -135,7 +135,7 @@ class RunSession:
     def _start_hils(self) -> None:
         from hils.bench.bench_process import VirtualBenchProcess
         from hils.bench.settings import load_bench
-        from hils.physics.machine import load_machine
+        from hils.physics.model.machine import load_machine
         from hils.physics.signal_table import build_signal_table
 
         from .columns import run_columns, worker_column_index

@@ -26,7 +26,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from hils.physics.cycle import Cycle
+from hils.physics.model.cycle import Cycle
 from hils.physics.simulation import Trace
 
 PROGRESS_CHUNK_S = 1.0  # plant time per run() call [s]: ~25 ms of wall time at 1 ms steps
@@ -103,11 +103,11 @@ def run_in_chunks(
 
 
 def run_simulation(cfg: SimulationConfig, conn: Any = None) -> dict[str, Any]:
-    from hils.physics.cosim import CoSimulation
-    from hils.physics.cycle import load_cycle
-    from hils.physics.machine import load_machine
-    from hils.physics.newmark import NewmarkSettings
+    from hils.physics.model.cycle import load_cycle
+    from hils.physics.model.machine import load_machine
     from hils.physics.simulation import Simulation
+    from hils.physics.solver.newmark import NewmarkSettings
+    from hils.physics.verification.cosim import CoSimulation
     from hils.traces import write_trace
 
     from .campaign import parse_campaign

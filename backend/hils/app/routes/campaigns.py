@@ -22,7 +22,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from hils.bench.settings import list_benches
-from hils.physics.cycle import list_cycles
+from hils.physics.model.cycle import list_cycles
 from hils.realtime.campaign import (
     NAME_RE,
     Campaign,

@@ -10,7 +10,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Path, Query, status
 
-from hils.physics.cycle import list_cycles
+from hils.physics.model.cycle import list_cycles
 
 from ..catalog import NotFound, cycle_detail, cycle_preview, cycle_summary
 from ..deps import SettingsDep, ViewerUser

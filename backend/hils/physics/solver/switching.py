@@ -11,8 +11,19 @@ from __future__ import annotations
 
 from numba import njit
 
-from .kernels_hydraulic import PWD_FROM, PWD_TO, pwd_law, pwd_segment_of_pressure, volume_pressure
-from .kernels_inverter import limiter_segment, segment_linear, segment_toward, switch_delta
+from ..elements.kernels_hydraulic import (
+    PWD_FROM,
+    PWD_TO,
+    pwd_law,
+    pwd_segment_of_pressure,
+    volume_pressure,
+)
+from ..elements.kernels_inverter import (
+    limiter_segment,
+    segment_linear,
+    segment_toward,
+    switch_delta,
+)
 from .scatter import gather_local, scatter_local
 
 

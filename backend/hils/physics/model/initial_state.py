@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .linkage import linkage_force
+from ..elements.linkage import linkage_force
 from .machine import CYLINDERS, Machine
 
 

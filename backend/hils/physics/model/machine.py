@@ -20,13 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from . import kernels_hydraulic as kh
-from . import kernels_mech as km
-from . import kernels_soil as ks
-from .assembly import Model
-from .element import Element, Kind
-from .errors import ModelFileError
-from .hydraulics import (
+from ..elements import kernels_hydraulic as kh
+from ..elements import kernels_mech as km
+from ..elements import kernels_soil as ks
+from ..elements.element import Element, Kind
+from ..elements.hydraulics import (
     FLUID_PARAMS,
     pack_check,
     pack_line,
@@ -34,7 +32,17 @@ from .hydraulics import (
     pack_relief,
     pack_volume,
 )
-from .linkage_params import read_linkage, stroke_limits
+from ..elements.linkage_params import read_linkage, stroke_limits
+from ..elements.motor_params import (
+    pack_current_pi,
+    pack_motor,
+    pack_speed_pi,
+    read_inverter,
+    read_motor,
+)
+from ..errors import ModelFileError
+from ..params import read_params
+from ..solver.assembly import Model
 from .machine_params import (
     BEARING_PARAMS,
     CYLINDER_PARAMS,
@@ -44,15 +52,7 @@ from .machine_params import (
     REDUCER_PARAMS,
     SOIL_PARAMS,
 )
-from .motor_params import (
-    pack_current_pi,
-    pack_motor,
-    pack_speed_pi,
-    read_inverter,
-    read_motor,
-)
 from .netlist import TANK, BranchSpec, Netlist, read_netlist
-from .params import read_params
 
 CYLINDERS = ("boom", "arm", "bucket")
 MODES = ("hils-plant", "simulation")
@@ -78,7 +78,7 @@ SECTIONS = (
 
 
 def default_models_dir() -> Path:
-    return Path(__file__).resolve().parents[3] / "models"
+    return Path(__file__).resolve().parents[4] / "models"
 
 
 def resolve_machine(name_or_path: str | Path, models_dir: Path | None = None) -> Path:

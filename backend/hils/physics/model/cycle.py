@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ModelFileError
+from ..errors import ModelFileError
 
 #: Required columns: (column name, unit, description), in the order of ``Cycle.values`` after time.
 CYCLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
@@ -71,8 +71,8 @@ SIDECAR_SCHEMA: dict[str, Any] = {
 
 
 def default_models_dir() -> Path:
-    """The repository's ``models/`` directory (backend/hils/physics/cycle.py -> parents[3])."""
-    return Path(__file__).resolve().parents[3] / "models"
+    """The repository's ``models/`` directory (this file's ``parents[4]``)."""
+    return Path(__file__).resolve().parents[4] / "models"
 
 
 @dataclass(frozen=True, eq=False)

@@ -48,14 +48,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..model.cycle import Cycle
+from ..model.machine import MOTOR_DOFS, Machine
+from ..simulation import Simulation
+from ..solver.bound_call import BoundCall
+from ..solver.compiled import assemble
+from ..solver.compiled_data import local_buffers, workspace
+from ..solver.newmark import NewmarkSettings
 from . import reference_rhs as kr
-from .bound_call import BoundCall
-from .compiled import assemble
-from .compiled_data import local_buffers, workspace
-from .cycle import Cycle
-from .machine import MOTOR_DOFS, Machine
-from .newmark import NewmarkSettings
-from .simulation import Simulation
 
 
 class ReferenceFailed(RuntimeError):

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .element_kinds import KINDS, Kind
+from .registry import KINDS, Kind
 
 __all__ = ["KERNELS", "Element", "Kind"]
 
-# kernel of each kind (from the registry, ``element_kinds.KINDS``)
+# kernel of each kind (from the registry, ``registry.KINDS``)
 KERNELS = {k: e.kernel for k, e in KINDS.items()}
 
 

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any, Literal
 
+from ..model import machine_params as mp
+from ..params import Param
 from . import hydraulics as hyd
-from . import machine_params as mp
 from .kernels_hydraulic import (
     line_kernel,
     orifice_kernel,
@@ -46,7 +47,6 @@ from .kernels_motor import motor_kernel
 from .kernels_soil import soil_kernel
 from .linkage_params import LINKAGE_PARAMS
 from .motor_params import INVERTER_PARAMS, MOTOR_PARAMS
-from .params import Param
 
 
 class Kind(IntEnum):

@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cycle import Cycle
-from .machine import MOTOR_DOFS, Machine
-from .newmark import NewmarkSettings
+from ..model.cycle import Cycle
+from ..model.machine import MOTOR_DOFS, Machine
+from ..simulation import Simulation, Trace
+from ..solver.newmark import NewmarkSettings
 from .reference_ode import ReferenceODE, ReferenceStats
-from .simulation import Simulation, Trace
 
 COMPARED = ("boom_stroke_m", "arm_stroke_m", "bucket_stroke_m", "shaft_torque_Nm")
 # simulation mode: the motor follows the cycle's speed target through its inverter

@@ -13,10 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .assembly import Model
-from .compiled_data import Group, Groups
-from .element import Kind
-from .kernels_hydraulic import (
+from ..elements.element import Kind
+from ..elements.kernels_hydraulic import (
     line_kernel,
     orifice_kernel,
     pwd_kernel,
@@ -24,16 +22,18 @@ from .kernels_hydraulic import (
     volume_kernel,
     volume_pressure,
 )
-from .kernels_inverter import (
+from ..elements.kernels_inverter import (
     current_pi_kernel,
     current_pi_segment,
     speed_pi_kernel,
     speed_pi_segment,
 )
-from .kernels_linkage import linkage_kernel
-from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
-from .kernels_motor import motor_kernel
-from .kernels_soil import soil_kernel
+from ..elements.kernels_linkage import linkage_kernel
+from ..elements.kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
+from ..elements.kernels_motor import motor_kernel
+from ..elements.kernels_soil import soil_kernel
+from .assembly import Model
+from .compiled_data import Group, Groups
 from .linsolve import solve_sparse_static
 from .scatter import gather_local, scatter_local
 from .switching import (

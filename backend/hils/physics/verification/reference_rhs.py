@@ -16,10 +16,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .compiled import assemble
-from .compiled_data import Groups, Local, Workspace
-from .linsolve import solve_scaled
-from .simulation import _interp_row
+from ..simulation import _interp_row
+from ..solver.compiled import assemble
+from ..solver.compiled_data import Groups, Local, Workspace
+from ..solver.linsolve import solve_scaled
 
 NEWTON_ABS_TOL = 1e-14  # [m^3/s] flow increment of the massless-branch Newton iteration
 NEWTON_ABS_TOL_MOTOR = 1e-10  # [A], [rad/s]: motor currents and controller rates

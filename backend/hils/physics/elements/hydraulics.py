@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
+from ..params import Param
 from . import kernels_hydraulic as kh
-from .params import Param
 
 # Maximums: a 20 t machine's open-centre circuit with a margin (a value beyond is a unit
 # mistake): fluids from mineral oil to water glycol (1,200 kg/m3, 2.5 GPa, 1,000 cSt cold);

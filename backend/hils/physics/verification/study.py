@@ -25,11 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.cycle import Cycle
+from ..model.machine import Machine
+from ..simulation import Simulation, Trace
+from ..solver.newmark import NewmarkSettings
 from .cosim import CoSimulation
-from .cycle import Cycle
-from .machine import Machine
-from .newmark import NewmarkSettings
-from .simulation import Simulation, Trace
 
 SCHEMES = ("monolithic", "cosim")
 COMPARED = ("boom_stroke_m", "arm_stroke_m", "bucket_stroke_m", "shaft_torque_Nm")

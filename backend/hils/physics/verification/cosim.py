@@ -41,10 +41,15 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .assembly import Model
-from .bound_call import BoundCall
-from .compiled import assemble, newmark_step, node_pressures, pack
-from .compiled_data import (
+from ..elements.registry import kinds_in
+from ..model.cycle import Cycle
+from ..model.machine import CYLINDERS, MECH_DOFS, Machine
+from ..signals import all_finite, evaluate_motor_signals, evaluate_signals
+from ..simulation import Simulation, SimulationDiverged, Trace, _interp_row
+from ..solver.assembly import Model
+from ..solver.bound_call import BoundCall
+from ..solver.compiled import assemble, newmark_step, node_pressures, pack
+from ..solver.compiled_data import (
     Groups,
     Local,
     Prescribed,
@@ -54,15 +59,10 @@ from .compiled_data import (
     local_buffers,
     workspace,
 )
-from .cycle import Cycle
-from .element_kinds import kinds_in
-from .machine import CYLINDERS, MECH_DOFS, Machine
-from .newmark import NewmarkSettings
-from .signals import all_finite, evaluate_motor_signals, evaluate_signals
-from .simulation import Simulation, SimulationDiverged, Trace, _interp_row
-from .sparsity import Pattern, build_pattern
+from ..solver.newmark import NewmarkSettings
+from ..solver.sparsity import Pattern, build_pattern
 
-MECH_KINDS = kinds_in("mechanical")  # from the registry (element_kinds.KINDS)
+MECH_KINDS = kinds_in("mechanical")  # from the registry (registry.KINDS)
 HYD_KINDS = kinds_in("hydraulic")
 COUPLINGS = ("jacobi", "gauss-seidel")
 STROKE_RUNAWAY = 2.0  # a stroke beyond this many stroke ranges (either sign) is divergence

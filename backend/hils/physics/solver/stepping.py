@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..signals import all_finite, evaluate_motor_signals, evaluate_signals
 from .compiled import newmark_step
-from .signals import all_finite, evaluate_motor_signals, evaluate_signals
 
 
 @njit(cache=True)

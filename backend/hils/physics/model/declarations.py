@@ -12,14 +12,14 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 from typing import Any
 
-from . import hydraulics as hyd
+from ..elements import hydraulics as hyd
+from ..elements.registry import fixed_tables
+from ..params import Param
 from . import machine_params as mp
-from .element_kinds import fixed_tables
 from .netlist import CHAMBER_PARAMS
-from .params import Param
 
 # single tables of the machine file and their declarations: those of the element kinds (the
-# registry, ``element_kinds.KINDS``) and those of the machine that no element owns, in the
+# registry, ``registry.KINDS``) and those of the machine that no element owns, in the
 # order the console lists them (then the linkage's tables)
 _TABLES: dict[str, list[Param]] = {
     **fixed_tables(),

@@ -36,15 +36,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import ModelFileError
-from .hydraulics import (
+from ..elements.hydraulics import (
     CHECK_PARAMS,
     LINE_PARAMS,
     NODE_PARAMS,
     ORIFICE_PARAMS,
     RELIEF_PARAMS,
 )
-from .params import Param, read_params
+from ..errors import ModelFileError
+from ..params import Param, read_params
 
 TANK = "tank"
 SERIES_TYPES = ("line", "orifice", "land", "check", "relief")

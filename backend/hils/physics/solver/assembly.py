@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import kernels_hydraulic as kh
-from . import kernels_inverter as kinv
-from .element import Element, Kind
+from ..elements import kernels_hydraulic as kh
+from ..elements import kernels_inverter as kinv
+from ..elements.element import Element, Kind
 
 
 @dataclass

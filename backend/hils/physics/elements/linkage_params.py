@@ -1,8 +1,8 @@
 """Linkage parameters: declarations of the ``[linkage]`` tables and packing into ``geo``.
 
-The numba kernels in :mod:`hils.physics.linkage` take all geometry and mass data as one flat
-float64 array ``geo`` (never module globals). ``read_linkage`` validates the TOML tables and
-packs that array; the index constants below name every slot.
+The numba kernels in :mod:`hils.physics.elements.linkage` take all geometry and mass data as
+one flat float64 array ``geo`` (never module globals). ``read_linkage`` validates the TOML
+tables and packs that array; the index constants below name every slot.
 
 Frames (all in the vertical attachment plane, x radial forward from the swing axis, z up from the
 ground, angles from +x, counter-clockwise positive):
@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ModelFileError
-from .params import Param, read_params
+from ..errors import ModelFileError
+from ..params import Param, read_params
 
 # --------------------------------------------------------------------------------------------
 # geo layout (flat float64 array)

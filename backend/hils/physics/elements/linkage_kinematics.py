@@ -10,7 +10,7 @@ Each joint returns a second-order "jet" (value, d/dxi, d2/dxi2), computed analyt
 chain rule. Every function marked complex-safe uses only holomorphic operations on the state
 (``acos``, ``sqrt``, ``cos``, ``sin`` and a holomorphic ``atan2``), so complex-step
 differentiation through it is exact. Parameters come in the flat array ``geo``
-(:mod:`hils.physics.linkage_params`).
+(:mod:`hils.physics.elements.linkage_params`).
 """
 
 from __future__ import annotations

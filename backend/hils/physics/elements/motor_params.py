@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
+from ..params import Param, read_params
 from . import kernels_inverter as kinv
 from . import kernels_motor as kmo
-from .params import Param, read_params
 
 # Maximums: a swing PMSM/inverter of the 20 t class (the file's motor: 510 N m, 2,000 rpm,
 # 0.15 kg m2, 550 V), with room for a variant study: pole pairs, flux and inductances up to

@@ -7,7 +7,7 @@ a value outside is a unit mistake or a typo, and the campaign form shows the ran
 
 from __future__ import annotations
 
-from .params import Param
+from ..params import Param
 
 ENGINE_PARAMS = [
     # 400 rad/s = 3,800 rpm: above any diesel's rated speed (a 20 t machine runs 2,000 rpm)

@@ -2,7 +2,7 @@
 
 Generalized coordinates ``s = (xi_boom, xi_arm, xi_bucket, psi)``: cylinder strokes from fully
 retracted [m] and the swing angle [rad]. Kinematics (joint angles from strokes, positions,
-Jacobians, pins) live in :mod:`hils.physics.linkage_kinematics` and are re-exported here.
+Jacobians, pins) live in :mod:`hils.physics.elements.linkage_kinematics` and are re-exported here.
 
 The element's nonlinear generalized force (left-hand side of the equations of motion) is
 
@@ -22,8 +22,9 @@ d'Alembert forces ``m_k (a_k - x_k psidot^2 e_x + g0 e_z)`` plus ``I_j thetadd_j
 ``J_psi psidd + (dJ_psi/ds . sd) psid``. There is no xi-psi inertia coupling, and ``g`` does not
 depend on ``psi`` itself.
 
-Parameters come as the flat float64 array ``geo`` (:mod:`hils.physics.linkage_params`), never
-module globals. Kernels marked complex-safe accept complex128 state arrays (complex step).
+Parameters come as the flat float64 array ``geo``
+(:mod:`hils.physics.elements.linkage_params`), never module globals. Kernels marked
+complex-safe accept complex128 state arrays (complex step).
 """
 
 from __future__ import annotations
