@@ -32,12 +32,12 @@ import can
 import numpy as np
 
 from hils.bench import protocol as p
+from hils.bench.bench_link import BenchLink
 from hils.bench.bench_process import VirtualBenchProcess
 from hils.bench.bus import open_bus
 from hils.bench.crc import crc8_sae_j1850
 from hils.bench.settings import load_bench
 from hils.physics.model.machine import default_models_dir
-from hils.realtime.bench_link import BenchLink
 
 REALTIME_LOCK_PATH = Path(tempfile.gettempdir()) / "hils-realtime-tests.lock"  # conftest's
 PERIOD_S = 0.001

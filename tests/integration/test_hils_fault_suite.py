@@ -168,11 +168,11 @@ def test_forged_frames_with_a_valid_crc_but_another_session_are_rejected_and_cou
     """A tool that reaches the bus (here: holding the worker's hub token, as a second console's
     worker would) sends perfectly framed commands of another session: the bench refuses every
     one, counts them, and its drives stay off."""
+    from hils.bench.bench_link import BenchLink
     from hils.bench.bench_process import VirtualBenchProcess
     from hils.bench.bench_secrets import read_secret_file
     from hils.bench.bus import open_bus
     from hils.bench.protocol import load_database
-    from hils.realtime.bench_link import BenchLink
 
     bench = VirtualBenchProcess(log_path=tmp_path / "bench.log")
     ep = bench.start()

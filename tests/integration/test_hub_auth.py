@@ -18,6 +18,7 @@ import can
 import pytest
 
 from hils.bench import protocol as p
+from hils.bench.bench_link import BenchLink
 from hils.bench.bench_secrets import (
     SecretFileError,
     generate_secrets,
@@ -28,7 +29,6 @@ from hils.bench.bus import open_bus
 from hils.bench.settings import load_bench
 from hils.bench.socketcand_client import BenchLinkLost, HilsSocketcandBus
 from hils.bench.socketcand_server import SocketcandHub
-from hils.realtime.bench_link import BenchLink
 
 RECV_S = 2.0
 QUIET_S = 0.2

@@ -10,11 +10,11 @@ import can
 import pytest
 
 from hils.bench import protocol as p
+from hils.bench.bench_link import BenchLink
 from hils.bench.faults import FaultInjector
 from hils.bench.settings import load_bench
 from hils.bench.virtual_bench import VirtualBench
 from hils.physics.model.machine import load_machine
-from hils.realtime.bench_link import BenchLink
 
 MS = 1_000_000
 T0 = 10**12

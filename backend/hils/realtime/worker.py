@@ -115,11 +115,11 @@ class HilsLoop(WorkerReports):
     link_errors = LINK_ERRORS
 
     def __init__(self, cfg: WorkerConfig, conn: Any) -> None:
+        from hils.bench.bench_link import BenchLink
         from hils.bench.bus import open_bus
         from hils.bench.protocol import new_session
         from hils.bench.settings import load_bench
 
-        from .bench_link import BenchLink
         from .campaign import parse_campaign
         from .columns import run_columns
         from .hils_plant import HilsPlant
