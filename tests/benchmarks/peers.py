@@ -46,6 +46,7 @@ from scipy.integrate import solve_ivp
 from hils.physics.model.cycle import Cycle, load_cycle
 from hils.physics.model.machine import Machine, load_machine
 from hils.physics.simulation import Simulation, _interp_row
+from hils.physics.solver.bound_call import BoundCall
 from hils.physics.solver.newmark import NewmarkSettings
 from hils.physics.verification import reference_rhs as kr
 from hils.physics.verification.convergence import (
@@ -182,17 +183,14 @@ class StepODE:
         self.tt = np.zeros(2)
         self.uu = np.zeros((2, ode.cyc_u.shape[1]))
         self.cum = np.zeros(2)
-        base = ode._args()
-        self.slots = {
-            "tt": next(i for i, x in enumerate(base) if x is ode.cyc_t),
-            "uu": next(i for i, x in enumerate(base) if x is ode.cyc_u),
-            "cum": next(i for i, x in enumerate(base) if x is ode.motor_cum),
-        }
-        self.i_theta = 16  # theta_ref in ReferenceODE._args
-        assert base[self.i_theta] == ode.theta_ref
-        self.base = list(base)
         self.theta = float(b.q0[ode.motor_i])  # motor angle at the step start
-        self.args: tuple = ()
+        self.base = ode.problem()._replace(cyc_t=self.tt, cyc_u=self.uu, motor_cum=self.cum)
+        self.pb = self.base._replace(theta_ref=self.theta)
+        # the kernels bound to the problem's types once (bound_call: no per-call dispatch)
+        y0 = ode.y0
+        self.rhs = BoundCall(kr.rhs, 0.0, y0, self.pb)
+        self.jac = BoundCall(kr.jac, 0.0, y0, self.pb)
+        self.full_state = BoundCall(kr.full_state, 0.0, y0, self.pb)
         mi = ode.model
         self.ix = np.array([mi.index(f"xi_{s.split('_')[0]}") for s in STROKES], dtype=np.int64)
         self.kt = list(ode.pres).index(mi.index("theta_m"))
@@ -210,10 +208,7 @@ class StepODE:
         # angle = theta_ref + cum-based integral from tt[0]; theta_ref := angle at the step start
         self.cum[0] = 0.0
         self.cum[1] = 0.5 * DT * (self.uu[0, mc] + self.uu[1, mc])
-        a = self.base
-        a[self.slots["tt"]], a[self.slots["uu"]], a[self.slots["cum"]] = self.tt, self.uu, self.cum
-        a[self.i_theta] = self.theta
-        self.args = tuple(a)
+        self.pb = self.base._replace(theta_ref=self.theta)
 
     def end_step(self) -> None:
         self.theta += self.cum[1]
@@ -221,7 +216,7 @@ class StepODE:
     def outputs(self, t: float, y: np.ndarray, strokes: np.ndarray) -> float:
         """Strokes into ``strokes``; returns the shaft torque (the reaction on theta_m)."""
         o = self.ode
-        kr.full_state(t, y, *self.args)
+        self.full_state(float(t), np.ascontiguousarray(y, dtype=np.float64), self.pb)
         kr.reactions(
             t,
             o.groups,
@@ -229,8 +224,8 @@ class StepODE:
             o.v,
             o.a,
             o.u,
-            o.work.ws,
-            o.work.le,
+            o.ws,
+            o.le,
             o.pres,
             o.cyc_t,
             o.cyc_u,
@@ -255,11 +250,11 @@ def _check_outputs(b: Bench) -> None:
 
 
 def _rhsfn(t: float, y: np.ndarray, yp: np.ndarray, ud: StepODE) -> None:
-    yp[:] = kr.rhs(t, y, *ud.args)
+    yp[:] = ud.rhs(float(t), np.ascontiguousarray(y, dtype=np.float64), ud.pb)
 
 
 def _jacfn(t: float, y: np.ndarray, yp: np.ndarray, JJ: np.ndarray, ud: StepODE) -> None:
-    JJ[:, :] = kr.jac(t, y, *ud.args)
+    JJ[:, :] = ud.jac(float(t), np.ascontiguousarray(y, dtype=np.float64), ud.pb)
 
 
 def _cvode_pass(
@@ -332,10 +327,10 @@ def scipy_restarted(b: Bench, method: str, rtol: float, mode: str = "interp") ->
     p = StepODE(b, mode)
 
     def fun(t: float, y: np.ndarray) -> np.ndarray:
-        return kr.rhs(t, y, *p.args)
+        return p.rhs(float(t), np.ascontiguousarray(y, dtype=np.float64), p.pb)
 
     def jac(t: float, y: np.ndarray) -> np.ndarray:
-        return kr.jac(t, y, *p.args)
+        return p.jac(float(t), np.ascontiguousarray(y, dtype=np.float64), p.pb)
 
     atol = p.ode.default_atol()
     y = p.ode.y0.copy()

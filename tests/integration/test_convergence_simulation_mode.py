@@ -204,9 +204,9 @@ def test_reference_rhs_and_jacobian_simulation_mode(t):
             ok.append(bool(np.all(np.abs(J[:, k] - col) <= 1e-4 * scale + 1e-9 * np.abs(col))))
         assert any(ok), k
     q, v, a = ode.state_at(t, y)
-    ws = ode.work.ws
-    assemble(ode.groups, q, v, a, ode.u, ws[0], ws[1], ws[2], ws[3], ode.work.le, ws[11], ws[12])
-    g, C = ws[0], ws[2]
+    ws = ode.ws
+    assemble(ode.groups, q, v, a, ode.u, ws.g, ws.M, ws.C, ws.K, ode.le, ws.pn, ws.ctx)
+    g, C = ws.g, ws.C
     mi = ode.model
     iq, icq = mi.index("Q_q"), mi.index("Q_cq")
     # the circuit's sum row: 3/2 (R_a i_q + V_l + R_c i_cq + ... - V_q) = 0, a few mV

@@ -41,15 +41,10 @@ FD_TESTS: dict[Kind, tuple[str, str]] = {
     Kind.CURRENT_PI: ("test_motor", "test_controller_linearization"),
 }
 
-TERMS = {
-    "E_KINETIC": "kinetic",
-    "E_GRAVITY": "gravity",
-    "E_HYDRAULIC": "hydraulic",
-    "E_ELASTIC": "elastic",
-    "P_THROTTLING": "throttling",
-    "P_FRICTION": "friction",
-    "P_SOIL": "soil",
-}
+# energy.py's term constants (E_KINETIC ...) -> the registry's term names (TERM_NAMES unitless)
+TERM_CONSTANTS = ("E_KINETIC", "E_GRAVITY", "E_HYDRAULIC", "E_ELASTIC")
+TERM_CONSTANTS += ("P_THROTTLING", "P_FRICTION", "P_SOIL")
+TERMS = {c: energy.TERM_NAMES[getattr(energy, c)].rsplit("_", 1)[0] for c in TERM_CONSTANTS}
 
 
 def blocks(func) -> dict[str, str]:

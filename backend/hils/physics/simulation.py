@@ -191,7 +191,7 @@ class Simulation:
         model = self.model
         free, pres = model.free_and_prescribed()
         p = build_pattern(model, free, pres)
-        self.pattern = self.pat = p
+        self.pat = p
         self.free, self.pres = p.free, p.pres
         npres = len(self.pres)
         self.prescribed = Prescribed(np.zeros(npres), np.zeros(npres), np.zeros(npres),
@@ -230,7 +230,7 @@ class Simulation:
             held.append("theta_m")
         for d in held:
             model.prescribe(d)
-        kept = (self.pat, self.pattern, self.free, self.pres, self.prescribed, self.drive,
+        kept = (self.pat, self.free, self.pres, self.prescribed, self.drive,
                 self._hot)  # fmt: skip
         self._set_split()
         try:
@@ -240,7 +240,7 @@ class Simulation:
         finally:
             for d in held:
                 model.release(d)
-            (self.pat, self.pattern, self.free, self.pres, self.prescribed, self.drive,
+            (self.pat, self.free, self.pres, self.prescribed, self.drive,
              self._hot) = kept  # fmt: skip
         for i in range(model.n):
             if model.dof_names[i] in held:

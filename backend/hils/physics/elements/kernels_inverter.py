@@ -121,14 +121,6 @@ def speed_pi_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     speed_pi_on(p, qe, ve, ae, u, speed_pi_segment(p, qe, ve, u), 1.0, ge, Me, Ce, Ke)
 
 
-@njit(cache=True)
-def speed_pi_current(p, zw, w, u):
-    """Current reference ``i_ref = clip(x, +-I_max)`` [A] of a speed PI."""
-    x, _ = speed_pi_input(p, zw, w, u)
-    y, _ = clip_on(clip_segment(x, p[SPI_IMAX]), x, p[SPI_IMAX])
-    return y
-
-
 # ---------------------------------------------------------------- current PI (-> V_q)
 CPI_KP = SPI_NPAR + 0  # proportional gain [V/A]
 CPI_KI = SPI_NPAR + 1  # integral gain [V/(A s)] (> 0)
@@ -174,14 +166,6 @@ def current_pi_voltage(p, qe, ve, u):
     xv, _, _ = current_pi_input(p, qe, ve, u, code // 3 - 1)
     y, _ = clip_on(code % 3 - 1, xv, p[CPI_VMAX])
     return y
-
-
-@njit(cache=True)
-def current_pi_reference(p, qe, ve, u):
-    """Current reference ``i_ref`` [A] the current PI tracks at its local state."""
-    code = current_pi_segment(p, qe, ve, u)
-    _, iref, _ = current_pi_input(p, qe, ve, u, code // 3 - 1)
-    return iref
 
 
 @njit(cache=True)
