@@ -21,9 +21,9 @@ from datetime import UTC, datetime
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Path, Request, WebSocket, status
-from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from . import auth_store
 from .db import SessionDep
 from .errors import FieldError
 from .security import token_sha256
@@ -67,7 +67,7 @@ def role_at_least(role: str, minimum: str) -> bool:
 def _valid_token(db: Session, token: str | None) -> AuthToken | None:
     if not token or len(token) > MAX_TOKEN_LENGTH:
         return None
-    row = db.scalar(select(AuthToken).where(AuthToken.token_sha256 == token_sha256(token)))
+    row = auth_store.by_token_sha256(db, token_sha256(token))
     if row is None or row.revoked_at is not None or row.expires_at <= datetime.now(UTC):
         return None
     if not row.user.active:

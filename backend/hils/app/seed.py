@@ -11,15 +11,14 @@ import logging
 import sys
 from pathlib import Path
 
-from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from hils.realtime.campaign import CampaignError, check_campaign, load_campaign
 
-from . import audit
+from . import audit, campaign_store, user_store
 from .security import generate_password, hash_password
 from .settings import Settings
-from .tables import Campaign, User
+from .tables import User
 
 ADMIN_USERNAME = "admin"
 log = logging.getLogger("hils.app")
@@ -27,16 +26,17 @@ log = logging.getLogger("hils.app")
 
 def seed_admin(db: Session, settings: Settings) -> str | None:
     """Create ``admin`` if no admin exists; returns the generated password (None if given)."""
-    if db.scalar(select(func.count()).select_from(User).where(User.role == "admin")):
+    if user_store.any_admin(db):
         return None
     given = settings.admin_password.get_secret_value() if settings.admin_password else ""
     password = given or generate_password()
-    existing = db.scalar(select(User).where(User.username == ADMIN_USERNAME))
+    existing = user_store.by_name(db, ADMIN_USERNAME)
     if existing is not None:  # an 'admin' demoted to another role: restore it
         existing.role, existing.active = "admin", True
         existing.password_hash = hash_password(password)
     else:
-        db.add(User(username=ADMIN_USERNAME, password_hash=hash_password(password), role="admin"))
+        admin = User(username=ADMIN_USERNAME, password_hash=hash_password(password), role="admin")
+        user_store.add(db, admin)
     audit.record(db, None, "user.seed_admin", f"user:{ADMIN_USERNAME}", {})
     db.commit()
     return None if given else password
@@ -44,7 +44,7 @@ def seed_admin(db: Session, settings: Settings) -> str | None:
 
 def seed_campaigns(db: Session, models_dir: Path) -> list[str]:
     """Insert the demo campaign files if there is no campaign yet; returns the names added."""
-    if db.scalar(select(func.count()).select_from(Campaign)):
+    if campaign_store.any_campaign(db):
         return []
     added = []
     for path in sorted((models_dir / "campaigns").glob("*.toml")):
@@ -54,16 +54,7 @@ def seed_campaigns(db: Session, models_dir: Path) -> list[str]:
         except CampaignError as exc:
             log.warning("demo campaign %s skipped: %s", path.name, exc)
             continue
-        db.add(
-            Campaign(
-                name=c.name,
-                document=c.to_dict(),
-                mode=c.mode,
-                machine=c.machine,
-                cycle=c.cycle,
-                created_by=None,
-            )
-        )
+        campaign_store.add(db, c, created_by=None)
         audit.record(db, None, "campaign.seed", f"campaign:{c.name}", {"file": path.name})
         added.append(c.name)
     db.commit()

@@ -125,15 +125,13 @@ def create(name: str, role: str) -> None:
 def password(name: str) -> None:
     """Set a new password for NAME (prompted, or one line of stdin); their sessions end."""
     from pydantic import TypeAdapter, ValidationError
-    from sqlalchemy import select
 
-    from ..app import audit
+    from ..app import audit, user_store
     from ..app.accounts import set_password
     from ..app.schemas.users import NewPassword
-    from ..app.tables import User
 
     with _database() as db:
-        row = db.scalar(select(User).where(User.username == name))
+        row = user_store.by_name(db, name)
         if row is None:
             _fail(f"name: no user {name!r}", 1)
         try:
@@ -150,11 +148,9 @@ def password(name: str) -> None:
 @user.command("list")
 def list_users() -> None:
     """The users: name, role, active."""
-    from sqlalchemy import select
-
-    from ..app.tables import User
+    from ..app import user_store
 
     with _database() as db:
-        for row in db.scalars(select(User).order_by(User.id)):
+        for row in user_store.all_users(db):
             state = "active" if row.active else "inactive"
             click.echo(f"{row.username}\t{row.role}\t{state}")

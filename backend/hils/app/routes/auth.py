@@ -17,16 +17,15 @@ from __future__ import annotations
 from datetime import timedelta
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
-from sqlalchemy import select
 
-from .. import audit
+from .. import audit, auth_store, user_store
 from ..db import SessionDep
 from ..deps import COOKIE_NAME, CurrentToken, CurrentUser, SettingsDep
 from ..login_throttle import LoginThrottle, retry_after_header
 from ..schemas.auth import LoginRequest, TokenPublic
 from ..schemas.users import UserPublic
 from ..security import PasswordHashingBusy, new_token, token_sha256, verify_password
-from ..tables import AuthToken, User, utc_now
+from ..tables import utc_now
 
 router = APIRouter(prefix="/api/auth", tags=["auth"])
 BAD_LOGIN = "wrong user name or password, or the account is inactive"
@@ -65,7 +64,7 @@ def login(
             f"{THROTTLED}: try again in {retry} s",
             headers={"Retry-After": retry},
         )
-    user = db.scalar(select(User).where(User.username == body.username))
+    user = user_store.by_name(db, body.username)
     try:
         ok = verify_password(user.password_hash if user else None, body.password)
     except PasswordHashingBusy:
@@ -79,7 +78,7 @@ def login(
     throttle.succeeded(body.username, client)
     token = new_token()
     expires_at = utc_now() + timedelta(seconds=settings.token_lifetime_s)
-    db.add(AuthToken(user_id=user.id, token_sha256=token_sha256(token), expires_at=expires_at))
+    auth_store.add_session(db, user, token_sha256(token), expires_at)
     audit.record(db, user, "auth.login", f"user:{user.username}", {})
     db.commit()
     response.set_cookie(
@@ -99,7 +98,7 @@ def login(
 @router.post("/logout", status_code=status.HTTP_204_NO_CONTENT)
 def logout(token: CurrentToken, db: SessionDep) -> Response:
     """Revoke the token this request was made with and clear the cookie."""
-    token.revoked_at = utc_now()  # the dependency's session is this request's session
+    auth_store.revoke(token)  # the dependency's session is this request's session
     audit.record(db, token.user, "auth.logout", f"user:{token.user.username}", {})
     db.commit()
     out = Response(status_code=status.HTTP_204_NO_CONTENT)

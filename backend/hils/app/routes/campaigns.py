@@ -17,7 +17,6 @@ from pathlib import Path as FsPath
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
-from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -32,7 +31,7 @@ from hils.realtime.campaign import (
     parse_campaign_all,
 )
 
-from .. import audit
+from .. import audit, campaign_store
 from ..catalog import campaign_field_bounds, list_machines
 from ..db import SessionDep
 from ..deps import EngineerUser, IdPath, SettingsDep, ViewerUser
@@ -40,7 +39,7 @@ from ..errors import FieldError, FieldErrors, ResponsesDoc
 from ..schemas.campaigns import CampaignDocument, CampaignDuplicate, CampaignPublic
 from ..schemas.catalog import FieldBoundPublic
 from ..tables import Campaign as CampaignRow
-from ..tables import User, utc_now
+from ..tables import User
 
 router = APIRouter(prefix="/api/campaigns", tags=["campaigns"])
 log = logging.getLogger("hils.app")
@@ -149,26 +148,14 @@ def _public(row: CampaignRow) -> CampaignPublic:
 
 
 def _live(db: Session, campaign_id: int) -> CampaignRow:
-    row = db.get(CampaignRow, campaign_id)
-    if row is None or row.deleted_at is not None:
+    row = campaign_store.get_live(db, campaign_id)
+    if row is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no campaign {campaign_id}")
     return row
 
 
-def _name_taken(db: Session, name: str, except_id: int | None = None) -> bool:
-    q = select(CampaignRow.id).where(CampaignRow.name == name, CampaignRow.deleted_at.is_(None))
-    if except_id is not None:
-        q = q.where(CampaignRow.id != except_id)
-    return db.scalar(q) is not None
-
-
 def _conflict(name: str) -> FieldError:
     return FieldError("campaign.name", f"a campaign named {name!r} exists", 409)
-
-
-def _apply(row: CampaignRow, c: Campaign) -> None:
-    row.name, row.document, row.mode = c.name, c.to_dict(), c.mode
-    row.machine, row.cycle = c.machine, c.cycle
 
 
 def _commit(db: Session, name: str) -> None:
@@ -182,12 +169,9 @@ def _commit(db: Session, name: str) -> None:
 def _insert(
     db: Session, c: Campaign, user: User, action: str, detail: dict[str, Any]
 ) -> CampaignRow:
-    if _name_taken(db, c.name):
+    if campaign_store.name_taken(db, c.name):
         raise _conflict(c.name)
-    row = CampaignRow(created_by=user.username)
-    _apply(row, c)
-    db.add(row)
-    db.flush()
+    row = campaign_store.add(db, c, user.username)
     audit.record(db, user, action, f"campaign:{row.id}", {"name": c.name, **detail})
     _commit(db, c.name)
     return row
@@ -208,11 +192,7 @@ def list_campaigns(
     limit: Annotated[int, Query(ge=1, le=1000)] = 200,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ) -> list[CampaignPublic]:
-    q = select(CampaignRow).where(CampaignRow.deleted_at.is_(None))
-    if mode is not None:
-        q = q.where(CampaignRow.mode == mode)
-    rows = db.scalars(q.order_by(CampaignRow.name).limit(limit).offset(offset))
-    return [_public(r) for r in rows]
+    return [_public(r) for r in campaign_store.list_live(db, mode, limit, offset)]
 
 
 @router.post(
@@ -247,13 +227,12 @@ def replace_campaign(
 ) -> CampaignPublic:
     row = _live(db, campaign_id)
     c = validate_campaign_document(body.model_dump(exclude_unset=True), settings.models_dir)
-    if _name_taken(db, c.name, except_id=row.id):
+    if campaign_store.name_taken(db, c.name, except_id=row.id):
         raise _conflict(c.name)
     old = row.document
     new = c.to_dict()
     changed = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
-    _apply(row, c)
-    row.updated_at = utc_now()
+    campaign_store.replace(row, c)
     audit.record(
         db, user, "campaign.update", f"campaign:{row.id}", {"name": c.name, "changed": changed}
     )
@@ -265,7 +244,7 @@ def replace_campaign(
 def delete_campaign(campaign_id: IdPath, db: SessionDep, user: EngineerUser) -> Response:
     """Soft delete: the row stays (runs keep their campaign), the API no longer shows it."""
     row = _live(db, campaign_id)
-    row.deleted_at = utc_now()
+    campaign_store.soft_delete(row)
     audit.record(db, user, "campaign.delete", f"campaign:{row.id}", {"name": row.name})
     db.commit()
     return Response(status_code=status.HTTP_204_NO_CONTENT)
@@ -275,7 +254,7 @@ def _copy_name(db: Session, name: str) -> str:
     for n in range(1, MAX_COPIES + 1):
         suffix = COPY_SUFFIX if n == 1 else f"{COPY_SUFFIX}-{n}"
         candidate = name[: 64 - len(suffix)] + suffix
-        if not _name_taken(db, candidate):
+        if not campaign_store.name_taken(db, candidate):
             return candidate
     raise FieldError("name", "too many copies; give the copy a name", 409)
 

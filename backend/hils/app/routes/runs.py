@@ -17,7 +17,7 @@ from fastapi import APIRouter, HTTPException, Path, Query, Request, status
 from sqlalchemy import select
 from sqlalchemy.orm import Session, selectinload
 
-from .. import audit
+from .. import audit, campaign_store
 from ..active_run import ActiveRun
 from ..db import SessionDep
 from ..deps import (
@@ -42,7 +42,6 @@ from ..schemas.runs import (
     RunStatus,
     StopPublic,
 )
-from ..tables import Campaign as CampaignRow
 from ..tables import Run, RunEvent, User
 from .campaigns import validate_campaign_document
 
@@ -141,8 +140,8 @@ def start_run(
     against the model files again (they may have changed) and frozen into the run. A HILS start
     is refused (409, the reason in ``detail``) while a HILS run is active or a tripped run is
     not acknowledged (``POST /api/runs/{run_id}/acknowledge``)."""
-    row = db.get(CampaignRow, campaign_id)
-    if row is None or row.deleted_at is not None:
+    row = campaign_store.get_live(db, campaign_id)
+    if row is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no campaign {campaign_id}")
     need_role_for_mode(user, row.mode, "starting")
     campaign = validate_campaign_document(row.document, settings.models_dir)

@@ -8,37 +8,29 @@ start; session rows are kept after logout or revocation, so it survives both).
 
 from __future__ import annotations
 
-from datetime import datetime
-
 from fastapi import APIRouter, HTTPException, status
-from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from .. import accounts, audit
+from .. import accounts, audit, auth_store, user_store
 from ..db import SessionDep
 from ..deps import AdminUser, IdPath
 from ..errors import FieldError, ResponsesDoc
 from ..schemas.users import UserAdminView, UserCreate, UserUpdate
-from ..tables import AuthToken, User
+from ..tables import User
 
 router = APIRouter(prefix="/api/users", tags=["users"])
 NOT_FOUND: ResponsesDoc = {404: {"description": "no such user"}}
 
 
 def _get(db: Session, user_id: int) -> User:
-    user = db.get(User, user_id)
+    user = user_store.get(db, user_id)
     if user is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no user {user_id}")
     return user
 
 
 def _views(db: Session, users: list[User]) -> list[UserAdminView]:
-    ids = [u.id for u in users]
-    last: dict[int, datetime] = {}
-    if ids:
-        q = select(AuthToken.user_id, func.max(AuthToken.created_at))
-        q = q.where(AuthToken.user_id.in_(ids)).group_by(AuthToken.user_id)
-        last = {uid: at for uid, at in db.execute(q)}
+    last = auth_store.last_login_at(db, [u.id for u in users])
     return [
         UserAdminView.model_validate(u).model_copy(update={"last_login_at": last.get(u.id)})
         for u in users
@@ -49,15 +41,9 @@ def _view(db: Session, user: User) -> UserAdminView:
     return _views(db, [user])[0]
 
 
-def _other_active_admins(db: Session, user: User) -> int:
-    q = select(func.count()).select_from(User)
-    q = q.where(User.role == "admin", User.active.is_(True), User.id != user.id)
-    return db.scalar(q) or 0
-
-
 @router.get("", response_model=list[UserAdminView])
 def list_users(db: SessionDep, _admin: AdminUser) -> list[UserAdminView]:
-    return _views(db, list(db.scalars(select(User).order_by(User.id))))
+    return _views(db, user_store.all_users(db))
 
 
 @router.get("/{user_id}", response_model=UserAdminView, responses=NOT_FOUND)
@@ -89,7 +75,11 @@ def update_user(
     changes: dict[str, object] = {}
     demoted = body.role is not None and body.role != "admin" and user.role == "admin"
     deactivated = body.active is False and user.active
-    if (demoted or deactivated) and user.role == "admin" and not _other_active_admins(db, user):
+    if (
+        (demoted or deactivated)
+        and user.role == "admin"
+        and not user_store.other_active_admins(db, user)
+    ):
         field = "role" if demoted else "active"
         raise FieldError(field, "the last active admin cannot lose that role", 409)
     if body.role is not None and body.role != user.role:
@@ -102,7 +92,7 @@ def update_user(
         accounts.set_password(db, user, body.password)
         changes["password"] = "changed"
     if deactivated:
-        accounts.revoke_sessions(db, user)
+        auth_store.revoke_sessions(db, user)
     audit.record(db, admin, "user.update", f"user:{user.username}", changes)
     db.commit()
     return _view(db, user)
@@ -116,13 +106,13 @@ def update_user(
 def deactivate_user(user_id: IdPath, db: SessionDep, admin: AdminUser) -> UserAdminView:
     """Deactivate (users are never deleted: the audit log and runs name them)."""
     user = _get(db, user_id)
-    if user.role == "admin" and user.active and not _other_active_admins(db, user):
+    if user.role == "admin" and user.active and not user_store.other_active_admins(db, user):
         raise FieldError(
             "user_id", "the last active admin cannot be deactivated", 409, ["path", "user_id"]
         )
     if user.active:
         user.active = False
-        accounts.revoke_sessions(db, user)
+        auth_store.revoke_sessions(db, user)
         audit.record(db, admin, "user.deactivate", f"user:{user.username}", {})
         db.commit()
     return _view(db, user)
