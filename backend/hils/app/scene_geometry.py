@@ -5,7 +5,8 @@ No viser here: plain numbers, so the geometry is tested against the physics on i
 The joint angles and pin positions come from the physics (``hils.physics.linkage_kinematics``:
 ``joint_angles``, ``frames``, ``pin_positions``, the same code the plant and the soil element's
 ``tip_position`` use), for the ``geo`` array that ``read_linkage`` packs from the machine file's
-``[linkage]`` (with a campaign's ``machine_overrides`` applied). Nothing is re-derived here.
+``[linkage]`` (with a campaign's ``machine_overrides`` applied), the machine file read by the
+physics' ``load_machine`` as for a run. Nothing is re-derived here.
 
 Scene frames: the attachment plane of the physics (x radial forward, z up from the ground) is the
 x-z plane of ``/excavator/swing``, which turns about z by the swing angle. A pitch angle theta
@@ -17,7 +18,6 @@ cylinders are frames at their base pin with local +x toward their rod pin.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,9 +48,8 @@ from hils.physics.linkage_params import (
     L_PIN_V,
     LINK0,
     LINK_SIZE,
-    read_linkage,
 )
-from hils.physics.machine import apply_overrides, resolve_machine
+from hils.physics.machine import load_machine, resolve_machine
 
 DEFAULT_MACHINE = "excavator-20t"
 CYLINDERS = ("boom", "arm", "bucket")
@@ -138,21 +137,18 @@ def load_machine_geometry(
     models_dir: Path | None = None,
     overrides: Mapping[str, float] | None = None,
 ) -> MachineGeometry:
-    """Read a machine file's linkage (validated by the physics' ``read_linkage``) and cylinders.
+    """The linkage and cylinders of a machine file, read by the physics' ``load_machine`` (the
+    one loader of machine files: the file validated as a run's, ``overrides`` applied first).
 
     Raises ``hils.physics.errors.ModelFileError`` for a missing or invalid file or override.
     """
     path = resolve_machine(name_or_path, models_dir)
     file = str(path)
-    if not path.is_file():
-        raise ModelFileError(file, "file", "machine file not found")
     try:
-        doc = tomllib.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        machine = load_machine(path, overrides=overrides)
+    except (OSError, UnicodeDecodeError) as exc:  # unreadable: as a file the loader rejects
         raise ModelFileError(file, "toml", str(exc)) from exc
-    if overrides:
-        apply_overrides(doc, overrides, file)
-    geo = read_linkage(doc.get("linkage", {}), file)
+    doc, geo = machine.raw, machine.geo
     cyl_doc = doc.get("cylinders", {})
     cylinders = []
     for c, name in enumerate(CYLINDERS):
