@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from hils.app.catalog import minmax_decimate
+from hils.app.decimate import decimate_minmax
 from hils.physics.cycle import load_cycle
 from hils.physics.machine import default_models_dir
 
@@ -135,7 +135,8 @@ def test_minmax_decimate_orders_min_and_max_by_time():
     v = np.array(
         [[0, 5], [9, 4], [1, 3], [2, 2], [3, 1], [4, 0], [5, -1], [6, -2], [7, -3], [8, -9]]
     )
-    to, vo = minmax_decimate(t, v.astype(float), 4)
+    d = decimate_minmax(t, {"a": v[:, 0], "b": v[:, 1]}, 4, exact_count=True)
+    to, vo = d.time_s, np.column_stack([d.signals["a"], d.signals["b"]])
     assert to.tolist() == [0.0, 4.0, 5.0, 9.0]
     assert vo[:, 0].tolist() == [0.0, 9.0, 4.0, 8.0]  # min then max where the min came first
     assert vo[:, 1].tolist() == [5.0, 1.0, 0.0, -9.0]  # max then min where the max came first

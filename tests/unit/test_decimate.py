@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from hils.app.decimate import decimate_minmax, minmax_positions, window_slice
+from hils.app.decimate import bucket_positions, decimate_minmax, minmax_positions, window_slice
 
 DT_S = 1e-3
 
@@ -103,3 +103,32 @@ def test_ten_minutes_at_1khz_20_signals_to_2000_points_is_fast():
     elapsed = time.perf_counter() - t0
     assert len(d.time_s) == 2000 and d.bucket_samples == 600
     assert elapsed < 0.2, f"{elapsed * 1e3:.0f} ms"  # measured ~11 ms on the 2-core dev box
+
+
+@pytest.mark.parametrize(("n", "max_points"), [(1601, 100), (1601, 2), (10, 4), (4000, 333)])
+def test_exact_count_cuts_max_points_over_2_buckets_of_near_equal_length(n, max_points):
+    t, sig = _trace(n, 2)
+    sig["s1"][n // 3] = np.nan
+    d = decimate_minmax(t, sig, max_points, exact_count=True)
+    buckets = max_points // 2
+    edges = np.linspace(0, n, buckets + 1).astype(np.int64)
+    assert d.decimated and len(d.time_s) == 2 * buckets
+    assert d.bucket_samples == int(np.diff(edges).max())
+    for b in range(buckets):
+        lo, hi = edges[b], edges[b + 1]
+        assert (d.time_s[2 * b], d.time_s[2 * b + 1]) == (t[lo], t[hi - 1])
+        for name, x in sig.items():
+            seg = x[lo:hi]
+            i, j = int(np.nanargmin(seg)), int(np.nanargmax(seg))
+            want = [seg[i], seg[j]] if i <= j else [seg[j], seg[i]]
+            assert d.signals[name][2 * b : 2 * b + 2].tolist() == want
+
+
+def test_bucket_positions_agree_with_minmax_positions_on_equal_buckets():
+    x = np.random.default_rng(3).standard_normal(1003)
+    first, second = bucket_positions(x, np.arange(0, 1003, 17))
+    want_first, want_second = minmax_positions(x, 17)
+    np.testing.assert_array_equal(first, want_first)
+    np.testing.assert_array_equal(second, want_second)
+    with pytest.raises(ValueError, match="max_points"):
+        decimate_minmax(np.arange(10.0), {"x": np.arange(10.0)}, 1, exact_count=True)

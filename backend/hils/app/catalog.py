@@ -26,6 +26,7 @@ from hils.physics.declarations import sub_table as _sub
 from hils.realtime.campaign_bounds import CAMPAIGN_BOUNDS
 from hils.realtime.limit_fields import limit_fields
 
+from .decimate import decimate_minmax
 from .schemas.catalog import (
     BenchPublic,
     BenchRatingsPublic,
@@ -174,42 +175,18 @@ def cycle_detail(name: str, models_dir: Path) -> CycleDetail:
     )
 
 
-def minmax_decimate(
-    time_s: np.ndarray, values: np.ndarray, max_points: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``max_points`` rows: per bucket, two rows (first and last time of the bucket)
-    holding each column's min and max in the order they occur. ``values``: (n, k)."""
-    n = len(time_s)
-    buckets = max(1, max_points // 2)
-    edges = np.linspace(0, n, buckets + 1).astype(np.int64)
-    t_out = np.empty(2 * buckets)
-    v_out = np.empty((2 * buckets, values.shape[1]))
-    for b in range(buckets):
-        lo, hi = edges[b], max(edges[b + 1], edges[b] + 1)
-        seg = values[lo:hi]
-        i_min, i_max = seg.argmin(axis=0), seg.argmax(axis=0)
-        first_is_min = i_min <= i_max
-        cols = np.arange(values.shape[1])
-        v_min, v_max = seg[i_min, cols], seg[i_max, cols]
-        t_out[2 * b], t_out[2 * b + 1] = time_s[lo], time_s[hi - 1]
-        v_out[2 * b] = np.where(first_is_min, v_min, v_max)
-        v_out[2 * b + 1] = np.where(first_is_min, v_max, v_min)
-    return t_out, v_out
-
-
 def cycle_preview(name: str, models_dir: Path, max_points: int) -> CyclePreview:
+    """The cycle min/max-decimated to exactly ``max_points`` (even) points, or raw if it has
+    no more samples than that (``decimate_minmax(..., exact_count=True)``)."""
     c = _load_cycle(name, models_dir)
-    t, v = c.time_s, c.values
-    method = "raw"
-    if len(t) > max_points:
-        t, v = minmax_decimate(t, v, max_points)
-        method = "minmax"
+    signals = {col: c.values[:, i] for i, col in enumerate(c.columns)}
+    d = decimate_minmax(c.time_s, signals, max_points, exact_count=True)
     return CyclePreview(
         name=name,
-        method=method,
+        method="minmax" if d.decimated else "raw",
         source_rows=len(c.time_s),
-        time_s=t.tolist(),
-        columns={col: v[:, i].tolist() for i, col in enumerate(c.columns)},
+        time_s=d.time_s.tolist(),
+        columns={col: y.tolist() for col, y in d.signals.items()},
     )
 
 

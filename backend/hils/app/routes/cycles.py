@@ -1,7 +1,8 @@
 """GET /api/cycles, GET /api/cycles/{name}, GET /api/cycles/{name}/preview?max_points=.
 
-The preview is decimated to ``max_points`` by min/max per bucket (``catalog.minmax_decimate``:
-two points per bucket, each column's min and max in the order they occur, so peaks survive).
+The preview is decimated to ``max_points`` by min/max per bucket (``decimate.decimate_minmax``
+with ``exact_count``: two points per bucket, each column's min and max in the order they occur,
+so peaks survive).
 """
 
 from __future__ import annotations
