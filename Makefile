@@ -75,6 +75,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check backend tests
 	$(BIN)/ruff format --check backend tests
 	$(BIN)/mypy backend/hils
+	$(BIN)/vulture  # dead code: [tool.vulture] in pyproject.toml, vulture_whitelist.py
 
 clean:
 	rm -rf $(VENV) .cache .pytest_cache frontend/node_modules frontend/dist

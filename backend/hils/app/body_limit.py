@@ -23,7 +23,6 @@ from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 MIB = 1024 * 1024
-DEFAULT_MAX_BODY_BYTES = 1 * MIB
 
 
 def _detail(reason: str, kind: str) -> list[dict[str, object]]:

@@ -22,7 +22,6 @@ import numpy as np
 
 from .trace_store import TIME_COLUMN, iter_trace_batches, trace_columns, trace_file
 
-FORMATS = ("csv", "parquet", "mf4")
 MEDIA_TYPES = {
     "csv": "text/csv",
     "parquet": "application/vnd.apache.parquet",

@@ -149,7 +149,6 @@ class LiveHub:
         self.rows_seen = 0  # rows of the current run pushed so far (the stride's phase)
         self.stride = 1
         self.dropped_total = 0
-        self.batches_sent = 0
         self.tick_time_s = 0.0  # cost of the last tick (build + encode + fan-out)
         self._lock = threading.Lock()
         self._pending: list[np.ndarray] = []
@@ -376,7 +375,6 @@ class LiveHub:
                     }
                 )
             c.offer(encoded[key])
-        self.batches_sent += 1
         return len(self.clients)
 
     @staticmethod

@@ -30,7 +30,6 @@ RUNNING = "running"
 STOPPING = "stopping"
 ENDED = "ended"
 STARTING = "starting"  # a simulation run's process starting
-STARTING_PHASES = (BENCH_COMING_UP, COMPILING, ARMING)
 # run states of hils.realtime.safety.RunState: idle, armed, running, stopping, stopped, faulted
 _RUN_STATE_PHASE = {0: ARMING, 1: ARMING, 2: RUNNING, 3: STOPPING, 4: ENDED, 5: ENDED}
 

@@ -41,7 +41,6 @@ from .scene_replay import ReplayTrace
 
 log = logging.getLogger("hils.app.scene")
 
-VISER_VERSION = "1.1.1"  # pinned in pyproject.toml: the served client must match the server
 HOST = "127.0.0.1"
 POSE_RATE_HZ = 30.0
 LIVE_HOLD_S = 2.0  # after the last live row, the scene still belongs to the live run

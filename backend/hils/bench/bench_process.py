@@ -94,10 +94,6 @@ class VirtualBenchProcess:
         return str(self.announce["host"])
 
     @property
-    def can_port(self) -> int:
-        return int(self.announce["can_port"])
-
-    @property
     def control_port(self) -> int:
         return int(self.announce["control_port"])
 

@@ -52,7 +52,6 @@ class SessionGate:
         self.session = NO_SESSION
         self.pinned = NO_SESSION
         self.last_valid_ns = 0  # last frame of the accepted session
-        self.latches = 0  # sessions latched so far
         self.releases = 0  # latches released after silence
         self._set(NO_SESSION)
 
@@ -89,7 +88,6 @@ class SessionGate:
             return True
         if record is self.heartbeat and record.session and drives_disabled:
             self._set(record.session)
-            self.latches += 1
             self.last_valid_ns = now_ns
             return False
         self.rx.refuse(BAD_SESSION)

@@ -175,7 +175,6 @@ class MessageCodec:
         self.frame_id: int = message.frame_id
         self.length: int = message.length
         self.is_fd: bool = bool(message.is_fd)
-        self.is_extended: bool = bool(message.is_extended_frame)
         if message.is_multiplexed():
             raise ModelFileError(path, f"BO_ {self.name}", "the struct codec has no multiplexing")
         user = [s for s in message.signals if s.name not in PROTOCOL_SIGNALS]

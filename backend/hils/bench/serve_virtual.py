@@ -105,7 +105,6 @@ class BenchPriority:
         self.pids = list(pids)  # every thread of these processes (the hub's selector thread)
         self.active = False
         self.refused = ""
-        self.switches = 0
 
     def targets(self) -> list[int]:
         """The bench's threads and every thread of the other processes now. A scheduling
@@ -124,7 +123,6 @@ class BenchPriority:
         if self.priority <= 0 or active is self.active:
             return
         self.active = active
-        self.switches += 1
         for tid in self.targets():
             why = set_fifo_priority(tid, self.priority if active else 0)
             if why:

@@ -188,11 +188,6 @@ class SocketcandHub:
             0,
         )
 
-    @property
-    def authenticating(self) -> bool:
-        """True when the hub requires ``< auth NODE TOKEN >`` (started with secrets)."""
-        return self._tokens is not None
-
     # ---------------------------------------------------------------- lifecycle
     @property
     def port(self) -> int:

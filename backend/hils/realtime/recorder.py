@@ -87,7 +87,6 @@ class TraceRecorder:
         self.flush_interval_s = float(flush_interval_s)
         self.rows_appended = 0
         self.rows_flushed = 0
-        self.batches_written = 0
         self._pending: list[np.ndarray] = []
         self._pending_rows = 0
         self._closed = False
@@ -135,7 +134,6 @@ class TraceRecorder:
         columns = np.ascontiguousarray(block.T)  # one contiguous row per column: zero-copy arrays
         arrays = [pa.array(column) for column in columns]
         self._writer.write_batch(pa.RecordBatch.from_arrays(arrays, schema=self.schema))
-        self.batches_written += 1
 
     @property
     def last_flush_s(self) -> float:

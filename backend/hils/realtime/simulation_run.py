@@ -29,6 +29,8 @@ import numpy as np
 from hils.physics.cycle import Cycle
 from hils.physics.simulation import Trace
 
+from .run_record import WORKER_LOG
+
 PROGRESS_CHUNK_S = 1.0  # plant time per run() call [s]: ~25 ms of wall time at 1 ms steps
 PROGRESS_EVERY_S = 0.25  # wall time between progress messages [s]
 
@@ -60,7 +62,7 @@ class SimulationConfig:
 
 def simulation_main(cfg: SimulationConfig, conn: Any) -> None:
     """Process entry: run, write trace.parquet, send ("final", stats) or ("error", traceback)."""
-    log = open(Path(cfg.run_dir) / "worker.log", "a", buffering=1)  # noqa: SIM115
+    log = open(Path(cfg.run_dir) / WORKER_LOG, "a", buffering=1)  # noqa: SIM115
     sys.stderr = log
     try:
         stats = run_simulation(cfg, conn)

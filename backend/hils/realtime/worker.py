@@ -53,6 +53,7 @@ from hils.timing.idle_poller import IdlePoller
 from hils.timing.latency import Histogram
 
 from .columns import N_WORKER_COLUMNS, worker_column_index
+from .run_record import WORKER_LOG
 from .safety import RunState, SafetyError, SafetySupervisor
 from .worker_journal import WorkerJournal
 from .worker_reports import WorkerReports
@@ -88,7 +89,7 @@ class WorkerConfig:
 
 def worker_main(cfg: WorkerConfig, conn: Any) -> None:
     """Process entry point: run the loop; any exception is reported and written to worker.log."""
-    log_path = Path(cfg.run_dir) / "worker.log"
+    log_path = Path(cfg.run_dir) / WORKER_LOG
     log = open(log_path, "a", buffering=1)  # noqa: SIM115 - lives as long as the process
     sys.stderr = log
     faulthandler.enable(log)

@@ -24,6 +24,7 @@ from the journal and the trace is the recorder's file followed by the tail's new
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections.abc import Iterable, Sequence
@@ -50,7 +51,6 @@ class WorkerJournal:
         self._fd = os.open(
             self.run_dir / EVENTS_JOURNAL, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644
         )
-        self.write_errors = 0
 
     def events(self, events: Iterable[tuple[float, str, str]], now_ns: int) -> None:
         """Append events (one ``write`` for the batch); never raises into the loop."""
@@ -63,10 +63,8 @@ class WorkerJournal:
         ]
         if not lines:
             return
-        try:
+        with contextlib.suppress(OSError):  # never into the loop: a lost line is the lesser harm
             os.write(self._fd, ("\n".join(lines) + "\n").encode())
-        except OSError:
-            self.write_errors += 1
 
     def final(self, stats: dict[str, Any]) -> None:
         """The final statistics, atomically (temp file + rename)."""

@@ -48,7 +48,6 @@ def _load_libc() -> ctypes.CDLL | None:
 
 _LIBC = _load_libc()
 _CLOCK_NANOSLEEP = getattr(_LIBC, "clock_nanosleep", None) if _LIBC is not None else None
-HAVE_CLOCK_NANOSLEEP = _CLOCK_NANOSLEEP is not None
 
 
 def spin_ns(period_ns: int) -> int:

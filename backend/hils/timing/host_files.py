@@ -26,7 +26,6 @@ from pathlib import Path
 
 CAP_IPC_LOCK = 14  # capability(7): mlock/mlockall beyond RLIMIT_MEMLOCK
 CAP_SYS_NICE = 23  # capability(7): SCHED_FIFO/RR beyond RLIMIT_RTPRIO, any CPU affinity
-CAPABILITY_NAMES = {CAP_IPC_LOCK: "CAP_IPC_LOCK", CAP_SYS_NICE: "CAP_SYS_NICE"}
 STAT_FIELDS = ("user", "nice", "system", "idle", "iowait", "irq", "softirq", "steal")
 PF_KTHREAD = 0x00200000  # <linux/sched.h>: the task is a kernel thread (/proc/PID/stat flags)
 SCHED_POLICY_NAMES = {
