@@ -79,10 +79,11 @@ def test_subscriptions_choose_signals_and_nan_is_null():
 def test_state_is_sent_on_change_and_to_new_viewers():
     async def go():
         hub = LiveHub()
-        hub.set_state({"run_state": 2, "status": "running"}, {"lateness_p99_us": 12.0}, ["w"])
+        w = {"level": "warning", "limit": "motor_speed", "text": "w"}  # a LiveAlarm
+        hub.set_state({"run_state": 2, "status": "running"}, {"lateness_p99_us": 12.0}, [w])
         c = hub.connect()
         hello = _drain(c)[0]
-        assert hello["state"]["run_state"] == 2 and hello["alarms"] == ["w"]
+        assert hello["state"]["run_state"] == 2 and hello["alarms"] == [w]
         hub.tick()
         assert [m["type"] for m in _drain(c)] == ["state"]
         hub.tick()  # nothing changed, heartbeat not due

@@ -38,13 +38,20 @@ pushed while no tick runs are bounded too (the newest ``max_pending_rows`` are k
 
 A viewer chooses its signals with ``LiveClient.subscribe(names)`` (``None``: ``DEFAULT_SIGNALS``
 present in the run, ``["*"]``: every column). Pure asyncio, no web framework.
+
+Every message is declared once, as a pydantic model of ``hils.app.schemas.live`` (the OpenAPI
+document carries them; the frontend's types are generated from it). What the producer gives
+(``publish_run``, ``set_state``, ``set_latch``) is validated into those models when it is
+given, not when it is sent; every message is built as its model and serialized once
+(``model_dump_json(exclude_unset=True)``: what a producer did not give is not sent), however
+many viewers receive it. A batch is built as ``LiveBatch`` too, its columns validated by
+pydantic-core, once per distinct subscription.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import math
 import threading
 import time
@@ -52,6 +59,21 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
+
+from .schemas.live import (
+    LiveAlarm,
+    LiveBatch,
+    LiveHealth,
+    LiveHello,
+    LiveLatch,
+    LiveResync,
+    LiveRunEnded,
+    LiveRunInfo,
+    LiveRunMessage,
+    LiveRunState,
+    LiveState,
+)
 
 DEFAULT_BATCH_HZ = 30.0
 BATCH_HZ_RANGE = (1.0, 120.0)
@@ -78,8 +100,10 @@ DEFAULT_SIGNALS = (
 )
 
 
-def _dumps(msg: dict[str, Any]) -> str:
-    return json.dumps(msg, separators=(",", ":"), allow_nan=False)
+def _json(msg: BaseModel) -> str:
+    """A message as the text sent (once, whatever the number of viewers); a non-finite float
+    is null, a field its producer did not give is left out."""
+    return msg.model_dump_json(exclude_unset=True)
 
 
 def _values(x: np.ndarray) -> list[float | None]:
@@ -143,8 +167,14 @@ class LiveHub:
         self.queue_messages = int(queue_messages)
         self.max_pending_rows = int(max_pending_rows)
         self.clients: set[LiveClient] = set()
-        self.run: dict[str, Any] | None = None  # {"run_id", "mode", "columns", "row_rate_hz"}
-        self.state: dict[str, Any] = {"state": {}, "health": {}, "alarms": [], "latch": None}
+        self.run: LiveRunInfo | None = None
+        # the state message's parts, validated when they are set (schemas.live)
+        self.state: dict[str, Any] = {
+            "state": LiveRunState(),
+            "health": LiveHealth(),
+            "alarms": [],
+            "latch": None,
+        }
         self.seq = 0
         self.rows_seen = 0  # rows of the current run pushed so far (the stride's phase)
         self.stride = 1
@@ -177,8 +207,8 @@ class LiveHub:
     ) -> None:
         """A run starts streaming; ``duration_s``: its planned plant time [s] (None: unknown),
         ``phases``: ``{"name", "start_s", "end_s"}`` of one cycle of ``cycle_duration_s``."""
-        with self._lock:
-            self.run = {
+        run = LiveRunInfo.model_validate(
+            {
                 "run_id": run_id,
                 "mode": mode,
                 "columns": list(columns),
@@ -190,17 +220,23 @@ class LiveHub:
                     for p in phases
                 ],
             }
+        )
+        msg = _json(LiveRunMessage.model_validate({"type": "run", **run.model_dump()}))
+        with self._lock:
+            self.run = run
             self.rows_seen = 0
             self.stride = max(1, math.ceil(row_rate_hz / self.samples_per_s - 1e-9))
             self._pending.clear()
             self._pending_rows = 0
             self._rows_discarded = 0
             self._oldest_push_s = self._newest_push_s = None
-            self._control.append(_dumps({"type": "run", **self.run}))
+            self._control.append(msg)
 
     def end_run(self, run_id: str, status: str) -> None:
+        msg = _json(
+            LiveRunEnded.model_validate({"type": "run_ended", "run_id": run_id, "status": status})
+        )
         with self._lock:
-            msg = _dumps({"type": "run_ended", "run_id": run_id, "status": status})
             self._ended.append((run_id, msg))
 
     def push_rows(self, rows: np.ndarray) -> None:
@@ -229,19 +265,24 @@ class LiveHub:
         health: dict[str, Any] | None = None,
         alarms: list[Any] | None = None,
     ) -> None:
+        """The state message's parts (None: unchanged), validated here: ``LiveRunState``,
+        ``LiveHealth`` and ``LiveAlarm`` (``ValidationError``: not what a viewer may get)."""
+        parts: dict[str, Any] = {}
+        if state is not None:
+            parts["state"] = LiveRunState.model_validate(state)
+        if health is not None:
+            parts["health"] = LiveHealth.model_validate(health)
+        if alarms is not None:
+            parts["alarms"] = [LiveAlarm.model_validate(a) for a in alarms]
         with self._lock:
-            if state is not None:
-                self.state["state"] = state
-            if health is not None:
-                self.state["health"] = health
-            if alarms is not None:
-                self.state["alarms"] = alarms
+            self.state.update(parts)
             self._state_changed = True
 
     def set_latch(self, latch: dict[str, Any] | None) -> None:
         """The server's trip latch (``trip_latch.latched``), sent with every state message."""
+        valid = None if latch is None else LiveLatch.model_validate(latch)
         with self._lock:
-            self.state["latch"] = latch
+            self.state["latch"] = valid
             self._state_changed = True
 
     # ------------------------------------------------------------------ viewer side
@@ -255,25 +296,28 @@ class LiveHub:
     def disconnect(self, client: LiveClient) -> None:
         self.clients.discard(client)
 
-    def hello_message(self, kind: str = "hello", **extra: Any) -> str:
-        return _dumps(
-            {
-                "type": kind,
-                "run": self.run,
-                "batch_hz": self.batch_hz,
-                "samples_per_s": self.samples_per_s,
-                "default_signals": list(DEFAULT_SIGNALS),
-                "server_time_s": time.time(),
-                **self._state_payload(),
-                **extra,
-            }
-        )
+    def hello_message(self) -> str:
+        return _json(LiveHello(type="hello", **self._hello_payload()))
 
     def resync_message(self, dropped: int) -> str:
-        return self.hello_message("resync", dropped=dropped)
+        return _json(LiveResync(type="resync", dropped=dropped, **self._hello_payload()))
+
+    def _hello_payload(self) -> dict[str, Any]:
+        return {
+            "run": self.run,
+            "batch_hz": self.batch_hz,
+            "samples_per_s": self.samples_per_s,
+            "default_signals": list(DEFAULT_SIGNALS),
+            **self._state_payload(),
+        }
 
     def _state_payload(self) -> dict[str, Any]:
-        return {"run_id": self.run["run_id"] if self.run else None, **self.state}
+        run = self.run
+        return {
+            "server_time_s": time.time(),
+            "run_id": run.run_id if run is not None else None,
+            **self.state,
+        }
 
     # ------------------------------------------------------------------ ticking
     def start(self) -> None:
@@ -319,8 +363,7 @@ class LiveHub:
             queued += self._offer_all(msg)
         if send_state:
             self._last_state_sent = now
-            state = {"type": "state", "server_time_s": time.time(), **self._state_payload()}
-            queued += self._offer_all(_dumps(state))
+            queued += self._offer_all(_json(LiveState(type="state", **self._state_payload())))
         if blocks and run is not None and self.clients:
             rows = blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
             queued += self._send_batch(run, rows, pushed_at, newest_at)
@@ -329,7 +372,7 @@ class LiveHub:
         for run_id, msg in ended:  # after the run's last rows
             queued += self._offer_all(msg)
             with self._lock:
-                if self.run is not None and self.run["run_id"] == run_id:
+                if self.run is not None and self.run.run_id == run_id:
                     self.run = None  # viewers connecting from now on see no live run
         self.tick_time_s = time.perf_counter() - t0
         return queued
@@ -341,12 +384,12 @@ class LiveHub:
 
     def _send_batch(
         self,
-        run: dict[str, Any],
+        run: LiveRunInfo,
         rows: np.ndarray,
         pushed_at: float | None,
         newest_at: float | None,
     ) -> int:
-        columns: list[str] = run["columns"]
+        columns = run.columns
         first = (-self.rows_seen) % self.stride  # next row index on the run's stride grid
         self.rows_seen += len(rows)
         strided = rows[first :: self.stride]
@@ -360,20 +403,20 @@ class LiveHub:
             key = c.signals
             if key not in encoded:
                 pairs = [(n, index[n]) for n in self._names(key, columns)]
-                encoded[key] = _dumps(
-                    {
-                        "type": "batch",
-                        "run_id": run["run_id"],
-                        "seq": self.seq,
-                        "server_time_s": now,
-                        "pushed_time_s": pushed_at,
-                        "newest_push_s": newest_at,
-                        "rows_in_batch": int(len(rows)),
-                        "stride": self.stride,
-                        "signals": {n: _values(strided[:, i]) for n, i in pairs},
-                        "min": {n: _value(lo[i]) for n, i in pairs},
-                        "max": {n: _value(hi[i]) for n, i in pairs},
-                    }
+                encoded[key] = _json(
+                    LiveBatch(
+                        type="batch",
+                        run_id=run.run_id,
+                        seq=self.seq,
+                        server_time_s=now,
+                        pushed_time_s=pushed_at,
+                        newest_push_s=newest_at,
+                        rows_in_batch=int(len(rows)),
+                        stride=self.stride,
+                        signals={n: _values(strided[:, i]) for n, i in pairs},
+                        min={n: _value(lo[i]) for n, i in pairs},
+                        max={n: _value(hi[i]) for n, i in pairs},
+                    )
                 )
             c.offer(encoded[key])
         self.batches_sent += 1

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 from sqlalchemy.orm import Session, sessionmaker
 
 from hils.realtime.campaign import Campaign
@@ -102,7 +103,14 @@ class RunManager:
         """Read the trip latch from the database and push it to every viewer."""
         with self.session_factory() as db:
             latch = trip_latch.latched(db)
-        self.hub.set_latch(latch)
+        try:
+            self.hub.set_latch(latch)
+        except ValidationError:  # a trip record of another shape (an older version's run)
+            log.exception(
+                "trip latch of run %s: its trips are not LiveTrip", latch and latch["run_id"]
+            )
+            assert latch is not None
+            self.hub.set_latch({**latch, "first_trip": None, "trips": [], "bench_faults": {}})
         return latch
 
     async def stop(self) -> None:
@@ -341,7 +349,10 @@ class RunManager:
         health = live.pop("health")
         events = run.session.record.get("events", []) if run.session is not None else []
         alarms = run.health.alarms(events) if run.health is not None else []
-        self.hub.set_state({"run_id": run.run_id, "mode": run.mode, **live}, health, alarms)
+        try:  # validated into hils.app.schemas.live: a bug there must not stop the run
+            self.hub.set_state({"run_id": run.run_id, "mode": run.mode, **live}, health, alarms)
+        except ValidationError:
+            log.exception("run %s: live state not sent", run.run_id)
 
     def _finish(self, run: ActiveRun) -> None:
         s = run.session

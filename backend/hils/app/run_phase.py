@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 log = logging.getLogger("hils.app.runs")
 
@@ -31,6 +31,10 @@ STOPPING = "stopping"
 ENDED = "ended"
 STARTING = "starting"  # a simulation run's process starting
 STARTING_PHASES = (BENCH_COMING_UP, COMPILING, ARMING)
+# every phase above, as the live messages and their schema state it (hils.app.schemas.live)
+RunPhase = Literal[
+    "bench coming up", "compiling", "arming", "running", "stopping", "ended", "starting"
+]
 # run states of hils.realtime.safety.RunState: idle, armed, running, stopping, stopped, faulted
 _RUN_STATE_PHASE = {0: ARMING, 1: ARMING, 2: RUNNING, 3: STOPPING, 4: ENDED, 5: ENDED}
 

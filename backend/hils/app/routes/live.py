@@ -7,9 +7,11 @@ socket is accepted and closed at once with code 4401. Any role may watch. A hand
 gets here: ``hils.app.origin_check.OriginCheck`` closes it with code 4403.
 
 Messages are JSON text, described in ``hils.app.live`` (hello, run, state, batch, run_ended,
-resync). The client may send ``{"type": "subscribe", "signals": ["time_s", ...]}`` (or
-``["*"]`` for every column, or null for the defaults) at any time; ``?signals=a,b`` on the URL
-does the same at connection.
+resync) and declared in ``hils.app.schemas.live``. The client may send
+``{"type": "subscribe", "signals": ["time_s", ...]}`` (``LiveSubscribe``: or ``["*"]`` for
+every column, or null for the defaults) at any time; ``?signals=a,b`` on the URL does the same
+at connection. A message that is not JSON, or a subscribe that is not a ``LiveSubscribe``, is
+answered with a ``LiveError``; other messages are ignored.
 """
 
 from __future__ import annotations
@@ -20,10 +22,12 @@ import json
 from typing import Any
 
 from fastapi import APIRouter, WebSocket
+from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from ..deps import token_from_websocket, user_from_token
 from ..live import LiveClient
+from ..schemas.live import LiveError, LiveSubscribe
 
 router = APIRouter(tags=["live"])
 CLOSE_UNAUTHENTICATED = 4401
@@ -61,9 +65,16 @@ async def _receive(ws: WebSocket, client: LiveClient) -> None:
         try:
             msg = json.loads(text)
             if isinstance(msg, dict) and msg.get("type") == "subscribe":
-                client.subscribe(_signals(msg.get("signals")))
+                client.subscribe(_signals(LiveSubscribe.model_validate(msg).signals))
+        except ValidationError as exc:
+            where = ".".join(str(p) for p in exc.errors()[0]["loc"])
+            await _error(ws, f"subscribe: {where}: {exc.errors()[0]['msg']}")
         except ValueError as exc:
-            await ws.send_text(json.dumps({"type": "error", "message": str(exc)}))
+            await _error(ws, str(exc))
+
+
+async def _error(ws: WebSocket, message: str) -> None:
+    await ws.send_text(LiveError(type="error", message=message).model_dump_json())
 
 
 @router.websocket("/api/live")
