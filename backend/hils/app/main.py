@@ -39,6 +39,7 @@ from .deps import user_from_token
 from .errors import install_exception_handlers
 from .login_throttle import LoginThrottle
 from .origin_check import OriginCheck
+from .schemas import live as live_schemas
 from .security import PasswordHashingBusy, configure_password_hashing
 from .security_headers import SecurityHeaders, viser_csp_for
 from .seed import seed
@@ -203,6 +204,28 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for router in ROUTERS:
         app.include_router(router)
     _mount_viser(app)
+    _document_live_messages(app)
     if settings.frontend_dir.is_dir() and (settings.frontend_dir / "index.html").is_file():
         app.mount("/", SPAStaticFiles(directory=settings.frontend_dir, html=True), name="frontend")
     return app
+
+
+def _document_live_messages(app: FastAPI) -> None:
+    """The live WebSocket's messages (``schemas.live``) in the OpenAPI document's
+    ``components.schemas``: the socket is no REST path, but its types are generated from the
+    same document as the rest of the frontend's."""
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is not None:
+            return app.openapi_schema
+        schema = build()
+        components = schema.setdefault("components", {}).setdefault("schemas", {})
+        for name, definition in live_schemas.openapi_components().items():
+            if components.get(name, definition) != definition:
+                raise RuntimeError(f"OpenAPI component {name} is declared twice, differently")
+            components[name] = definition
+        app.openapi_schema = schema
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]

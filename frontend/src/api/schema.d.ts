@@ -2021,6 +2021,621 @@ export interface components {
             /** Context */
             ctx?: Record<string, never>;
         };
+        /**
+         * LiveAlarm
+         * @description A limit at warning level now, or a trip among the run's events (``RunHealth.alarms``).
+         */
+        LiveAlarm: {
+            /**
+             * Level
+             * @enum {string}
+             */
+            level: "warning" | "trip";
+            /**
+             * Limit
+             * @description warnings: the limit's name (hils.realtime.safety_config.LIMIT_NAMES)
+             */
+            limit?: string;
+            /**
+             * T S
+             * @description trips: run time of the trip event [s]
+             * @default null
+             */
+            t_s?: number | null;
+            /**
+             * Text
+             * @description what the console shows
+             */
+            text: string;
+        };
+        /**
+         * LiveBatch
+         * @description The rows that arrived since the last tick, strided on the run's grid, column-major.
+         */
+        LiveBatch: {
+            /**
+             * Type
+             * @constant
+             */
+            type: "batch";
+            /** Run Id */
+            run_id: string;
+            /**
+             * Seq
+             * @description batch number, +1 per batch: a gap means batches were lost
+             */
+            seq: number;
+            /**
+             * Server Time S
+             * @description the server's wall clock when the batch was encoded [s since the epoch]
+             */
+            server_time_s: number;
+            /**
+             * Pushed Time S
+             * @description server wall clock when the oldest row of the batch arrived [s, epoch]
+             */
+            pushed_time_s: number | null;
+            /**
+             * Newest Push S
+             * @description ... and the newest: the batch's age is measured from it [s, epoch]
+             */
+            newest_push_s: number | null;
+            /**
+             * Rows In Batch
+             * @description rows that arrived (before striding)
+             */
+            rows_in_batch: number;
+            /**
+             * Stride
+             * @description every stride-th row of the run is sent
+             */
+            stride: number;
+            /**
+             * Signals
+             * @description strided values by signal, time_s always included; null: not finite
+             */
+            signals: {
+                [key: string]: (number | null)[];
+            };
+            /**
+             * Min
+             * @description minimum over all rows of the batch, not only the strided ones
+             */
+            min: {
+                [key: string]: number | null;
+            };
+            /**
+             * Max
+             * @description maximum over all rows of the batch
+             */
+            max: {
+                [key: string]: number | null;
+            };
+        };
+        /**
+         * LiveBenchFault
+         * @description A bench fault code with its meaning and recovery step (``hils.bench.fault_codes``).
+         */
+        LiveBenchFault: {
+            /**
+             * Code
+             * @description the drive's fault code
+             */
+            code: number;
+            /** Name */
+            name: string;
+            /** Meaning */
+            meaning?: string;
+            /**
+             * Recovery
+             * @description what the operator does about it
+             */
+            recovery?: string;
+        };
+        /**
+         * LiveCyclePhase
+         * @description A phase of the cycle file, on one repetition's time axis.
+         */
+        LiveCyclePhase: {
+            /**
+             * Name
+             * @description the phase's name in the cycle file (dig, swing, dump, ...)
+             */
+            name: string;
+            /**
+             * Start S
+             * @description start of the phase in one repetition [s]
+             */
+            start_s: number;
+            /**
+             * End S
+             * @description end of the phase in one repetition [s]
+             */
+            end_s: number;
+        };
+        /**
+         * LiveError
+         * @description A client message the server did not understand.
+         */
+        LiveError: {
+            /**
+             * Type
+             * @constant
+             */
+            type: "error";
+            /** Message */
+            message: string;
+        };
+        /**
+         * LiveHealth
+         * @description ``health`` of a state message (``hils.app.run_health.RunHealth.health``); empty when no
+         *     HILS run is active. Percentiles over the last second of rows, counters cumulative since
+         *     the worker's loop started, the rest from the newest row; null: no such row or column.
+         */
+        LiveHealth: {
+            /**
+             * Steps
+             * @description telemetry rows seen in this run
+             */
+            steps?: number;
+            /**
+             * Lateness P99 Us
+             * @description 99th percentile of the loop's wake-up lateness [us]
+             * @default null
+             */
+            lateness_p99_us?: number | null;
+            /**
+             * Step Time P99 Us
+             * @description 99th percentile of the control step's compute time [us]
+             * @default null
+             */
+            step_time_p99_us?: number | null;
+            /**
+             * Step Time Max Us
+             * @description largest control step compute time [us]
+             * @default null
+             */
+            step_time_max_us?: number | null;
+            /**
+             * Missed Periods
+             * @description control periods missed (count)
+             * @default null
+             */
+            missed_periods?: number | null;
+            /**
+             * Can Rx Rejected
+             * @description CAN frames rejected (CRC, alive counter, length; count)
+             * @default null
+             */
+            can_rx_rejected?: number | null;
+            /**
+             * Can Tx Errors
+             * @description CAN frames not sent (count)
+             * @default null
+             */
+            can_tx_errors?: number | null;
+            /**
+             * Feedback Age Ms
+             * @description age of the newest bench feedback frame [ms]
+             * @default null
+             */
+            feedback_age_ms?: number | null;
+            /**
+             * Bench State
+             * @description the bench's state code of its newest feedback frame
+             * @default null
+             */
+            bench_state?: number | null;
+        };
+        /**
+         * LiveHello
+         * @description The first message of a connection: the stream's settings, the run and its state.
+         */
+        LiveHello: {
+            /**
+             * Type
+             * @constant
+             */
+            type: "hello";
+            /**
+             * Server Time S
+             * @description the server's wall clock when the message was built [s since the epoch]
+             */
+            server_time_s: number;
+            /**
+             * Run Id
+             * @description the streaming run (null: none)
+             */
+            run_id: string | null;
+            state: components["schemas"]["LiveRunState"];
+            health: components["schemas"]["LiveHealth"];
+            /** Alarms */
+            alarms: components["schemas"]["LiveAlarm"][];
+            /** @description the trip latch (null: nothing latched) */
+            latch: components["schemas"]["LiveLatch"] | null;
+            /** @description the streaming run (null: none) */
+            run: components["schemas"]["LiveRunInfo"] | null;
+            /**
+             * Batch Hz
+             * @description batch messages per second [Hz]
+             */
+            batch_hz: number;
+            /**
+             * Samples Per S
+             * @description strided rows per second in the batches [1/s]
+             */
+            samples_per_s: number;
+            /**
+             * Default Signals
+             * @description the signals of a viewer that chose none
+             */
+            default_signals: string[];
+        };
+        /**
+         * LiveLatch
+         * @description The server's trip latch (``hils.app.trip_latch.latched``): the newest unacknowledged
+         *     tripped HILS run and how many are latched, the same for every viewer.
+         */
+        LiveLatch: {
+            /**
+             * Run Id
+             * @description the newest latched run
+             */
+            run_id: string;
+            /** Campaign Name */
+            campaign_name: string;
+            /**
+             * Status
+             * @description faulted (a trip or an e-stop) or aborted (a process died)
+             * @enum {string}
+             */
+            status: "faulted" | "aborted";
+            /**
+             * Cause
+             * @description why the run ended
+             */
+            cause: string;
+            /** @description the first trip (null: none recorded) */
+            first_trip: components["schemas"]["LiveTrip"] | null;
+            /**
+             * Trips
+             * @description first trip, then the further ones
+             */
+            trips: components["schemas"]["LiveTrip"][];
+            /**
+             * Bench Faults
+             * @description bench fault codes seen, by drive (inverter, dyno)
+             */
+            bench_faults: {
+                [key: string]: components["schemas"]["LiveBenchFault"];
+            };
+            /**
+             * Ended At
+             * @description when the run ended (ISO 8601)
+             */
+            ended_at: string | null;
+            /**
+             * Count
+             * @description tripped runs waiting for an acknowledgement
+             */
+            count: number;
+            /**
+             * Runs
+             * @description their ids, newest first
+             */
+            runs: string[];
+        };
+        /**
+         * LiveResync
+         * @description A hello after this viewer's queue overflowed: what it had not read was dropped.
+         */
+        LiveResync: {
+            /**
+             * Type
+             * @constant
+             */
+            type: "resync";
+            /**
+             * Server Time S
+             * @description the server's wall clock when the message was built [s since the epoch]
+             */
+            server_time_s: number;
+            /**
+             * Run Id
+             * @description the streaming run (null: none)
+             */
+            run_id: string | null;
+            state: components["schemas"]["LiveRunState"];
+            health: components["schemas"]["LiveHealth"];
+            /** Alarms */
+            alarms: components["schemas"]["LiveAlarm"][];
+            /** @description the trip latch (null: nothing latched) */
+            latch: components["schemas"]["LiveLatch"] | null;
+            /** @description the streaming run (null: none) */
+            run: components["schemas"]["LiveRunInfo"] | null;
+            /**
+             * Batch Hz
+             * @description batch messages per second [Hz]
+             */
+            batch_hz: number;
+            /**
+             * Samples Per S
+             * @description strided rows per second in the batches [1/s]
+             */
+            samples_per_s: number;
+            /**
+             * Default Signals
+             * @description the signals of a viewer that chose none
+             */
+            default_signals: string[];
+            /**
+             * Dropped
+             * @description times this viewer was reset to the latest state
+             */
+            dropped: number;
+        };
+        /**
+         * LiveRunEnded
+         * @description The run ended (after its last batch); from now on ``hello`` has no run.
+         */
+        LiveRunEnded: {
+            /**
+             * Type
+             * @constant
+             */
+            type: "run_ended";
+            /** Run Id */
+            run_id: string;
+            /**
+             * Status
+             * @description the run's final status
+             * @enum {string}
+             */
+            status: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
+        };
+        /**
+         * LiveRunInfo
+         * @description The run that streams (``LiveHub.publish_run``).
+         */
+        LiveRunInfo: {
+            /** Run Id */
+            run_id: string;
+            /**
+             * Mode
+             * @description the live stream carries HILS runs
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /**
+             * Columns
+             * @description every telemetry column of the run, in row order
+             */
+            columns: string[];
+            /**
+             * Row Rate Hz
+             * @description telemetry rows per second of the run [Hz]
+             */
+            row_rate_hz: number;
+            /**
+             * Duration S
+             * @description planned plant time of the run, every repetition [s] (null: unknown)
+             */
+            duration_s: number | null;
+            /**
+             * Cycle Duration S
+             * @description plant time of one repetition of the cycle [s] (null: unknown)
+             */
+            cycle_duration_s: number | null;
+            /**
+             * Phases
+             * @description the cycle file's phases on one repetition's time axis (empty: none)
+             */
+            phases: components["schemas"]["LiveCyclePhase"][];
+        };
+        /**
+         * LiveRunMessage
+         * @description A run started streaming.
+         */
+        LiveRunMessage: {
+            /** Run Id */
+            run_id: string;
+            /**
+             * Mode
+             * @description the live stream carries HILS runs
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /**
+             * Columns
+             * @description every telemetry column of the run, in row order
+             */
+            columns: string[];
+            /**
+             * Row Rate Hz
+             * @description telemetry rows per second of the run [Hz]
+             */
+            row_rate_hz: number;
+            /**
+             * Duration S
+             * @description planned plant time of the run, every repetition [s] (null: unknown)
+             */
+            duration_s: number | null;
+            /**
+             * Cycle Duration S
+             * @description plant time of one repetition of the cycle [s] (null: unknown)
+             */
+            cycle_duration_s: number | null;
+            /**
+             * Phases
+             * @description the cycle file's phases on one repetition's time axis (empty: none)
+             */
+            phases: components["schemas"]["LiveCyclePhase"][];
+            /**
+             * Type
+             * @constant
+             */
+            type: "run";
+        };
+        /**
+         * LiveRunState
+         * @description ``state`` of a state message: the run manager's ``ActiveRun.live_status`` while a HILS
+         *     run is active; only run_id, mode, status and phase once it ended; empty before any run.
+         */
+        LiveRunState: {
+            /**
+             * Run Id
+             * @description the run it describes
+             */
+            run_id?: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode?: "hils" | "simulation";
+            /**
+             * Status
+             * @description the run's status (a final one: ended)
+             * @enum {string}
+             */
+            status?: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
+            /**
+             * Phase
+             * @description HILS: bench coming up, compiling, arming, running, stopping, ended (hils.app.run_phase)
+             * @enum {string}
+             */
+            phase?: "bench coming up" | "compiling" | "arming" | "running" | "stopping" | "ended" | "starting";
+            /**
+             * Phase Since S
+             * @description server wall clock when the phase began [s since the epoch]
+             */
+            phase_since_s?: number;
+            /**
+             * Created S
+             * @description server wall clock when the run was started [s since the epoch]
+             */
+            created_s?: number;
+            /**
+             * Progress
+             * @description fraction of the planned plant time done, 0..1 (null: unknown)
+             * @default null
+             */
+            progress?: number | null;
+            /**
+             * Duration S
+             * @description planned plant time of the run, every repetition [s] (null: unknown)
+             * @default null
+             */
+            duration_s?: number | null;
+            /**
+             * Run State
+             * @description run state of the newest telemetry row: 0 idle 1 armed 2 running 3 stopping 4 stopped 5 faulted (hils.realtime.safety.RunState)
+             */
+            run_state?: number;
+            /**
+             * Run State Name
+             * @description run_state in words
+             */
+            run_state_name?: string;
+            /**
+             * Time S
+             * @description plant time of the newest telemetry row [s] (null: no row yet)
+             * @default null
+             */
+            time_s?: number | null;
+            /**
+             * Rows Recorded
+             * @description telemetry rows written to the trace
+             */
+            rows_recorded?: number;
+            /**
+             * Rows Lost
+             * @description telemetry rows the recorder could not read in time (lost)
+             */
+            rows_lost?: number;
+            /**
+             * Stop Requested
+             * @description a stop or e-stop was asked for
+             */
+            stop_requested?: boolean;
+        };
+        /**
+         * LiveState
+         * @description The run's state, health, alarms and the latch: on change, and once a second.
+         */
+        LiveState: {
+            /**
+             * Type
+             * @constant
+             */
+            type: "state";
+            /**
+             * Server Time S
+             * @description the server's wall clock when the message was built [s since the epoch]
+             */
+            server_time_s: number;
+            /**
+             * Run Id
+             * @description the streaming run (null: none)
+             */
+            run_id: string | null;
+            state: components["schemas"]["LiveRunState"];
+            health: components["schemas"]["LiveHealth"];
+            /** Alarms */
+            alarms: components["schemas"]["LiveAlarm"][];
+            /** @description the trip latch (null: nothing latched) */
+            latch: components["schemas"]["LiveLatch"] | null;
+        };
+        /**
+         * LiveSubscribe
+         * @description Choose the signals of the batches (any time; ``?signals=a,b`` on the URL at connect).
+         */
+        LiveSubscribe: {
+            /**
+             * Type
+             * @constant
+             */
+            type: "subscribe";
+            /**
+             * Signals
+             * @description names of columns (time_s is always added), ["*"]: every column, null: the defaults
+             * @default null
+             */
+            signals?: string[] | null;
+        };
+        /**
+         * LiveTrip
+         * @description A trip as the worker records it (``hils.realtime.limits.Trip.to_dict``).
+         */
+        LiveTrip: {
+            /**
+             * Cause
+             * @description what tripped, in words
+             */
+            cause: string;
+            /**
+             * Limit Name
+             * @description the limit or flag that tripped
+             */
+            limit_name?: string;
+            /**
+             * Value
+             * @description the value that tripped, in the limit's unit (null: not finite)
+             * @default null
+             */
+            value?: number | null;
+            /**
+             * Level
+             * @description the trip level, in the limit's unit
+             * @default null
+             */
+            level?: number | null;
+            /**
+             * T S
+             * @description run time of the trip [s]
+             * @default null
+             */
+            t_s?: number | null;
+        };
     };
     responses: never;
     parameters: never;
