@@ -1,6 +1,7 @@
 import { describe, expect, it } from "vitest";
 import type { BenchPublic, CampaignPublic, HealthPublic } from "../src/api/types";
 import { limitsCheck, permissivesOf } from "../src/components/Permissives";
+import type { LiveMessage } from "../src/live/messages";
 import { LiveStore } from "../src/live/store";
 
 const bench: BenchPublic = {
@@ -31,11 +32,14 @@ function campaign(limits: Record<string, unknown>, mode: "hils" | "simulation" =
   };
 }
 
+const NO_PLAN = { duration_s: null, cycle_duration_s: null, phases: [] }; // a run without a plan
+const NOW_S = Date.now() / 1000; // server_time_s: the server's clock is the page's
+
 function liveStore(linkOpen: boolean): LiveStore {
   const s = new LiveStore(null);
   if (linkOpen) {
     s.link = { state: "open", attempt: 0, retryInMs: null, reason: "" };
-    s.handle({ type: "state", run_id: null, state: {}, health: {}, alarms: [] });
+    s.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: {}, health: {}, alarms: [], latch: null });
   }
   return s;
 }
@@ -55,7 +59,7 @@ describe("start permissives", () => {
     const store = liveStore(false);
     expect(permissivesOf({ campaign: campaign({}), bench, health, store }).find((c) => c.id === "link")!.ok).toBe(false);
     const busy = liveStore(true);
-    busy.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000 });
+    busy.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000, ...NO_PLAN });
     expect(permissivesOf({ campaign: campaign({}), bench, health, store: busy }).find((c) => c.id === "bench")!.ok).toBe(false);
   });
 
@@ -64,7 +68,7 @@ describe("start permissives", () => {
     const latch = {
       run_id: "r1",
       campaign_name: "demo-hils",
-      status: "faulted",
+      status: "faulted" as const,
       cause: "inverter fault",
       first_trip: { cause: "inverter fault", t_s: 27.5 },
       trips: [],
@@ -74,9 +78,10 @@ describe("start permissives", () => {
       runs: ["r1"],
     };
     // a live trip of the running run shows at once, but only the server's latch blocks
-    store.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000 });
+    store.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000, ...NO_PLAN });
     store.handle({
       type: "state",
+      server_time_s: NOW_S,
       run_id: "r1",
       state: { status: "running" },
       health: {},
@@ -85,7 +90,7 @@ describe("start permissives", () => {
     });
     expect(store.liveTrip?.text).toBe("first trip: inverter fault");
     expect(store.latched).toBeNull();
-    store.handle({ type: "state", run_id: null, state: { status: "faulted" }, health: {}, alarms: [], latch });
+    store.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: { status: "faulted" }, health: {}, alarms: [], latch });
     expect(store.latched?.text).toContain("inverter fault (run r1, faulted)");
     expect(store.latched?.text).toContain("InjectedFault");
     expect(store.latched?.recovery).toBe("clear it");
@@ -93,11 +98,12 @@ describe("start permissives", () => {
     expect(trip?.ok).toBe(false);
     // a reload (hello) shows the same latch; a state without a latch field keeps it
     const other = liveStore(true);
-    other.handle({ type: "hello", run: null, batch_hz: 30, samples_per_s: 200, default_signals: [], run_id: null, state: {}, health: {}, alarms: [], latch });
+    other.handle({ type: "hello", server_time_s: NOW_S, run: null, batch_hz: 30, samples_per_s: 200, default_signals: [], run_id: null, state: {}, health: {}, alarms: [], latch });
     expect(other.latched?.run_id).toBe("r1");
-    store.handle({ type: "state", run_id: null, state: {}, health: {}, alarms: [] });
+    // (the server always sends latch; a state without it, of an older server, must not clear it)
+    store.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: {}, health: {}, alarms: [] } as unknown as LiveMessage);
     expect(store.latched).not.toBeNull();
-    store.handle({ type: "state", run_id: null, state: {}, health: {}, alarms: [], latch: null }); // acknowledged
+    store.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: {}, health: {}, alarms: [], latch: null }); // acknowledged
     expect(permissivesOf({ campaign: campaign({}), bench, health, store }).find((c) => c.id === "trip")).toBeUndefined();
   });
 });
@@ -105,13 +111,14 @@ describe("start permissives", () => {
 describe("live store", () => {
   it("fills the ring from batches of the current run and counts missing batches as gaps", () => {
     const s = new LiveStore(null, () => {}, ["time_s", "speed_measured_rad_per_s"]);
-    s.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000 });
+    s.handle({ type: "run", run_id: "r1", mode: "hils", columns: ["time_s"], row_rate_hz: 1000, ...NO_PLAN });
     const batch = (seq: number, t0: number) => ({
       type: "batch" as const,
       run_id: "r1",
       seq,
       server_time_s: 10,
       pushed_time_s: 9.98,
+      newest_push_s: null,
       rows_in_batch: 25,
       stride: 5,
       signals: { time_s: [t0, t0 + 0.005], speed_measured_rad_per_s: [1, null] },
