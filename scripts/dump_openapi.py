@@ -24,8 +24,8 @@ DEFAULT_OUT = REPO / "frontend" / "openapi.json"
 def openapi_text() -> str:
     """The schema as the text written to ``frontend/openapi.json``."""
     sys.path.insert(0, str(REPO / "backend"))
+    from hils.app.core.settings import Settings
     from hils.app.main import create_app
-    from hils.app.settings import Settings
 
     with tempfile.TemporaryDirectory(prefix="hils-openapi-") as tmp:
         data = Path(tmp) / "data"

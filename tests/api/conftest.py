@@ -25,8 +25,8 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy.engine import make_url
 
+from hils.app.core.settings import Settings
 from hils.app.main import create_app
-from hils.app.settings import Settings
 
 ADMIN_PASSWORD = "admin-test-password"
 USER_PASSWORD = "user-test-password"

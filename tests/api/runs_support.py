@@ -143,11 +143,11 @@ def session_factory(campaign: Any, *args: Any, **kwargs: Any) -> Any:
 
 
 def use_fake_hils(monkeypatch: Any) -> None:
-    import hils.app.run_manager as rm
+    import hils.app.runs.run_manager as rm
 
     FakeHilsSession.instances.clear()
     monkeypatch.setattr(rm, "RunSession", session_factory)
-    import hils.app.bench_manager as bm
+    import hils.app.runs.bench_manager as bm
 
     monkeypatch.setattr(
         bm.BenchManager, "ensure", lambda self, c: {"host": "127.0.0.1", "can_port": 1}

@@ -11,10 +11,10 @@ from fastapi import APIRouter
 from fastapi.testclient import TestClient
 from sqlalchemy import func, inspect, select
 
-from hils.app.db import create_db_engine, run_migrations
+from hils.app.core.db import create_db_engine, run_migrations
+from hils.app.core.settings import Settings
+from hils.app.core.tables import AuditLog, Base, Campaign, Run, User, utc_now
 from hils.app.main import create_app
-from hils.app.settings import Settings
-from hils.app.tables import AuditLog, Base, Campaign, Run, User, utc_now
 from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import load_campaign
 from hils.realtime.run_record import new_record, write_record

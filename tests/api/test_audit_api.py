@@ -7,7 +7,7 @@ from datetime import UTC, datetime, timedelta
 
 from sqlalchemy import update
 
-from hils.app.tables import AuditLog
+from hils.app.core.tables import AuditLog
 
 from .conftest import login_as
 

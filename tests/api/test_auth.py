@@ -6,9 +6,9 @@ from datetime import timedelta
 
 from sqlalchemy import select, update
 
-from hils.app.deps import COOKIE_NAME
-from hils.app.security import token_sha256
-from hils.app.tables import AuditLog, AuthToken, utc_now
+from hils.app.core.deps import COOKIE_NAME
+from hils.app.core.security import token_sha256
+from hils.app.core.tables import AuditLog, AuthToken, utc_now
 
 from .conftest import ADMIN_PASSWORD, bearer, login_as
 

@@ -7,7 +7,7 @@ import copy
 import pytest
 from sqlalchemy import select
 
-from hils.app.tables import AuditLog, Campaign
+from hils.app.core.tables import AuditLog, Campaign
 from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import load_campaign
 

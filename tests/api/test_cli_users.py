@@ -8,9 +8,9 @@ from click.testing import CliRunner
 from fastapi.testclient import TestClient
 from sqlalchemy import select
 
+from hils.app.core.settings import get_settings
+from hils.app.core.tables import ROLES, AuditLog, User
 from hils.app.main import create_app
-from hils.app.settings import get_settings
-from hils.app.tables import ROLES, AuditLog, User
 from hils.cli import main
 from hils.cli.users import ROLES as CLI_ROLES
 

@@ -10,8 +10,8 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
-from hils.app.export import iter_csv, parquet_file, unit_of, write_mf4
-from hils.app.trace_store import (
+from hils.app.traces.export import iter_csv, parquet_file, unit_of, write_mf4
+from hils.app.traces.trace_store import (
     TraceNotFound,
     UnknownSignal,
     read_trace_columns,
@@ -141,7 +141,7 @@ def test_mf4_opens_back_with_names_units_and_samples(run_dir, tmp_path):
 
 
 def test_finished_trace_columns_are_cached_until_the_file_changes(tmp_path):
-    from hils.app.trace_store import COLUMN_CACHE, ColumnCache
+    from hils.app.traces.trace_store import COLUMN_CACHE, ColumnCache
 
     d = tmp_path / "run"
     write_trace(d / "trace.parquet", _data())

@@ -7,7 +7,7 @@ import time
 import pytest
 from starlette.websockets import WebSocketDisconnect
 
-from hils.app.deps import COOKIE_NAME
+from hils.app.core.deps import COOKIE_NAME
 
 from .runs_support import campaign_ids, use_fake_hils, wait_final
 

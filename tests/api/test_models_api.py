@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from hils.app.decimate import decimate_minmax
+from hils.app.traces.decimate import decimate_minmax
 from hils.physics.model.cycle import load_cycle
 from hils.physics.model.machine import default_models_dir
 

@@ -26,7 +26,7 @@ def _until(ws, pred, timeout_s: float = 10.0) -> dict:
 
 def test_a_hils_start_reports_its_phases_live_and_on_rest(client, login, monkeypatch):
     use_fake_hils(monkeypatch)
-    import hils.app.bench_manager as bm
+    import hils.app.runs.bench_manager as bm
 
     gate = threading.Event()
 

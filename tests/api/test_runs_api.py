@@ -12,7 +12,7 @@ from datetime import datetime
 import pytest
 from sqlalchemy import select
 
-from hils.app.tables import AuditLog, Run, RunEvent, utc_now
+from hils.app.core.tables import AuditLog, Run, RunEvent, utc_now
 
 from .runs_support import FakeHilsSession, campaign_ids, use_fake_hils, wait_final, wait_live
 
@@ -162,7 +162,7 @@ def test_bad_requests_name_the_field(client, login):
 def test_a_campaign_that_no_longer_checks_is_422_naming_the_field(client, login):
     eng = login(client, "engineer")
     cid = campaign_ids(client, eng)["demo-simulation"]
-    from hils.app.tables import Campaign
+    from hils.app.core.tables import Campaign
 
     with client.app.state.session_factory() as db:  # e.g. a machine file edited since
         row = db.get(Campaign, cid)
@@ -252,8 +252,8 @@ def test_a_viewers_refused_stop_names_the_role_the_runs_mode_needs(client, login
 def test_server_shutdown_stops_an_active_hils_run(app_settings, login, fake_hils):
     from fastapi.testclient import TestClient
 
+    from hils.app.core.tables import Run
     from hils.app.main import create_app
-    from hils.app.tables import Run
 
     with TestClient(create_app(app_settings)) as client:
         op = login(client, "operator")

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hils.app.tables import Run, utc_now
+from hils.app.core.tables import Run, utc_now
 from hils.traces import write_trace
 
 from .conftest import ROLES

@@ -1,4 +1,4 @@
-"""viser behind the login (hils.app.viser_relay), on a real uvicorn server and raw clients.
+"""viser behind the login (hils.app.scene.viser_relay), on a real uvicorn server and raw clients.
 
 A minimal FastAPI app with ``mount_viser`` and a fake ``authenticate`` (token "good-token" is
 a user) runs under uvicorn on a free loopback port; a raw ``websockets`` client plays the
@@ -24,10 +24,10 @@ from starlette.websockets import WebSocketDisconnect
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
-from hils.app import scene_geometry as sg
-from hils.app.scene import SceneService
-from hils.app.settings import Settings
-from hils.app.viser_relay import mount_viser
+from hils.app.core.settings import Settings
+from hils.app.scene.scene import SceneService
+from hils.app.scene.scene import scene_geometry as sg
+from hils.app.scene.viser_relay import mount_viser
 
 GOOD = "good-token"
 SUBPROTOCOL = "viser-v1.1.1"

@@ -9,7 +9,7 @@ import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-from hils.app.tables import Run
+from hils.app.core.tables import Run
 
 from .test_scene_service import write_run
 
@@ -118,11 +118,11 @@ def test_viser_client_behind_the_login(client: TestClient, login) -> None:
 
 
 def test_relay_with_the_real_token_check(client: TestClient, login) -> None:
-    """mount_viser with hils.app.deps.user_from_token on a fresh app sharing the database."""
+    """mount_viser with hils.app.core.deps.user_from_token on a fresh app sharing the database."""
     from fastapi import FastAPI
 
-    from hils.app.deps import user_from_token
-    from hils.app.viser_relay import mount_viser
+    from hils.app.core.deps import user_from_token
+    from hils.app.scene.viser_relay import mount_viser
 
     factory = client.app.state.session_factory  # type: ignore[attr-defined]
 

@@ -1,4 +1,4 @@
-"""The 3D scene service (hils.app.scene): viser's port, the 30 Hz throttle, costs, replay."""
+"""The 3D scene service (hils.app.scene.scene): viser's port, the 30 Hz throttle, costs, replay."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from hils.app import scene_geometry as sg
-from hils.app.scene import SceneBusy, SceneNotRunning, SceneService
-from hils.app.scene_replay import TraceUnusable
-from hils.app.settings import Settings
+from hils.app.core.settings import Settings
+from hils.app.scene.scene import SceneBusy, SceneNotRunning, SceneService
+from hils.app.scene.scene import scene_geometry as sg
+from hils.app.scene.scene_replay import TraceUnusable
 from hils.realtime.recorder import TraceRecorder
 from hils.realtime.run_record import new_record, write_record
 

@@ -22,9 +22,9 @@ import uvicorn
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select
 
-from hils.app.body_limit import MIB
+from hils.app.core.body_limit import MIB
+from hils.app.core.tables import Campaign, User
 from hils.app.main import create_app
-from hils.app.tables import Campaign, User
 from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import load_campaign
 

@@ -16,11 +16,11 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import select
 
-from hils.app import security
-from hils.app.login_throttle import LoginThrottle, backoff_delay_s
+from hils.app.core import security
+from hils.app.core.login_throttle import LoginThrottle, backoff_delay_s
+from hils.app.core.tables import AuditLog
 from hils.app.main import create_app
 from hils.app.routes import auth as auth_route
-from hils.app.tables import AuditLog
 
 from .conftest import ADMIN_PASSWORD
 

@@ -17,14 +17,14 @@ from pydantic import ValidationError
 from sqlalchemy import select
 from starlette.websockets import WebSocketDisconnect
 
-from hils.app.deps import COOKIE_NAME
+from hils.app.core.deps import COOKIE_NAME
+from hils.app.core.origin_check import CLOSE_FORBIDDEN_ORIGIN, normalize_origin
+from hils.app.core.security_headers import CONSOLE_CSP
+from hils.app.core.settings import Settings
+from hils.app.core.tables import AuditLog, Run
 from hils.app.main import create_app
-from hils.app.origin_check import CLOSE_FORBIDDEN_ORIGIN, normalize_origin
-from hils.app.security_headers import CONSOLE_CSP
-from hils.app.settings import Settings
-from hils.app.tables import AuditLog, Run
-from hils.app.viser_csp import viser_script_hashes
-from hils.app.viser_relay import CLIENT_BUILD
+from hils.app.scene.viser_csp import viser_script_hashes
+from hils.app.scene.viser_relay import CLIENT_BUILD
 
 from .conftest import ADMIN_PASSWORD
 from .runs_support import campaign_ids

@@ -1,12 +1,12 @@
 """The trip latch is the server's: every client sees it, only an operator's acknowledgement
 clears it (named, timed, audited, an event of the run), and a HILS start is refused while it
-holds, through REST as through the browser (hils.app.trip_latch, routes/trips.py)."""
+holds, through REST as through the browser (hils.app.runs.trip_latch, routes/trips.py)."""
 
 from __future__ import annotations
 
 from sqlalchemy import select
 
-from hils.app.tables import AuditLog, Run, RunEvent, utc_now
+from hils.app.core.tables import AuditLog, Run, RunEvent, utc_now
 
 from .runs_support import FakeHilsSession, campaign_ids, use_fake_hils, wait_final, wait_live
 

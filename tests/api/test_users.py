@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from sqlalchemy import select
 
-from hils.app.tables import AuditLog, User
+from hils.app.core.tables import AuditLog, User
 
 from .conftest import ADMIN_PASSWORD, login_as
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from hils.app.run_manager import POLL_S, STATE_PERIOD_S  # the feed pushes as the manager does
+from hils.app.runs.run_manager import POLL_S, STATE_PERIOD_S  # the feed pushes as the manager does
 
 from .support import ADMIN_PASSWORD, DIST, ConsoleServer
 
@@ -51,8 +51,8 @@ class InProcessConsole(ConsoleServer):
     def start(self) -> InProcessConsole:
         import uvicorn
 
+        from hils.app.core.settings import Settings
         from hils.app.main import create_app
-        from hils.app.settings import Settings
 
         self.data_dir.mkdir(parents=True, exist_ok=True)
         settings = Settings(
@@ -105,7 +105,7 @@ class LiveFeed:
         self.started_s = time.time()
 
     def start(self) -> LiveFeed:
-        from hils.app.run_phase import CyclePlan
+        from hils.app.runs.run_phase import CyclePlan
         from hils.physics.model.cycle import default_models_dir
 
         class _C:  # the campaign fields CyclePlan reads

@@ -88,9 +88,9 @@ def record_tripped_run(data_dir: Any, run_id: str) -> dict[str, Any]:
     from sqlalchemy import create_engine
     from sqlalchemy.orm import sessionmaker
 
-    from hils.app.run_store import apply_final_record
-    from hils.app.tables import Run
-    from hils.app.tables import utc_now as db_now
+    from hils.app.core.tables import Run
+    from hils.app.core.tables import utc_now as db_now
+    from hils.app.runs.run_store import apply_final_record
     from hils.traces import write_trace
 
     record, trace = supervised_trip()

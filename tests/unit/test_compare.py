@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hils.app.compare import CompareError, RunTrace, column_for, columns_needed, compare_runs
+from hils.app.traces.compare import CompareError, RunTrace, column_for, columns_needed, compare_runs
 
 DT_S = 1e-3
 

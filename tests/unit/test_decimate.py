@@ -7,7 +7,12 @@ import time
 import numpy as np
 import pytest
 
-from hils.app.decimate import bucket_positions, decimate_minmax, minmax_positions, window_slice
+from hils.app.traces.decimate import (
+    bucket_positions,
+    decimate_minmax,
+    minmax_positions,
+    window_slice,
+)
 
 DT_S = 1e-3
 

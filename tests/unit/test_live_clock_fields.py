@@ -10,8 +10,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hils.app.live import LiveHub
-from hils.app.run_phase import (
+from hils.app.runs.live import LiveHub
+from hils.app.runs.run_phase import (
     ARMING,
     BENCH_COMING_UP,
     COMPILING,
@@ -95,7 +95,7 @@ def test_cycle_plan_of_a_missing_cycle_is_unknown():
 
 
 def test_live_status_reports_the_phase_and_when_it_began():
-    from hils.app.active_run import ActiveRun
+    from hils.app.runs.active_run import ActiveRun
 
     run = ActiveRun("r1", "hils", None, None, "op", None)  # type: ignore[arg-type]
     run.status = "starting"
@@ -110,7 +110,7 @@ def test_live_status_reports_the_phase_and_when_it_began():
 
 
 def test_a_simulation_run_has_no_bench_or_arming_phase():
-    from hils.app.run_phase import STARTING
+    from hils.app.runs.run_phase import STARTING
 
     assert phase_of("starting", False, 0, "simulation") == STARTING
     assert phase_of("running", True, 0, "simulation") == RUNNING  # no rows, never "arming"

@@ -10,7 +10,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from hils.app.live import DEFAULT_SIGNALS, LiveHub
+from hils.app.runs.live import DEFAULT_SIGNALS, LiveHub
 
 COLUMNS = ["time_s", "shaft_torque_Nm", "motor_speed_rad_per_s", "run_state", "extra_W"]
 

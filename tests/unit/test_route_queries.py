@@ -9,13 +9,13 @@ from pathlib import Path
 import hils.app.routes
 
 ROUTES_DIR = Path(hils.app.routes.__file__).parent
-STORE_TABLES = {"User", "AuthToken", "Campaign"}  # hils.app.tables classes the stores own
+STORE_TABLES = {"User", "AuthToken", "Campaign"}  # hils.app.core.tables classes the stores own
 STATEMENTS = {"select", "insert", "update", "delete"}  # sqlalchemy's statement constructors
 SESSION_CALLS = {"execute", "scalar", "scalars", "get", "add", "add_all", "delete", "merge"}
 
 
 def _table_names(tree: ast.Module) -> set[str]:
-    """The local names of the store tables imported from ``hils.app.tables``."""
+    """The local names of the store tables imported from ``hils.app.core.tables``."""
     names = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and (node.module or "").endswith("tables"):

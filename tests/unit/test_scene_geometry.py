@@ -1,4 +1,4 @@
-"""The 3D scene's geometry against the physics' own kinematics (hils.app.scene_geometry).
+"""The 3D scene's geometry against the physics' own kinematics (hils.app.scene.scene_geometry).
 
 The scene's node tree (swing -> boom -> arm -> bucket, cylinders under the body carrying their
 base pin) is composed here from the node transforms, and every drawn point is compared with the
@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from hils.app import scene_geometry as sg
+from hils.app.scene.scene import scene_geometry as sg
 from hils.physics.elements.linkage_kinematics import pin_positions, tip_position
 from hils.physics.elements.linkage_params import C_LMIN, CYL0, CYL_SIZE, FB_E, FB_G
 from hils.physics.errors import ModelFileError

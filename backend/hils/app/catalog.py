@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from hils.app.traces.decimate import decimate_minmax
 from hils.bench.settings import list_benches, load_bench
 from hils.model_names import list_machines as shipped_machines
 from hils.physics.model.cycle import CYCLE_COLUMNS, list_cycles, load_cycle
@@ -26,7 +27,6 @@ from hils.physics.model.declarations import sub_table as _sub
 from hils.realtime.campaign_bounds import CAMPAIGN_BOUNDS
 from hils.realtime.limit_fields import limit_fields
 
-from .decimate import decimate_minmax
 from .schemas.catalog import (
     BenchPublic,
     BenchRatingsPublic,

@@ -2,12 +2,13 @@
 
 The lifespan applies the Alembic migrations, seeds the first start (admin, demo campaigns),
 marks runs left unfinished by a previous server as aborted, then starts the run manager
-(``hils.app.run_manager.RunManager``) and the 3D scene (``hils.app.scene.SceneService``), which
-follows live runs. At shutdown the runs are stopped first (a HILS run's torque ramps to zero),
-then the scene. ``app.state`` holds ``settings``, ``engine``, ``session_factory``,
-``run_manager`` and ``scene``. Routers come from ``hils.app.routes.ROUTERS``;
-the 3D view's client and relay are mounted at /viser (``hils.app.viser_relay``); the built
-frontend (``settings.frontend_dir``) is served at / when it exists.
+(``hils.app.runs.run_manager.RunManager``) and the 3D scene
+(``hils.app.scene.scene.SceneService``), which follows live runs. At shutdown the runs are
+stopped first (a HILS run's torque ramps to zero), then the scene. ``app.state`` holds
+``settings``, ``engine``, ``session_factory``, ``run_manager`` and ``scene``. Routers come from
+``hils.app.routes.ROUTERS``; the 3D view's client and relay are mounted at /viser
+(``hils.app.scene.viser_relay``); the built frontend (``settings.frontend_dir``) is served at /
+when it exists.
 
 Web hardening, outermost first: ``SecurityHeaders`` (CSP, frame options, nosniff, referrer and
 opener policies on every response, 500s included), ``OriginCheck`` (cookie-authenticated
@@ -31,20 +32,20 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import Scope
 
 from hils import __version__
+from hils.app.core import audit
+from hils.app.core.body_limit import BodyLimit
+from hils.app.core.db import create_db_engine, make_session_factory, run_migrations
+from hils.app.core.deps import user_from_token
+from hils.app.core.errors import install_exception_handlers
+from hils.app.core.login_throttle import LoginThrottle
+from hils.app.core.origin_check import OriginCheck
+from hils.app.core.security import PasswordHashingBusy, configure_password_hashing
+from hils.app.core.security_headers import SecurityHeaders, viser_csp_for
+from hils.app.core.seed import seed
+from hils.app.core.settings import Settings, get_settings
+from hils.app.core.tables import Run, User, utc_now
 
-from . import audit
-from .body_limit import BodyLimit
-from .db import create_db_engine, make_session_factory, run_migrations
-from .deps import user_from_token
-from .errors import install_exception_handlers
-from .login_throttle import LoginThrottle
-from .origin_check import OriginCheck
 from .schemas import live as live_schemas
-from .security import PasswordHashingBusy, configure_password_hashing
-from .security_headers import SecurityHeaders, viser_csp_for
-from .seed import seed
-from .settings import Settings, get_settings
-from .tables import Run, User, utc_now
 
 log = logging.getLogger("hils.app")
 
@@ -72,10 +73,9 @@ def recover_stale_runs(session_factory: Any) -> int:
         stale = list(db.scalars(select(Run).where(Run.status.not_in(FINAL_STATUSES))))
         if not stale:
             return 0
+        from hils.app.runs.run_store import apply_final_record
         from hils.realtime.run_record import read_record
         from hils.realtime.run_recovery import recover_stale_run
-
-        from .run_store import apply_final_record
 
         for run in stale:
             try:
@@ -108,8 +108,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     with session_factory() as db:
         seed(db, settings)
     recover_stale_runs(session_factory)
-    from .run_manager import RunManager
-    from .scene import SceneService
+    from hils.app.runs.run_manager import RunManager
+    from hils.app.scene.scene import SceneService
 
     try:
         manager = RunManager(settings, session_factory)
@@ -137,7 +137,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
 
 def _mount_viser(app: FastAPI) -> None:
     """The 3D view's client at /viser/ and its WebSocket relay at /viser, behind the login."""
-    from .viser_relay import mount_viser
+    from hils.app.scene.viser_relay import mount_viser
 
     def authenticate(token: str | None) -> User | None:
         with app.state.session_factory() as db:
@@ -158,7 +158,7 @@ async def _hashing_busy(_request: Request, exc: Exception) -> JSONResponse:
 
 def _harden(app: FastAPI, settings: Settings) -> None:
     """The middleware of the module doc, and the login's throttle."""
-    from .viser_relay import CLIENT_BUILD
+    from hils.app.scene.viser_relay import CLIENT_BUILD
 
     app.state.login_throttle = LoginThrottle(
         free_attempts=settings.login_free_attempts,

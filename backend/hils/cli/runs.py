@@ -101,8 +101,9 @@ def serve(host: str | None, port: int | None) -> None:
 
     import uvicorn
 
+    from hils.app.core.settings import get_settings
+
     from ..app.main import create_app
-    from ..app.settings import get_settings
 
     settings = get_settings()
     update = {k: v for k, v in (("host", host), ("port", port)) if v is not None}

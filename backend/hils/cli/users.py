@@ -5,7 +5,7 @@
     hils user password admin                   # a new password; that user's sessions end
     hils user list
 
-The rules are the REST API's (``hils.app.accounts``, ``hils.app.schemas.users``): user name of
+The rules are the REST API's (``hils.app.core.accounts``, ``hils.app.schemas.users``): user name of
 letters, digits, ``_ . @ -`` (1-64), a role among viewer, engineer, operator, admin, a password
 of 8-1024 characters. A bad value is one line ``error: <field>: <reason>`` and exit code 2; a
 taken name or an unknown user exit code 1. Each change is in the audit log with no console user
@@ -24,7 +24,7 @@ from typing import Any, NoReturn
 
 import click
 
-# the order of rights; equal to hils.app.tables.ROLES (a test checks), not imported from there
+# the order of rights; equal to hils.app.core.tables.ROLES (a test checks), not imported from there
 # so that `hils --help` does not load SQLAlchemy
 ROLES = ("viewer", "engineer", "operator", "admin")
 USERNAME_RULE = "letters, digits, '_', '.', '@', '-'; 1-64 characters"
@@ -59,9 +59,9 @@ def _validation_line(exc: Any) -> str:
 def _database() -> Iterator[Any]:
     """A session on the migrated database of ``HILS_DATABASE_URL`` / ``HILS_DATA_DIR``, with the
     settings' password hashing cost; the engine is disposed of afterwards."""
-    from ..app.db import create_db_engine, make_session_factory, run_migrations
-    from ..app.security import configure_password_hashing
-    from ..app.settings import get_settings
+    from hils.app.core.db import create_db_engine, make_session_factory, run_migrations
+    from hils.app.core.security import configure_password_hashing
+    from hils.app.core.settings import get_settings
 
     settings = get_settings()
     configure_password_hashing(settings.password_hash_time_cost, settings.password_hash_memory_kib)
@@ -100,8 +100,9 @@ def create(name: str, role: str) -> None:
     """Create the user NAME; the password is prompted for, or read as one line of stdin."""
     from pydantic import ValidationError
 
-    from ..app.accounts import create_user
-    from ..app.errors import FieldError
+    from hils.app.core.accounts import create_user
+    from hils.app.core.errors import FieldError
+
     from ..app.schemas.users import UserCreate
 
     try:  # the name and role first: no password typed for nothing
@@ -126,8 +127,9 @@ def password(name: str) -> None:
     """Set a new password for NAME (prompted, or one line of stdin); their sessions end."""
     from pydantic import TypeAdapter, ValidationError
 
-    from ..app import audit, user_store
-    from ..app.accounts import set_password
+    from hils.app.core.accounts import set_password
+
+    from ..app.core import audit, user_store
     from ..app.schemas.users import NewPassword
 
     with _database() as db:
@@ -148,7 +150,7 @@ def password(name: str) -> None:
 @user.command("list")
 def list_users() -> None:
     """The users: name, role, active."""
-    from ..app import user_store
+    from ..app.core import user_store
 
     with _database() as db:
         for row in user_store.all_users(db):

@@ -1,7 +1,7 @@
 /**
  * Errors of the REST API as the console handles them.
  *
- * The server's error bodies (hils.app.errors): `{"detail": "text"}` for 401/403/404/409/503,
+ * The server's error bodies (hils.app.core.errors): `{"detail": "text"}` for 401/403/404/409/503,
  * `{"detail": [{"loc": [...], "field": "solver.dt_s", "msg": "...", "type": "..."}]}` for 422
  * (and for 409 on a taken campaign name). `fieldErrors` maps each dotted field to its message so
  * a form can show it at the input named that field.

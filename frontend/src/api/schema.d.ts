@@ -1595,7 +1595,7 @@ export interface components {
             status: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
             /**
              * Phase
-             * @description HILS: bench coming up, compiling, arming, running, stopping, ended; simulation: starting, running, ended (hils.app.run_phase)
+             * @description HILS: bench coming up, compiling, arming, running, stopping, ended; simulation: starting, running, ended (hils.app.runs.run_phase)
              */
             phase: string;
             /**
@@ -1899,7 +1899,7 @@ export interface components {
         };
         /**
          * TracePublic
-         * @description A window of a trace, min/max-decimated (``hils.app.decimate``): every signal has one
+         * @description A window of a trace, min/max-decimated (``hils.app.traces.decimate``): every signal has one
          *     value per entry of ``time_s``; each bucket contributes its minimum and maximum.
          */
         TracePublic: {
@@ -2168,7 +2168,7 @@ export interface components {
         };
         /**
          * LiveHealth
-         * @description ``health`` of a state message (``hils.app.run_health.RunHealth.health``); empty when no
+         * @description ``health`` of a state message (``hils.app.runs.run_health.RunHealth.health``); empty when no
          *     HILS run is active. Percentiles over the last second of rows, counters cumulative since
          *     the worker's loop started, the rest from the newest row; null: no such row or column.
          */
@@ -2273,7 +2273,7 @@ export interface components {
         };
         /**
          * LiveLatch
-         * @description The server's trip latch (``hils.app.trip_latch.latched``): the newest unacknowledged
+         * @description The server's trip latch (``hils.app.runs.trip_latch.latched``): the newest unacknowledged
          *     tripped HILS run and how many are latched, the same for every viewer.
          */
         LiveLatch: {
@@ -2500,7 +2500,7 @@ export interface components {
             status?: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
             /**
              * Phase
-             * @description HILS: bench coming up, compiling, arming, running, stopping, ended (hils.app.run_phase)
+             * @description HILS: bench coming up, compiling, arming, running, stopping, ended (hils.app.runs.run_phase)
              * @enum {string}
              */
             phase?: "bench coming up" | "compiling" | "arming" | "running" | "stopping" | "ended" | "starting";

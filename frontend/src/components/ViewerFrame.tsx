@@ -1,6 +1,6 @@
 /**
  * The 3D view: viser's own client in an iframe (same origin, behind the same login). The
- * server configures viser for the console (hils.app.scene: no developer panel, no logo, a
+ * server configures viser for the console (hils.app.scene.scene: no developer panel, no logo, a
  * camera that frames the machine); "Reset view" reloads the client, which puts the camera back
  * on that preset for this viewer only (the scene is shared: other viewers keep their view).
  * The client follows the page's theme (viser's `darkMode` URL flag).

@@ -14,14 +14,14 @@ export type CyclePhase = Schemas["LiveCyclePhase"];
 export type LiveRunInfo = Schemas["LiveRunInfo"];
 /** `state.state` while a run is active (RunManager.live_status), or its few fields once it ended. */
 export type LiveRunState = Schemas["LiveRunState"];
-/** `health` (hils.app.run_health.RunHealth.health); empty when no HILS run is active. */
+/** `health` (hils.app.runs.run_health.RunHealth.health); empty when no HILS run is active. */
 export type LiveHealth = Schemas["LiveHealth"];
 export type LiveAlarm = Schemas["LiveAlarm"];
 /** A bench fault code with its meaning and recovery step (hils.bench.fault_codes). */
 export type BenchFault = Schemas["LiveBenchFault"];
 /** A trip as the worker records it (hils.realtime.limits.Trip). */
 export type LiveTrip = Schemas["LiveTrip"];
-/** `latch`: the server's trip latch (hils.app.trip_latch.latched), the same for every viewer. */
+/** `latch`: the server's trip latch (hils.app.runs.trip_latch.latched), the same for every viewer. */
 export type LiveLatch = Schemas["LiveLatch"];
 
 /** The first message of a connection, or the same after this viewer was too slow (`resync`). */

@@ -23,11 +23,12 @@ from typing import Annotated
 from fastapi import APIRouter, Query
 from sqlalchemy import select
 
-from ..db import SessionDep
-from ..deps import AdminUser, query_time_utc
-from ..errors import FieldError
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import AdminUser, query_time_utc
+from hils.app.core.errors import FieldError
+from hils.app.core.tables import AuditLog
+
 from ..schemas.audit import AuditEntryPublic
-from ..tables import AuditLog
 
 router = APIRouter(prefix="/api/audit", tags=["audit"])
 TEXT_PATTERN = r"^[A-Za-z0-9_.@:-]*$"

@@ -3,11 +3,11 @@
 Login returns the bearer token and also sets it as the HttpOnly, SameSite=Strict cookie
 ``hils_token`` (for the browser's WebSocket and the viser iframe, which cannot send headers).
 
-Login is throttled (``hils.app.login_throttle``, ``app.state.login_throttle``): per account and
+Login is throttled (``hils.app.core.login_throttle``, ``app.state.login_throttle``): per account and
 per client address, after ``login_free_attempts`` attempts without success each further one
 locks for 1, 2, 4 ... s up to ``login_backoff_max_s``; a locked login is **429** with
 ``Retry-After`` before the password is looked at. The password check runs in one of the
-bounded hashing slots (``hils.app.security``): none free within ``password_hash_wait_s`` ->
+bounded hashing slots (``hils.app.core.security``): none free within ``password_hash_wait_s`` ->
 **503** with ``Retry-After``. Failures go to one aggregated audit row per account, client and
 window (``audit.record_failed_login``).
 """
@@ -18,14 +18,15 @@ from datetime import timedelta
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
 
-from .. import audit, auth_store, user_store
-from ..db import SessionDep
-from ..deps import COOKIE_NAME, CurrentToken, CurrentUser, SettingsDep
-from ..login_throttle import LoginThrottle, retry_after_header
+from hils.app.core import audit, auth_store, user_store
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import COOKIE_NAME, CurrentToken, CurrentUser, SettingsDep
+from hils.app.core.login_throttle import LoginThrottle, retry_after_header
+from hils.app.core.security import PasswordHashingBusy, new_token, token_sha256, verify_password
+from hils.app.core.tables import utc_now
+
 from ..schemas.auth import LoginRequest, TokenPublic
 from ..schemas.users import UserPublic
-from ..security import PasswordHashingBusy, new_token, token_sha256, verify_password
-from ..tables import utc_now
 
 router = APIRouter(prefix="/api/auth", tags=["auth"])
 BAD_LOGIN = "wrong user name or password, or the account is inactive"

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Request, status
 
-from .. import audit
-from ..bench_manager import NoBench
-from ..db import SessionDep
-from ..deps import OperatorUser, ViewerUser
-from ..errors import ResponsesDoc
+from hils.app.core import audit
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import OperatorUser, ViewerUser
+from hils.app.core.errors import ResponsesDoc
+from hils.app.runs.bench_manager import NoBench
+
 from ..schemas.bench import BenchStatus, FaultRequest
 from .runs import manager_of
 

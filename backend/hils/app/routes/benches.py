@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from hils.app.core.deps import SettingsDep, ViewerUser
 from hils.bench.settings import list_benches
 
 from ..catalog import bench_public
-from ..deps import SettingsDep, ViewerUser
 from ..schemas.catalog import BenchPublic
 
 router = APIRouter(prefix="/api/benches", tags=["models"])

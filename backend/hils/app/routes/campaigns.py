@@ -20,6 +20,13 @@ from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from hils.app.core import audit
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import EngineerUser, IdPath, SettingsDep, ViewerUser
+from hils.app.core.errors import FieldError, FieldErrors, ResponsesDoc
+from hils.app.core.tables import Campaign as CampaignRow
+from hils.app.core.tables import User
+from hils.app.runs import campaign_store
 from hils.bench.settings import list_benches
 from hils.physics.model.cycle import list_cycles
 from hils.realtime.campaign import (
@@ -31,15 +38,9 @@ from hils.realtime.campaign import (
     parse_campaign_all,
 )
 
-from .. import audit, campaign_store
 from ..catalog import campaign_field_bounds, list_machines
-from ..db import SessionDep
-from ..deps import EngineerUser, IdPath, SettingsDep, ViewerUser
-from ..errors import FieldError, FieldErrors, ResponsesDoc
 from ..schemas.campaigns import CampaignDocument, CampaignDuplicate, CampaignPublic
 from ..schemas.catalog import FieldBoundPublic
-from ..tables import Campaign as CampaignRow
-from ..tables import User
 
 router = APIRouter(prefix="/api/campaigns", tags=["campaigns"])
 log = logging.getLogger("hils.app")

@@ -11,11 +11,11 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Path, Query, status
 
+from hils.app.core.deps import SettingsDep, ViewerUser
+from hils.app.core.errors import ResponsesDoc
 from hils.physics.model.cycle import list_cycles
 
 from ..catalog import NotFound, cycle_detail, cycle_preview, cycle_summary
-from ..deps import SettingsDep, ViewerUser
-from ..errors import ResponsesDoc
 from ..schemas.catalog import CycleDetail, CyclePreview, CycleSummary
 
 router = APIRouter(prefix="/api/cycles", tags=["models"])

@@ -19,6 +19,10 @@ from typing import Any
 
 from fastapi import APIRouter, FastAPI, HTTPException, Request, status
 
+from hils.app.core import audit
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import OperatorUser, SettingsDep, ViewerUser
+from hils.app.core.errors import FieldError
 from hils.bench.settings import load_bench
 from hils.physics.errors import ModelFileError
 from hils.timing.host_check import REPORT_FILE, check_host
@@ -26,10 +30,6 @@ from hils.timing.host_files import HostFiles, format_cpu_list, parse_cpu_list
 from hils.timing.host_report import HostReport, load_report, save_report
 from hils.timing.latency_probe import run_latency_probe
 
-from .. import audit
-from ..db import SessionDep
-from ..deps import OperatorUser, SettingsDep, ViewerUser
-from ..errors import FieldError
 from ..schemas.host import HostCheckCreate, HostCheckPublic, HostCheckRunning, HostReportPublic
 
 log = logging.getLogger("hils.app.host")

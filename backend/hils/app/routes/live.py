@@ -4,9 +4,9 @@ Login required like everything else: the token comes from the ``hils_token`` coo
 browser sends), an ``Authorization: Bearer`` header, or ``?token=``. Without a valid one the
 socket is accepted and closed at once with code 4401. Any role may watch. A handshake whose
 ``Origin`` is not the console's (a page of another site or port riding on the cookie) never
-gets here: ``hils.app.origin_check.OriginCheck`` closes it with code 4403.
+gets here: ``hils.app.core.origin_check.OriginCheck`` closes it with code 4403.
 
-Messages are JSON text, described in ``hils.app.live`` (hello, run, state, batch, run_ended,
+Messages are JSON text, described in ``hils.app.runs.live`` (hello, run, state, batch, run_ended,
 resync) and declared in ``hils.app.schemas.live``. The client may send
 ``{"type": "subscribe", "signals": ["time_s", ...]}`` (``LiveSubscribe``: or ``["*"]`` for
 every column, or null for the defaults) at any time; ``?signals=a,b`` on the URL does the same
@@ -25,8 +25,9 @@ from fastapi import APIRouter, WebSocket
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from ..deps import token_from_websocket, user_from_token
-from ..live import LiveClient
+from hils.app.core.deps import token_from_websocket, user_from_token
+from hils.app.runs.live import LiveClient
+
 from ..schemas.live import LiveError, LiveSubscribe
 
 router = APIRouter(tags=["live"])

@@ -7,8 +7,9 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Path, status
 
+from hils.app.core.deps import SettingsDep, ViewerUser
+
 from ..catalog import NotFound, list_machines, machine_detail, machine_summary
-from ..deps import SettingsDep, ViewerUser
 from ..schemas.catalog import MachineDetail, MachineSummary
 
 router = APIRouter(prefix="/api/machines", tags=["models"])

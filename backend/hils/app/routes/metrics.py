@@ -30,8 +30,8 @@ from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_l
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, Metric
 from sqlalchemy import func, select
 
-from ..deps import ViewerUser
-from ..tables import Run
+from hils.app.core.deps import ViewerUser
+from hils.app.core.tables import Run
 
 router = APIRouter(tags=["metrics"])
 NAN = float("nan")

@@ -19,16 +19,28 @@ from fastapi.responses import FileResponse, StreamingResponse
 from sqlalchemy import select
 from starlette.background import BackgroundTask
 
-from ..compare import DEFAULT_SIGNALS, CompareError, RunTrace, columns_needed, compare_runs
-from ..db import SessionDep
-from ..decimate import MAX_POINTS, MIN_POINTS, decimate_minmax
-from ..deps import SettingsDep, ViewerUser
-from ..errors import FieldError
-from ..export import MEDIA_TYPES, export_filename, iter_csv, parquet_file, unit_of, write_mf4
-from ..live import DEFAULT_SIGNALS as LIVE_DEFAULT_SIGNALS
-from ..schemas.runs import ComparePublic, SignalInfo, SignalsPublic, TracePublic
-from ..tables import RunEvent
-from ..trace_store import (
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import SettingsDep, ViewerUser
+from hils.app.core.errors import FieldError
+from hils.app.core.tables import RunEvent
+from hils.app.runs.live import DEFAULT_SIGNALS as LIVE_DEFAULT_SIGNALS
+from hils.app.traces.compare import (
+    DEFAULT_SIGNALS,
+    CompareError,
+    RunTrace,
+    columns_needed,
+    compare_runs,
+)
+from hils.app.traces.decimate import MAX_POINTS, MIN_POINTS, decimate_minmax
+from hils.app.traces.export import (
+    MEDIA_TYPES,
+    export_filename,
+    iter_csv,
+    parquet_file,
+    unit_of,
+    write_mf4,
+)
+from hils.app.traces.trace_store import (
     TIME_COLUMN,
     TraceNotFound,
     UnknownSignal,
@@ -36,6 +48,8 @@ from ..trace_store import (
     trace_columns,
     trace_file,
 )
+
+from ..schemas.runs import ComparePublic, SignalInfo, SignalsPublic, TracePublic
 from .runs import RunIdPath, run_row
 
 Responses = dict[int | str, dict[str, Any]]

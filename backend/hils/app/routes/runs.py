@@ -17,10 +17,9 @@ from fastapi import APIRouter, HTTPException, Path, Query, Request, status
 from sqlalchemy import select
 from sqlalchemy.orm import Session, selectinload
 
-from .. import audit, campaign_store
-from ..active_run import ActiveRun
-from ..db import SessionDep
-from ..deps import (
+from hils.app.core import audit
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import (
     EngineerUser,
     IdPath,
     OperatorUser,
@@ -29,8 +28,12 @@ from ..deps import (
     query_time_utc,
     role_at_least,
 )
-from ..errors import ResponsesDoc
-from ..run_manager import RunConflict, RunManager
+from hils.app.core.errors import ResponsesDoc
+from hils.app.core.tables import Run, RunEvent, User
+from hils.app.runs import campaign_store
+from hils.app.runs.active_run import ActiveRun
+from hils.app.runs.run_manager import RunConflict, RunManager
+
 from ..schemas.runs import (
     RUN_ID_PATTERN,
     EstopPublic,
@@ -42,7 +45,6 @@ from ..schemas.runs import (
     RunStatus,
     StopPublic,
 )
-from ..tables import Run, RunEvent, User
 from .campaigns import validate_campaign_document
 
 router = APIRouter(tags=["runs"])

@@ -16,14 +16,13 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, Request, status
 from pydantic import BaseModel, Field
 
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import ViewerUser
+from hils.app.core.errors import FieldError
+from hils.app.core.tables import Run
+from hils.app.scene.scene import SceneBusy, SceneNotRunning, SceneService
+from hils.app.scene.scene_replay import TraceUnusable
 from hils.physics.errors import ModelFileError
-
-from ..db import SessionDep
-from ..deps import ViewerUser
-from ..errors import FieldError
-from ..scene import SceneBusy, SceneNotRunning, SceneService
-from ..scene_replay import TraceUnusable
-from ..tables import Run
 
 router = APIRouter(prefix="/api/scene", tags=["scene"])
 RUN_ID_PATTERN = r"^[A-Za-z0-9_.-]+$"

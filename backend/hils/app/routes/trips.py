@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Request, status
 
-from .. import trip_latch
-from ..db import SessionDep
-from ..deps import OperatorUser, ViewerUser
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import OperatorUser, ViewerUser
+from hils.app.runs import trip_latch
+
 from ..schemas.runs import RunEventPublic
 from ..schemas.trips import AcknowledgeCreate, LatchPublic
 from .runs import RunIdPath, run_row

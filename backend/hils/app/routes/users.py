@@ -11,12 +11,13 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, status
 from sqlalchemy.orm import Session
 
-from .. import accounts, audit, auth_store, user_store
-from ..db import SessionDep
-from ..deps import AdminUser, IdPath
-from ..errors import FieldError, ResponsesDoc
+from hils.app.core import accounts, audit, auth_store, user_store
+from hils.app.core.db import SessionDep
+from hils.app.core.deps import AdminUser, IdPath
+from hils.app.core.errors import FieldError, ResponsesDoc
+from hils.app.core.tables import User
+
 from ..schemas.users import UserAdminView, UserCreate, UserUpdate
-from ..tables import User
 
 router = APIRouter(prefix="/api/users", tags=["users"])
 NOT_FOUND: ResponsesDoc = {404: {"description": "no such user"}}

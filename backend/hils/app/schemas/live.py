@@ -1,4 +1,4 @@
-"""The messages of the live WebSocket ``/api/live`` (``hils.app.live``, ``routes/live.py``).
+"""The messages of the live WebSocket ``/api/live`` (``hils.app.runs.live``, ``routes/live.py``).
 
 This module is the one declaration of what goes over the socket: the live hub builds every
 message it sends through these models (``LiveHub``), the route validates what a client sends
@@ -24,7 +24,8 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic.json_schema import SkipJsonSchema, models_json_schema
 
-from ..run_phase import RunPhase
+from hils.app.runs.run_phase import RunPhase
+
 from .runs import RunMode, RunStatus
 
 # a field that may be absent but is never null: ``x: float | Absent = None`` (the schema has
@@ -85,7 +86,7 @@ class LiveRunState(LiveModel):
     phase: RunPhase | Absent = Field(
         None,
         description="HILS: bench coming up, compiling, arming, running, stopping, ended "
-        "(hils.app.run_phase)",
+        "(hils.app.runs.run_phase)",
     )
     phase_since_s: float | Absent = Field(
         None, description="server wall clock when the phase began [s since the epoch]"
@@ -116,7 +117,7 @@ class LiveRunState(LiveModel):
 
 
 class LiveHealth(LiveModel):
-    """``health`` of a state message (``hils.app.run_health.RunHealth.health``); empty when no
+    """``health`` of a state message (``hils.app.runs.run_health.RunHealth.health``); empty when no
     HILS run is active. Percentiles over the last second of rows, counters cumulative since
     the worker's loop started, the rest from the newest row; null: no such row or column."""
 
@@ -176,7 +177,7 @@ class LiveBenchFault(LiveModel):
 
 
 class LiveLatch(LiveModel):
-    """The server's trip latch (``hils.app.trip_latch.latched``): the newest unacknowledged
+    """The server's trip latch (``hils.app.runs.trip_latch.latched``): the newest unacknowledged
     tripped HILS run and how many are latched, the same for every viewer."""
 
     run_id: str = Field(description="the newest latched run")

@@ -39,7 +39,7 @@ class RunLive(BaseModel):
     status: RunStatus
     phase: str = Field(
         description="HILS: bench coming up, compiling, arming, running, stopping, ended; "
-        "simulation: starting, running, ended (hils.app.run_phase)"
+        "simulation: starting, running, ended (hils.app.runs.run_phase)"
     )
     phase_since_s: float = Field(description="server wall clock when the phase began [s, epoch]")
     created_s: float = Field(description="server wall clock when the run was started [s, epoch]")
@@ -149,7 +149,7 @@ class SignalsPublic(BaseModel):
 
 
 class TracePublic(BaseModel):
-    """A window of a trace, min/max-decimated (``hils.app.decimate``): every signal has one
+    """A window of a trace, min/max-decimated (``hils.app.traces.decimate``): every signal has one
     value per entry of ``time_s``; each bucket contributes its minimum and maximum."""
 
     run_id: str

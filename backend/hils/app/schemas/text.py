@@ -21,7 +21,7 @@ nesting deeper than ``MAX_DEPTH``  8 levels
 more values than ``MAX_VALUES``    20,000 in the whole document
 =================================  =========================================================
 
-The request body limit (``hils.app.body_limit``, 1 MiB) bounds the bytes; these bound what
+The request body limit (``hils.app.core.body_limit``, 1 MiB) bounds the bytes; these bound what
 one accepted body may make the server store and walk.
 """
 
@@ -32,7 +32,7 @@ from typing import Annotated, Any
 
 from pydantic import AfterValidator
 
-from ..errors import FieldError
+from hils.app.core.errors import FieldError
 
 NUL = "\x00"
 NUL_MESSAGE = "must not contain NUL characters"

@@ -1,4 +1,4 @@
-"""The trip latch and its acknowledgement (``hils.app.trip_latch``)."""
+"""The trip latch and its acknowledgement (``hils.app.runs.trip_latch``)."""
 
 from __future__ import annotations
 

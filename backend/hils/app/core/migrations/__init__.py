@@ -1,0 +1,1 @@
+"""Alembic migrations of the console database (run by ``hils.app.core.db.run_migrations``)."""
