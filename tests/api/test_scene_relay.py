@@ -25,8 +25,8 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
 from hils.app.core.settings import Settings
+from hils.app.scene import scene_geometry as sg
 from hils.app.scene.scene import SceneService
-from hils.app.scene.scene import scene_geometry as sg
 from hils.app.scene.viser_relay import mount_viser
 
 GOOD = "good-token"

@@ -13,8 +13,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from hils.app.core.settings import Settings
+from hils.app.scene import scene_geometry as sg
 from hils.app.scene.scene import SceneBusy, SceneNotRunning, SceneService
-from hils.app.scene.scene import scene_geometry as sg
 from hils.app.scene.scene_replay import TraceUnusable
 from hils.realtime.recorder import TraceRecorder
 from hils.realtime.run_record import new_record, write_record

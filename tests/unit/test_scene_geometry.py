@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from hils.app.scene.scene import scene_geometry as sg
+from hils.app.scene import scene_geometry as sg
 from hils.physics.elements.linkage_kinematics import pin_positions, tip_position
 from hils.physics.elements.linkage_params import C_LMIN, CYL0, CYL_SIZE, FB_E, FB_G
 from hils.physics.errors import ModelFileError
