@@ -76,6 +76,8 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check backend tests
 	$(BIN)/mypy backend/hils
 	$(BIN)/vulture  # dead code: [tool.vulture] in pyproject.toml, vulture_whitelist.py
+	@# the layering rule over every import statement (docs/architecture.md): parses, runs nothing
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests/unit/test_layers.py
 
 clean:
 	rm -rf $(VENV) .cache .pytest_cache frontend/node_modules frontend/dist
