@@ -167,3 +167,38 @@ def test_fan_out_to_20_viewers_over_real_ticks():
         assert hub.tick_time_s < 0.01
 
     asyncio.run(go())
+
+
+def test_a_tick_that_raises_does_not_end_the_stream(caplog):
+    """A bug in one tick (here: the first two raise) is logged; the ticker keeps sending."""
+
+    async def go():
+        hub = LiveHub(batch_hz=30)
+        hub.publish_run("r1", "hils", COLUMNS)
+        client = hub.connect()
+        real, calls = hub.tick, [0]
+
+        def flaky() -> int:
+            calls[0] += 1
+            if calls[0] <= 2:
+                raise RuntimeError("boom")
+            return real()
+
+        hub.tick = flaky  # type: ignore[method-assign]
+        hub.start()
+        got = []
+        k = 0
+        t_end = time.monotonic() + 0.5
+        while time.monotonic() < t_end:
+            hub.push_rows(_rows(k, 20))
+            k += 20
+            await asyncio.sleep(0.02)
+            while not client.queue.empty():
+                got.append(json.loads(client.queue.get_nowait()))
+        await hub.stop()
+        return hub, got
+
+    hub, got = asyncio.run(go())
+    assert hub.tick_errors == 2
+    assert sum(m["type"] == "batch" for m in got) >= 5
+    assert "tick failed" in caplog.text

@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import math
 import threading
 import time
@@ -98,6 +99,8 @@ DEFAULT_SIGNALS = (
     "lateness_us",
     "step_time_us",
 )
+
+log = logging.getLogger(__name__)
 
 
 def _json(msg: BaseModel) -> str:
@@ -191,6 +194,7 @@ class LiveHub:
         self._state_changed = False
         self._last_state_sent = 0.0
         self._task: asyncio.Task[None] | None = None
+        self.tick_errors = 0  # ticks that raised (logged; the ticker goes on)
 
     # ------------------------------------------------------------------ producer side
     def publish_run(
@@ -340,7 +344,12 @@ class LiveHub:
                 next_t = time.monotonic()
                 delay = 0.0
             await asyncio.sleep(max(0.0, delay))
-            self.tick()
+            try:
+                self.tick()
+            except Exception:  # one bad tick must not end the stream of every viewer
+                self.tick_errors += 1
+                if self.tick_errors <= 3 or self.tick_errors % 1000 == 0:
+                    log.exception("live hub: tick failed (%d so far)", self.tick_errors)
 
     def tick(self) -> int:
         """Build this tick's messages and offer them to every viewer; returns messages queued."""
