@@ -43,10 +43,10 @@ from hils.physics.solver.assembly import Model
 from hils.physics.solver.bound_call import BoundCall
 from hils.physics.solver.compiled import newmark_step, pack
 from hils.physics.solver.compiled_data import (
-    Prescribed,
     State,
     integrator,
     local_buffers,
+    prescribed,
     workspace,
 )
 from hils.physics.solver.newmark import NewmarkSettings
@@ -124,7 +124,7 @@ class MotorStand:
         self.ws = workspace(model.n)
         self.le = local_buffers()
         self.f = np.zeros(model.n)  # the dyno's torque on theta_m [N m]
-        self.prescribed = Prescribed(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))  # none
+        self.prescribed = prescribed(0)  # none: theta_m is free
         self.integrator = integrator(step_s, self.settings.beta, self.settings.gamma)
         self.u = np.zeros(1)
         self.lag_factor = 1.0 - math.exp(-step_s / dyno.torque_lag_s)

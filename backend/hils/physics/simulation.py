@@ -38,7 +38,7 @@ from .solver.assembly import (
 from .solver.assembly import node_pressures as node_pressures_reference
 from .solver.bound_call import BoundCall
 from .solver.compiled import MAX_VALVE_PASSES, assemble, node_pressures, pack
-from .solver.compiled_data import Drive, Prescribed, State, integrator, local_buffers, workspace
+from .solver.compiled_data import Drive, State, integrator, local_buffers, prescribed, workspace
 from .solver.newmark import NewmarkSettings, newmark_step_reference
 from .solver.sparsity import build_pattern
 from .solver.stepping import advance_and_signals, interp_row, run_loop
@@ -193,9 +193,7 @@ class Simulation:
         p = build_pattern(model, free, pres)
         self.pat = p
         self.free, self.pres = p.free, p.pres
-        npres = len(self.pres)
-        self.prescribed = Prescribed(np.zeros(npres), np.zeros(npres), np.zeros(npres),
-                                     np.zeros(npres))  # fmt: skip
+        self.prescribed = prescribed(len(self.pres))
         p_names = model.prescribed
         self.drive = Drive(
             p_names.index("theta_m") if "theta_m" in p_names else -1,

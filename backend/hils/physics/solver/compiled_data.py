@@ -149,6 +149,11 @@ def workspace(n: int) -> Workspace:
     )
 
 
+def prescribed(n: int) -> Prescribed:
+    """Prescribed-motion buffers for n prescribed DOFs."""
+    return Prescribed(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
+
+
 def local_buffers(n: int = MAX_LOCAL_DOFS) -> Local:
     """Scratch for one element of at most n local DOFs."""
     return Local(

@@ -57,6 +57,7 @@ from ..solver.compiled_data import (
     Workspace,
     integrator,
     local_buffers,
+    prescribed,
     workspace,
 )
 from ..solver.newmark import NewmarkSettings
@@ -117,7 +118,7 @@ class _Side:
             pat=build_pattern(model, free, pres),
             st=State(np.zeros(n), np.zeros(n), np.zeros(n)),
             f=np.zeros(n),
-            pr=Prescribed(np.zeros(npres), np.zeros(npres), np.zeros(npres), np.zeros(npres)),
+            pr=prescribed(npres),
             ws=workspace(n),
             le=local_buffers(),
         )
@@ -390,7 +391,7 @@ class CoSimulation:
             self.force,
             self.u,
             self.sig,
-            self.signals.spec,
+            self.sim.spec,  # the Simulation's table (its signal names)
             self.pn,
             self.qe,
             self.sim.groups,  # the whole model: swing kinetic energy and loss-power signals
