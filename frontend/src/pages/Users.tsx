@@ -53,10 +53,12 @@ export function UsersPage({ session }: { session: Session }) {
     void load();
   }, []);
 
+  // the list is reloaded before the message is shown: "X is deactivated" never stands beside a
+  // row that still says active
   const done = async (message: string) => {
-    setInfo(message);
     setError(null);
     await load();
+    setInfo(message);
   };
 
   return (
