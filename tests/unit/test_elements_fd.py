@@ -36,6 +36,15 @@ def machine() -> Machine:
     return load_machine("excavator-20t")
 
 
+AIR_FRACTIONS = (0.0, 0.005)  # the shipped liquid law, and 0.5 % entrained air (the floor)
+
+
+@pytest.fixture(scope="module", params=AIR_FRACTIONS, ids=lambda a: f"air{a:g}")
+def vol_machine(request) -> Machine:
+    """The machine with each fluid law: volume tests run on both."""
+    return load_machine("excavator-20t", overrides={"fluid.entrained_air_fraction": request.param})
+
+
 # ---------------------------------------------------------------- helpers
 def fd_jacobians(el: Element, qe, ve, ae, u, sq, sv, sa):
     """Central differences of g w.r.t. q, qd, qdd with steps 1e-6 * scale."""
@@ -96,7 +105,7 @@ def _volume_state(el: Element, rng, p_target, xi=None):
         qe[0] = xi
     qe[1:] = rng.uniform(-2e-4, 2e-4, n)  # accumulated branch volumes [m^3]
     _, V = kh.volume_compressed(p, qe)
-    e_target = p_target * V / p[kh.VOL_KAPPA]
+    e_target = kh.fluid_strain(p_target, p[kh.VOL_KAPPA], p[kh.VOL_AIR], p[kh.VOL_S0]) * V
     e_now, _ = kh.volume_compressed(p, qe)
     qe[1] += (e_target - e_now) / p[kh.VOL_LAM0]
     return qe
@@ -112,67 +121,92 @@ VOLUME_CASES = [
 
 
 @pytest.mark.parametrize("name,stroke", VOLUME_CASES)
-def test_volume_linearization(machine: Machine, name: str, stroke: float | None) -> None:
-    el = machine.model.element(name)
+def test_volume_linearization(vol_machine: Machine, name: str, stroke: float | None) -> None:
+    el = vol_machine.model.element(name)
     rng = np.random.default_rng(RNG_SEED)
     n = len(el.dofs)
     # scales: stroke 0.01 m; branch volume = A_h x 0.01 m ~ 2e-4 m^3 (balanced scaled entries)
     sq = np.r_[0.01, np.full(n - 1, 2e-4)]
-    for _ in range(5):
+    floor = el.params[kh.VOL_S0]
+    # working pressures, the soft low-pressure range of the air, and cavities near the floor
+    targets = [*rng.uniform(0.2e6, 35e6, 3), *rng.uniform(-0.5e5, 0.2e6, 2)]
+    targets += [-floor + 3e3, -floor + 100.0]
+    for target in targets:
         xi = rng.uniform(0.05, 0.95) * stroke if stroke else None
-        qe = _volume_state(el, rng, rng.uniform(0.2e6, 35e6), xi)
+        qe = _volume_state(el, rng, target, xi)
         ve = rng.uniform(-2e-3, 2e-3, n)
         ae = rng.uniform(-1e-1, 1e-1, n)
         check_linearization(el, qe, ve, ae, np.zeros(3), sq, np.ones(n), np.ones(n), name)
 
 
-def test_volume_analytic_pressure_and_piston_force(machine: Machine) -> None:
-    """p = kappa e / V; head piston force -A_h p (1 + p/2 kappa); rod +A_r p (1 + p/2 kappa).
+def test_volume_analytic_pressure_and_piston_force(vol_machine: Machine) -> None:
+    """The fluid law written out independently of the kernel: one unit of mixture at 0 Pa
+    gauge occupies ``r(p) = (1 - air) kappa / (kappa + p) + air s0 / (p + s0)`` at ``p``, so
+    ``(1 + e / V) r(p) = 1``; the piston force is ``-dU/dxi`` with ``U = V int_0^eps p deps``,
+    the integral taken here by quadrature (the kernel has it in closed form).
+    Head piston force ``-A_h F``, rod ``+A_r F``, ``F = p (1 + eps) - W``."""
+    from scipy.integrate import quad
 
-    These are closed forms of the same floating-point operations: rtol 1e-12.
-    """
     rng = np.random.default_rng(1)
-    kappa = machine.fluid["bulk_modulus"]
-    cyl = machine.cylinders["boom"]
-    for name, area, sign in (
-        ("node_boom_head", cyl.head_area_m2, -1.0),
-        ("node_boom_rod", cyl.rod_area_m2, +1.0),
-    ):
-        el = machine.model.element(name)
-        p = el.params
-        xi = 0.55
-        qe = _volume_state(el, rng, 12e6, xi)
-        # e and V from the definitions, written out here independently of the kernel
-        e = p[kh.VOL_C0] - p[kh.VOL_V_SLOPE] * xi + p[kh.VOL_LAM0] * qe[1]
-        vol = p[kh.VOL_V_BASE] + p[kh.VOL_V_SLOPE] * xi
-        if sign < 0:
-            assert vol == pytest.approx(machine.netlist.nodes["boom_head"].volume_m3 + area * xi)
-        else:
-            assert vol == pytest.approx(
-                machine.netlist.nodes["boom_rod"].volume_m3 + area * (cyl.stroke_m - xi)
+    kappa = vol_machine.fluid["bulk_modulus"]
+    air = vol_machine.fluid["entrained_air_fraction"]
+    s0 = vol_machine.fluid["atmospheric_pressure"] - vol_machine.fluid["vapour_pressure"]
+    cyl = vol_machine.cylinders["boom"]
+    for target in (12e6, 0.3e6, -0.9 * s0):
+        for name, area, sign in (
+            ("node_boom_head", cyl.head_area_m2, -1.0),
+            ("node_boom_rod", cyl.rod_area_m2, +1.0),
+        ):
+            el = vol_machine.model.element(name)
+            p = el.params
+            xi = 0.55
+            qe = _volume_state(el, rng, target, xi)
+            # e and V from the definitions, written out here independently of the kernel
+            e = p[kh.VOL_C0] - p[kh.VOL_V_SLOPE] * xi + p[kh.VOL_LAM0] * qe[1]
+            vol = p[kh.VOL_V_BASE] + p[kh.VOL_V_SLOPE] * xi
+            if sign < 0:
+                assert vol == pytest.approx(
+                    vol_machine.netlist.nodes["boom_head"].volume_m3 + area * xi
+                )
+            else:
+                assert vol == pytest.approx(
+                    vol_machine.netlist.nodes["boom_rod"].volume_m3 + area * (cyl.stroke_m - xi)
+                )
+            pr = kh.volume_pressure(p, qe)
+            assert pr == pytest.approx(target, rel=1e-9, abs=1e-3)
+            r = (1 - air) * kappa / (kappa + pr) + air * s0 / (pr + s0)
+            assert (1.0 + e / vol) * r == pytest.approx(1.0, rel=1e-12)
+            eps = e / vol
+            w, _ = quad(
+                lambda x: kh.fluid_pressure(x, kappa, air, s0)[0], 0.0, eps, epsabs=0, epsrel=1e-12
             )
-        pr = kappa * e / vol
-        assert pr == pytest.approx(12e6, rel=1e-9)
-        assert kh.volume_pressure(p, qe) == pytest.approx(pr, rel=1e-12)
-        g, _, _, _ = el.evaluate(qe, np.zeros(2), np.zeros(2), np.zeros(3))
-        assert g[1] == pytest.approx(p[kh.VOL_LAM0] * pr, rel=1e-12)  # lambda_i p on the port
-        assert g[0] == pytest.approx(sign * area * pr * (1.0 + pr / (2.0 * kappa)), rel=1e-12)
+            force = pr * (1.0 + eps) - w
+            g, _, _, _ = el.evaluate(qe, np.zeros(2), np.zeros(2), np.zeros(3))
+            assert g[1] == pytest.approx(p[kh.VOL_LAM0] * pr, rel=1e-12)  # lambda_i p on the port
+            assert g[0] == pytest.approx(sign * area * force, rel=1e-9)
 
 
 @pytest.mark.parametrize(
-    "name,xi",
-    [("node_p1", 0.0), ("node_arm_head", 0.8), ("node_arm_rod", 0.3), ("node_bucket_rod", 0.01)],
+    "name,xi,target",
+    [
+        ("node_p1", 0.0, 25e6),
+        ("node_arm_head", 0.8, 25e6),
+        ("node_arm_rod", 0.3, 25e6),
+        ("node_bucket_rod", 0.01, 25e6),
+        ("node_arm_head", 0.8, 0.1e6),  # the soft range of the entrained air
+        ("node_bucket_head", 0.5, -0.98e5),  # a cavity at the vapour floor
+    ],
 )
-def test_volume_energy_gradient(machine: Machine, name: str, xi: float) -> None:
-    """g == grad U, U = 1/2 kappa e^2 / V: the element is conservative (docs/physics.md,
-    "Volume node").
+def test_volume_energy_gradient(vol_machine: Machine, name: str, xi: float, target: float) -> None:
+    """g == grad U, U = V W(e / V): the element is conservative (docs/physics.md,
+    "Volume node"), in the cavity too.
 
     Central FD of U with h = 1e-6 of the DOF scale; U is smooth, so 1e-7 relative to |g| is
     ample (truncation ~1e-12, rounding ~eps U / (h g) ~ 1e-10).
     """
-    el = machine.model.element(name)
+    el = vol_machine.model.element(name)
     rng = np.random.default_rng(2)
-    qe = _volume_state(el, rng, 25e6, xi if el.dofs[0] is not None else None)
+    qe = _volume_state(el, rng, target, xi if el.dofs[0] is not None else None)
     g, _, _, _ = el.evaluate(qe, np.zeros(len(qe)), np.zeros(len(qe)), np.zeros(3))
     used = [i for i, d in enumerate(el.dofs) if d is not None]
     scale = np.r_[0.01, np.full(len(qe) - 1, 2e-4)]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from .elements import kernels_mech as km
 from .elements.element import Kind
+from .elements.hydraulics import fluid_law
 from .model.machine import CYLINDERS, Machine
 from .signals import (
     LOSS_POWER_SIGNALS,
@@ -85,4 +86,4 @@ def build_signal_table(m: Machine) -> SignalTable:
             rows.append((f"{b}_flow_m3_per_s", SIG_V, model.index(f"q_{b}"), 0, 1.0, 0.0))
     for k, name in enumerate(model.input_names):
         rows.append((name, SIG_INPUT, k, 0, 0.0, 0.0))
-    return SignalTable.build(rows, m.fluid["bulk_modulus"])
+    return SignalTable.build(rows, fluid_law(m.fluid))

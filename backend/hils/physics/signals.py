@@ -15,6 +15,7 @@ from numba import njit
 
 from .elements import kernels_inverter as kinv
 from .elements import kernels_motor as kmo
+from .elements.kernels_hydraulic import chamber_force_per_area
 from .elements.linkage import swing_inertia
 from .energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, dissipated_powers
 from .solver.compiled_data import SignalSpec
@@ -70,16 +71,19 @@ class SignalTable:
     a: np.ndarray
     b: np.ndarray
     c: np.ndarray
+    fluid: np.ndarray  # (kappa [Pa], air [1], s0 [Pa]) of the fluid law SIG_FORCE uses
 
     @property
     def spec(self) -> SignalSpec:
         """The compiled step's view of the table."""
-        return SignalSpec(self.kind, self.i, self.j, self.a, self.b, self.c)
+        return SignalSpec(self.kind, self.i, self.j, self.a, self.b, self.c, self.fluid)
 
     @classmethod
-    def build(cls, rows: list[tuple], c: float = 0.0) -> SignalTable:
-        """Rows ``(name, kind, i, j, a, b[, c])``; ``c`` defaults to the bulk modulus that
-        SIG_FORCE uses."""
+    def build(
+        cls, rows: list[tuple], fluid: tuple[float, float, float] = (1e9, 0.0, 0.0)
+    ) -> SignalTable:
+        """Rows ``(name, kind, i, j, a, b[, c])`` (``c`` 0 by default); ``fluid`` the
+        ``(kappa, air, s0)`` of the fluid law (``hydraulics.fluid_law``) SIG_FORCE uses."""
         return cls(
             [r[0] for r in rows],
             np.array([r[1] for r in rows], dtype=np.int64),
@@ -87,18 +91,20 @@ class SignalTable:
             np.array([r[3] for r in rows], dtype=np.int64),
             np.array([r[4] for r in rows], dtype=np.float64),
             np.array([r[5] for r in rows], dtype=np.float64),
-            np.array([r[6] if len(r) > 6 else c for r in rows], dtype=np.float64),
+            np.array([r[6] if len(r) > 6 else 0.0 for r in rows], dtype=np.float64),
+            np.array(fluid, dtype=np.float64),
         )
 
 
 @njit(cache=True)
-def piston_force(area, p, kappa):
-    """Force of a chamber at pressure p on its piston, ``A (p + p^2 / (2 kappa))`` [N].
+def piston_force(area, p, fluid):
+    """Force of a chamber at gauge pressure p on its piston, ``A F(p)`` [N].
 
-    The same force the volume element applies (``kernels_hydraulic.volume_kernel``): the
-    ``p^2/(2 kappa)`` term comes from the chamber volume changing with the stroke.
+    The same force the volume element applies (``kernels_hydraulic.volume_kernel``, ``F`` its
+    ``chamber_force_per_area``: ``p + p^2 / (2 kappa)`` without air, the small term coming
+    from the chamber volume changing with the stroke).
     """
-    return area * (p + p * p / (2.0 * kappa))
+    return area * chamber_force_per_area(p, fluid[0], fluid[1], fluid[2])
 
 
 @njit(cache=True)
@@ -121,7 +127,8 @@ def evaluate_signals(t, q, v, reaction, u, pn, spec, out):
         elif k == SIG_INPUT:
             out[s] = u[ii[s]]
         elif k == SIG_FORCE:
-            out[s] = piston_force(aa[s], pn[ii[s]], cc[s]) - piston_force(bb[s], pn[jj[s]], cc[s])
+            fl = spec.fluid
+            out[s] = piston_force(aa[s], pn[ii[s]], fl) - piston_force(bb[s], pn[jj[s]], fl)
         elif k == SIG_TWIST:
             i, j = ii[s], jj[s]
             out[s] = aa[s] * (cc[s] * q[i] - q[j]) + bb[s] * (cc[s] * v[i] - v[j])

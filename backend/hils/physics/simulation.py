@@ -118,9 +118,13 @@ class Simulation:
             e = model.element(f"node_{node}")
             xi = self.q[model.index(e.dofs[0])] if e.dofs[0] is not None else 0.0
             V = e.params[kh.VOL_V_BASE] + e.params[kh.VOL_V_SLOPE] * xi
-            e.params[kh.VOL_C0] = (
-                p0.get(node, 0.0) * V / e.params[kh.VOL_KAPPA] + e.params[kh.VOL_V_SLOPE] * xi
+            eps0 = kh.fluid_strain(
+                p0.get(node, 0.0),
+                e.params[kh.VOL_KAPPA],
+                e.params[kh.VOL_AIR],
+                e.params[kh.VOL_S0],
             )
+            e.params[kh.VOL_C0] = eps0 * V + e.params[kh.VOL_V_SLOPE] * xi
         self.groups = pack(model)
         self.state = State(self.q, self.v, self.a)
         self.spec = self.signals.spec

@@ -26,9 +26,33 @@ FLUID_PARAMS = [
     Param(
         "bulk_modulus",
         "Pa",
-        "effective bulk modulus (oil + hoses + air)",
+        "bulk modulus of the liquid with the hose walls (entrained air apart)",
         positive=True,
         maximum=2500000000.0,
+    ),
+    Param(
+        "entrained_air_fraction",
+        "1",
+        "undissolved air, volume fraction of the mixture at 0 Pa gauge (0: liquid law, no floor)",
+        0.0,
+        minimum=0.0,
+        maximum=0.1,
+    ),
+    Param(
+        "atmospheric_pressure",
+        "Pa",
+        "absolute pressure of the atmosphere (0 Pa gauge; tank and pressures are gauge)",
+        101325.0,
+        positive=True,
+        maximum=120000.0,
+    ),
+    Param(
+        "vapour_pressure",
+        "Pa",
+        "absolute pressure at which the oil cavitates: no node goes below it",
+        2000.0,
+        positive=True,
+        maximum=50000.0,
     ),
     Param(
         "kinematic_viscosity",
@@ -157,11 +181,15 @@ def pack_volume(
     c0: float,
     lams: list[float],
     v_min: float = 1e-9,
+    air: float = 0.0,
+    floor_Pa: float = 0.0,
 ) -> np.ndarray:
     """Parameter row of a volume node (``kernels_hydraulic.VOL_*``).
 
     ``V(xi) = v_base + v_slope xi`` [m^3], never below ``v_min`` (a floor for a stroke overrun
-    into the end stop; a cylinder chamber uses a fraction of its dead volume).
+    into the end stop; a cylinder chamber uses a fraction of its dead volume). ``air`` [1] the
+    entrained air fraction at 0 Pa gauge, ``floor_Pa`` [Pa] atmospheric minus vapour pressure
+    (the fluid law of ``kernels_hydraulic``; ``air = 0``: the pure liquid, no floor).
     """
     if len(lams) > kh.MAX_PORTS:
         raise ValueError(f"a node has at most {kh.MAX_PORTS} ports (got {len(lams)})")
@@ -171,9 +199,20 @@ def pack_volume(
     p[kh.VOL_V_SLOPE] = v_slope
     p[kh.VOL_C0] = c0
     p[kh.VOL_V_MIN] = v_min
+    p[kh.VOL_AIR] = air
+    p[kh.VOL_S0] = floor_Pa
     p[kh.VOL_NPORTS] = len(lams)
     p[kh.VOL_LAM0 : kh.VOL_LAM0 + len(lams)] = lams
     return p
+
+
+def fluid_law(fluid: dict[str, float]) -> tuple[float, float, float]:
+    """``(kappa [Pa], air [1], s0 [Pa])`` of the fluid law (``kernels_hydraulic``); ``s0`` is
+    atmospheric minus vapour pressure, the depth of the gauge floor."""
+    s0 = fluid["atmospheric_pressure"] - fluid["vapour_pressure"]
+    if s0 <= 0.0:
+        raise ValueError("fluid: vapour_pressure must be below atmospheric_pressure")
+    return fluid["bulk_modulus"], fluid["entrained_air_fraction"], s0
 
 
 def line_coefficients(fluid: dict[str, float], line: dict[str, float]) -> dict[str, float]:

@@ -27,15 +27,102 @@ from numba import njit
 
 # ---------------------------------------------------------------- volume / cylinder chamber
 # Parameter row layout of a volume node.
-VOL_KAPPA = 0  # bulk modulus [Pa]
+VOL_KAPPA = 0  # bulk modulus of the liquid (+ hose walls) [Pa]
 VOL_V_BASE = 1  # volume at piston stroke 0 [m^3]
 VOL_V_SLOPE = 2  # dV/dxi [m^2]: +A_head for a head chamber, -A_rod for a rod chamber, 0 plain
 VOL_C0 = 3  # compressed volume at q = 0, xi = 0 [m^3] (sets the initial pressure)
 VOL_V_MIN = 4  # smallest admissible volume [m^3] (guards a stroke overrun)
-VOL_NPORTS = 5  # number of ports
-VOL_LAM0 = 6  # lambda_i: +1 if the branch flows into this node, -1 if out (MAX_PORTS entries)
+VOL_AIR = 5  # entrained (undissolved) air, volume fraction of the mixture at 0 Pa gauge [1]
+VOL_S0 = 6  # atmospheric minus vapour pressure [Pa]: the gauge floor is -VOL_S0
+VOL_NPORTS = 7  # number of ports
+VOL_LAM0 = 8  # lambda_i: +1 if the branch flows into this node, -1 if out (MAX_PORTS entries)
 MAX_PORTS = 10
 VOL_NPAR = VOL_LAM0 + MAX_PORTS
+
+
+# The fluid law of a volume: liquid with entrained air, cavitating at the vapour pressure.
+#
+# The strain ``eps = e / V`` (``e`` the compressed volume, ``V`` the chamber volume) measures the
+# fluid in the node: ``V (1 + eps)`` is its volume at 0 Pa gauge. The liquid alone follows the
+# linear law ``p = kappa eps``; a volume fraction ``air`` of the mixture at 0 Pa gauge is
+# undissolved air, compressed isothermally above the vapour pressure ``p_v`` (its partial
+# pressure ``p - p_v``; the vapour fills the cavity at ``p_v``). One unit of the mixture at 0 Pa
+# then occupies, at gauge pressure ``p`` (``s = p + s0`` its pressure above the floor,
+# ``s0 = p_atm - p_v``)::
+#
+#     r(p) = (1 - air) kappa / (kappa + p) + air s0 / s        and    1 + eps = 1 / r(p)
+#
+# With ``air = 0`` this is ``p = kappa eps`` (the law of the first version). As the chamber is
+# pulled apart (eps -> -1) the air expands without bound and ``s -> 0+``: the absolute pressure
+# tends to the vapour pressure and never goes below it; near the floor ``s ~ air s0 (1 + eps)``.
+# Solving ``r(p) = R = 1 / (1 + eps)`` is a quadratic in ``s`` (``k' = kappa - s0``)::
+#
+#     R s^2 + B s - air s0 k' = 0,   B = R k' - (1 - air) kappa - air s0
+#
+# whose one positive root is taken (``2 air s0 k' / (B + sqrt(B^2 + 4 R air s0 k'))`` when
+# ``B > 0``, to avoid cancellation). The tangent ``beta = dp/deps = r^2 / (-dr/dp)`` is the
+# effective bulk modulus of the mixture: ``kappa`` at high pressure, ``~ s0 / air`` (20 MPa
+# for 0.5 % air) at 0 Pa gauge, ``air s0`` (500 Pa) in a cavity. The stored energy per unit
+# volume ``W(eps) = int_0^eps p deps`` is closed-form (``volume_energy_density``), so the
+# element stays conservative: ``U = V W(e / V)`` gives the port forces ``dU/dq_i = lambda_i p``
+# and the piston force ``dU/dxi = -V_slope F`` with the chamber force per unit area
+# ``F = p (1 + eps) - W`` (``p + p^2 / (2 kappa)`` without air).
+@njit(cache=True)
+def fluid_pressure(eps, kappa, air, s0):
+    """Gauge pressure ``p(eps)`` [Pa] and effective bulk modulus ``beta = dp/deps`` [Pa]."""
+    if air <= 0.0:
+        return kappa * eps, kappa
+    one_eps = 1.0 + eps
+    if one_eps < 1e-12:  # no fluid left (a numerical guard: a cavity holds it above 0)
+        one_eps = 1e-12
+    R = 1.0 / one_eps
+    kp = kappa - s0
+    B = R * kp - (1.0 - air) * kappa - air * s0
+    c = air * s0 * kp
+    root = np.sqrt(B * B + 4.0 * R * c)
+    if B > 0.0:
+        s = 2.0 * c / (B + root)
+    else:
+        s = (root - B) / (2.0 * R)
+    pr = s - s0
+    kl = kappa + pr
+    drdp = (1.0 - air) * kappa / (kl * kl) + air * s0 / (s * s)  # -dr/dp
+    return pr, R * R / drdp
+
+
+@njit(cache=True)
+def fluid_strain(pr, kappa, air, s0):
+    """The inverse law ``eps(p)`` [1] (``pr`` gauge pressure [Pa], above ``-s0``)."""
+    if air <= 0.0:
+        return pr / kappa
+    r = (1.0 - air) * kappa / (kappa + pr) + air * s0 / (pr + s0)
+    return 1.0 / r - 1.0
+
+
+@njit(cache=True)
+def volume_energy_density(pr, eps, kappa, air, s0):
+    """``W = int_0^eps p deps = p eps - int_0^p eps(p') dp'`` [J/m^3] at pressure ``pr``.
+
+    ``1 + eps(p) = (kappa + p)(s0 + p) / (D1 p + D0)`` with ``D1 = (1 - air) kappa + air s0``,
+    ``D0 = kappa s0``: its integral is ``p^2 / (2 D1) + c1 p + (c2 / D1) ln(1 + D1 p / D0)``
+    with ``c1 = (kappa + s0 - D0 / D1) / D1``, ``c2 = kappa s0 (1 - c1)``.
+    """
+    if air <= 0.0:
+        return 0.5 * pr * eps
+    d1 = (1.0 - air) * kappa + air * s0
+    d0 = kappa * s0
+    c1 = (kappa + s0 - d0 / d1) / d1
+    c2 = kappa * s0 * (1.0 - c1)
+    integral = pr * pr / (2.0 * d1) + (c1 - 1.0) * pr + (c2 / d1) * np.log1p(d1 * pr / d0)
+    return pr * eps - integral
+
+
+@njit(cache=True)
+def chamber_force_per_area(pr, kappa, air, s0):
+    """``F = p (1 + eps) - W`` [Pa]: the force of a chamber at gauge pressure ``pr`` on its
+    piston per unit area (``dU/dxi = -V_slope F``); ``p + p^2 / (2 kappa)`` without air."""
+    eps = fluid_strain(pr, kappa, air, s0)
+    return pr * (1.0 + eps) - volume_energy_density(pr, eps, kappa, air, s0)
 
 
 @njit(cache=True)
@@ -56,42 +143,48 @@ def volume_compressed(p, qe):
 
 @njit(cache=True)
 def volume_pressure(p, qe):
-    """Node pressure ``p = kappa e / V`` [Pa]."""
+    """Node gauge pressure ``p(e / V)`` [Pa] (the fluid law above)."""
     e, V = volume_compressed(p, qe)
-    return p[VOL_KAPPA] * e / V
+    return fluid_pressure(e / V, p[VOL_KAPPA], p[VOL_AIR], p[VOL_S0])[0]
 
 
 @njit(cache=True)
 def volume_energy(p, qe):
-    """Stored compression energy ``U = 1/2 kappa e^2 / V`` [J]."""
+    """Stored compression energy ``U = V W(e / V)`` [J] (``1/2 kappa e^2 / V`` without air)."""
     e, V = volume_compressed(p, qe)
-    return 0.5 * p[VOL_KAPPA] * e * e / V
+    eps = e / V
+    kappa, air, s0 = p[VOL_KAPPA], p[VOL_AIR], p[VOL_S0]
+    pr = fluid_pressure(eps, kappa, air, s0)[0]
+    return V * volume_energy_density(pr, eps, kappa, air, s0)
 
 
 @njit(cache=True)
 def volume_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
-    """Volume node (n-port pipe volume or cylinder chamber), from U = 1/2 kappa e^2 / V(xi).
+    """Volume node (n-port pipe volume or cylinder chamber), from ``U = V W(e / V)``.
 
     ::
 
-        ports  q_1 ... q_n  ──▶ [ V(xi), kappa ] ──▶ piston (area |V_slope|, stroke xi)
+        ports  q_1 ... q_n  ──▶ [ V(xi), fluid law p(eps) ] ──▶ piston (area |V_slope|, stroke xi)
 
     Forces: ``g_qi = dU/dq_i = lambda_i p`` (the node pressure pushes back on every branch
-    entering it); ``g_xi = dU/dxi = -V_slope (p + p^2 / (2 kappa))``: for a head chamber
-    (V_slope = A_h) this is the piston force ``-A_h p`` (it extends the rod) plus the small
-    term that makes the element conservative when the volume changes with the stroke.
-    Stiffness: ``K_ij = kappa lambda_i lambda_j / V``, ``K_i,xi = -lambda_i V_s (kappa + p) / V``,
-    ``K_xi,xi = V_s^2 (kappa + p)^2 / (kappa V)``. No mass, no damping.
+    entering it); ``g_xi = dU/dxi = -V_slope F`` with ``F = p (1 + eps) - W``: for a head
+    chamber (V_slope = A_h) the piston force ``-A_h F`` (it extends the rod; ``F`` is ``p`` plus
+    the small term that makes the element conservative when the volume changes with the stroke).
+    Stiffness, with ``beta = dp/deps``: ``K_ij = beta lambda_i lambda_j / V``,
+    ``K_i,xi = -lambda_i V_s beta (1 + eps) / V``, ``K_xi,xi = V_s^2 beta (1 + eps)^2 / V``
+    (``(kappa + p)`` for ``beta (1 + eps)`` without air). No mass, no damping.
     """
-    kappa = p[VOL_KAPPA]
+    kappa, air, s0 = p[VOL_KAPPA], p[VOL_AIR], p[VOL_S0]
     vs = p[VOL_V_SLOPE]
     n = int(p[VOL_NPORTS])
     e, V = volume_compressed(p, qe)
-    pr = kappa * e / V
-    kp = (kappa + pr) / V
-    kv = kappa / V
-    ge[0] += -vs * (pr + pr * pr / (2.0 * kappa))
-    Ke[0, 0] += vs * vs * (kappa + pr) * kp / kappa
+    eps = e / V
+    pr, beta = fluid_pressure(eps, kappa, air, s0)
+    force = pr * (1.0 + eps) - volume_energy_density(pr, eps, kappa, air, s0)
+    kp = beta * (1.0 + eps) / V
+    kv = beta / V
+    ge[0] += -vs * force
+    Ke[0, 0] += vs * vs * (1.0 + eps) * kp
     for i in range(n):
         li = p[VOL_LAM0 + i]
         ge[1 + i] += li * pr

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import brentq
 
+from ..elements import kernels_hydraulic as kh
+from ..elements.hydraulics import fluid_law
 from ..elements.linkage import linkage_force
 from .machine import CYLINDERS, Machine
 
@@ -11,22 +14,26 @@ from .machine import CYLINDERS, Machine
 def holding_pressures(m: Machine) -> dict[str, float]:
     """Node pressures [Pa] at t = 0: each cylinder's chambers hold the initial pose against
     gravity (static ``A_h f(p_h) - A_r f(p_r) = dV/dxi`` with the chamber force per unit area
-    ``f(p) = p + p^2 / (2 kappa)``, ``signals.piston_force``), the unloaded side at the pose's
-    hold pressure; nodes joined to a chamber by a plain line share its pressure. Other nodes
-    start at 0 and settle in the Simulation's pre-roll."""
+    ``f(p)`` of the fluid law, ``kernels_hydraulic.chamber_force_per_area``), the unloaded side
+    at the pose's hold pressure; nodes joined to a chamber by a plain line share its pressure.
+    Other nodes start at 0 and settle in the Simulation's pre-roll."""
     pose = m.initial_pose
     s = np.array(
         [pose["boom_stroke"], pose["arm_stroke"], pose["bucket_stroke"], pose["swing_angle"]]
     )
     grav = linkage_force(s, np.zeros(4), np.zeros(4), m.geo)
     base = pose["hold_pressure"]
-    kappa = m.fluid["bulk_modulus"]
+    kappa, air, s0 = fluid_law(m.fluid)
 
     def f(pr: float) -> float:
-        return pr + pr * pr / (2.0 * kappa)
+        return float(kh.chamber_force_per_area(pr, kappa, air, s0))
+
+    lo, hi = -0.999 * s0, 1e8  # f rises monotonically from about -s0 at the floor
 
     def f_inv(x: float) -> float:
-        return float(kappa * (np.sqrt(1.0 + 2.0 * x / kappa) - 1.0))
+        if x <= f(lo):  # no pressure holds it (the caller then loads the other side)
+            return lo
+        return float(brentq(lambda pr: f(pr) - x, lo, hi, xtol=1e-6, rtol=1e-13))
 
     p: dict[str, float] = {}
     for i, c in enumerate(CYLINDERS):

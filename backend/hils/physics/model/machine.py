@@ -26,6 +26,7 @@ from ..elements import kernels_soil as ks
 from ..elements.element import Element, Kind
 from ..elements.hydraulics import (
     FLUID_PARAMS,
+    fluid_law,
     pack_check,
     pack_line,
     pack_orifice,
@@ -345,7 +346,7 @@ def _add_mechanics(m: Machine, cyl_vals: dict, reducer: dict, bearing: dict, soi
 def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file: str) -> None:
     model, net, fluid = m.model, m.netlist, m.fluid
     ends = {b: (s.from_node, s.to_node) for b, s in net.branches.items()} | pump_branches
-    kappa = fluid["bulk_modulus"]
+    kappa, air, floor_pa = fluid_law(fluid)
     for nname, node in net.nodes.items():
         ports = [(f"q_{b}", -1.0) for b, (f, _) in ends.items() if f == nname]
         ports += [(f"q_{b}", +1.0) for b, (_, t) in ends.items() if t == nname]
@@ -366,7 +367,14 @@ def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file:
         else:
             v_base, v_slope = node.volume_m3, 0.0
         params = pack_volume(
-            kappa, v_base, v_slope, 0.0, [lam for _, lam in ports], v_min=0.2 * node.volume_m3
+            kappa,
+            v_base,
+            v_slope,
+            0.0,
+            [lam for _, lam in ports],
+            v_min=0.2 * node.volume_m3,
+            air=air,
+            floor_Pa=floor_pa,
         )
         model.add(
             Element(

@@ -120,6 +120,7 @@ class SignalSpec(NamedTuple):
     a: np.ndarray  # first coefficient
     b: np.ndarray  # second coefficient
     c: np.ndarray  # third coefficient
+    fluid: np.ndarray  # (kappa [Pa], air [1], s0 [Pa]): the fluid law of SIG_FORCE
 
 
 MAX_LOCAL_DOFS = 16  # local slots of the largest element (the linkage's 4 DOFs, a valve's 2 ...)
