@@ -125,6 +125,25 @@ def test_compiled_and_reference_simulation_agree_on_digging_cycle(machine) -> No
     assert np.ptp(tr["arm_stroke_m"]) > 1e-3
 
 
+def test_compiled_and_reference_agree_with_entrained_air() -> None:
+    """The fluid law with 0.5 % air and its Newton passes (``volume_newton`` and its readable
+    twin): the same 0.3 s, a tolerance of 1e-7 of each signal's scale (the passes' extra solves
+    add rounding; the nodes near 0 Pa are 50 times softer than the liquid)."""
+    m = load_machine("excavator-20t", overrides={"fluid.entrained_air_fraction": 0.005})
+    cyc = load_cycle("digging-90deg")
+    st = NewmarkSettings(1e-3)
+    tc = Simulation(m, st, cyc, compiled=True).run(0.3)
+    tr = Simulation(m, st, cyc, compiled=False).run(0.3)
+    assert tc.completed and tr.completed
+    rng = np.ptp(tr.data, axis=0)
+    mag = np.max(np.abs(tr.data), axis=0)
+    scale = np.where(rng >= 1e-3 * mag, rng, mag)
+    scale[scale == 0.0] = 1.0
+    err = np.max(np.abs(tc.data - tr.data), axis=0) / scale
+    worst = int(np.argmax(err))
+    assert err[worst] <= 1e-7, f"{tc.names[worst]}: {err[worst]:.2e} of its scale"
+
+
 def _valve_segments(model, q):
     from hils.physics.elements import kernels_hydraulic as kh
     from hils.physics.elements.element import Kind

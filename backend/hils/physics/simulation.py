@@ -31,9 +31,11 @@ from .signals import (
 from .solver.assembly import (
     assemble_reference,
     limiter_segments,
+    relinearize_volumes_reference,
     switch_limiters_reference,
     switch_valves_reference,
     valve_segments,
+    volume_linearization,
 )
 from .solver.assembly import node_pressures as node_pressures_reference
 from .solver.bound_call import BoundCall
@@ -279,6 +281,7 @@ class Simulation:
         segs = valve_segments(self.model, node_pressures_reference(self.model, self.q))
         lsegs = limiter_segments(self.model, self.q, self.v, u)
         q_n, v_n, a_n = self.q.copy(), self.v.copy(), self.a.copy()
+        lin = volume_linearization(self.model, q_n)
         passes = [0]
 
         def correct(q_new, v_new, g, C, K) -> bool:
@@ -286,8 +289,9 @@ class Simulation:
             limiters = switch_limiters_reference(
                 self.model, q_n, v_n, a_n, q_new, v_new, u, lsegs, g, C, K, passes[0]
             )
+            volumes = relinearize_volumes_reference(self.model, q_n, q_new, lin, g, K)
             passes[0] += 1
-            return valves or limiters
+            return valves or limiters or volumes
 
         q, v, a, r = newmark_step_reference(
             asm,

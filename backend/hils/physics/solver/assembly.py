@@ -16,6 +16,7 @@ import numpy as np
 from ..elements import kernels_hydraulic as kh
 from ..elements import kernels_inverter as kinv
 from ..elements.element import Element, Kind
+from .volume_newton import BETA_RATIO, volume_stiffness
 
 
 @dataclass
@@ -224,5 +225,48 @@ def switch_limiters_reference(
         C[np.ix_(gi, gi)] += Ce[np.ix_(use, use)]
         K[np.ix_(gi, gi)] += Ke[np.ix_(use, use)]
         segs[name] = s1
+        changed = True
+    return changed
+
+
+def volume_linearization(model: Model, q: np.ndarray) -> dict[str, tuple[np.ndarray, float]]:
+    """Each volume node's linearization point (local q) and stiffness ``dp/deps`` at ``q``."""
+    out = {}
+    for e in model.elements:
+        if e.kind == Kind.VOLUME:
+            qe = gather(q, model.local_index(e))
+            out[e.name] = (qe, float(volume_stiffness(e.params, qe)))
+    return out
+
+
+def relinearize_volumes_reference(
+    model: Model,
+    q_n: np.ndarray,
+    q_new: np.ndarray,
+    lin: dict[str, tuple[np.ndarray, float]],
+    g: np.ndarray,
+    K: np.ndarray,
+) -> bool:
+    """Readable twin of ``volume_newton.relinearize_volumes``: a volume that stiffened by more
+    than ``BETA_RATIO`` is linearized again at ``q_new`` (``lin`` is updated)."""
+    changed = False
+    for e in model.elements:
+        if e.kind != Kind.VOLUME:
+            continue
+        idx = model.local_index(e)
+        qe_new = gather(q_new, idx)
+        b_new = float(volume_stiffness(e.params, qe_new))
+        point, b_old = lin[e.name]
+        if b_new < BETA_RATIO * b_old:
+            continue
+        qe_n = gather(q_n, idx)
+        use = np.flatnonzero(idx >= 0)
+        gi = idx[use]
+        zero = np.zeros(len(idx))
+        for sign, at in ((-1.0, point), (1.0, qe_new)):
+            ge, _, _, Ke = e.evaluate(at, zero, zero, np.zeros(0))
+            g[gi] += sign * (ge + Ke @ (qe_n - at))[use]
+            K[np.ix_(gi, gi)] += sign * Ke[np.ix_(use, use)]
+        lin[e.name] = (qe_new, b_new)
         changed = True
     return changed

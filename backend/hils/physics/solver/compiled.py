@@ -42,6 +42,7 @@ from .switching import (
     switch_limiter_segments,
     switch_valve_segments,
 )
+from .volume_newton import note_linearization, relinearize_volumes
 
 
 def pack(model: Model) -> Groups:
@@ -170,7 +171,9 @@ def newmark_step(groups, pat, st, u_next, f_next, pr, it, ws, le):
     the steps where a valve switches (no re-assembly). Without this, a valve that sits at its
     cracking pressure between two stiff small volumes alternates between its closed and open
     lines every step and passes spurious reverse flow. The current and voltage limiters of the
-    inverter controllers (simulation mode) are switched the same way, one segment at a time.
+    inverter controllers (simulation mode) are switched the same way, one segment at a time,
+    and a volume node whose stiffness moved by more than ``volume_newton.BETA_RATIO`` within the
+    step (a chamber entering or leaving a cavity) is linearized again at n+1 (a Newton pass).
     """
     q, v, a = st.q, st.v, st.a
     g, M, C, K, qn, vn, an = ws.g, ws.M, ws.C, ws.K, ws.qn, ws.vn, ws.an
@@ -187,6 +190,7 @@ def newmark_step(groups, pat, st, u_next, f_next, pr, it, ws, le):
         vn[i] = v[i]
         an[i] = a[i]
     add_elements(groups, q, v, a, u_next, g, M, C, K, le, ws.pn, ws.ctx, ws.seg, ws.lseg)
+    note_linearization(groups, q, ws, le)
     ok = linear_update(pat, ws, f_next, pr, it, st)
     for k in range(MAX_VALVE_PASSES + 1):
         node_pressures(groups, q, ws.pn, le.qe)
@@ -194,7 +198,8 @@ def newmark_step(groups, pat, st, u_next, f_next, pr, it, ws, le):
             break
         switched_valves = switch_valve_segments(groups, ws)
         switched_limiters = switch_limiter_segments(groups, ws, st, u_next, le, k)
-        if not (switched_valves or switched_limiters):
+        switched_volumes = relinearize_volumes(groups, ws, q, le)
+        if not (switched_valves or switched_limiters or switched_volumes):
             break
         ok = linear_update(pat, ws, f_next, pr, it, st)
     pres, fbar, reaction = pat.pres, ws.fbar, pr.reaction

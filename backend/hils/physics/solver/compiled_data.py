@@ -97,6 +97,8 @@ class Workspace(NamedTuple):
     vn: np.ndarray
     an: np.ndarray
     lseg: np.ndarray  # limiter segments of the inverter controllers (speed PIs, then current)
+    vlin: np.ndarray  # linearization point (local q) of each volume node (volume_newton)
+    vbeta: np.ndarray  # stiffness dp/deps [Pa] each volume node was linearized with
 
 
 class Local(NamedTuple):
@@ -147,6 +149,8 @@ def workspace(n: int) -> Workspace:
         vn=np.zeros(n),
         an=np.zeros(n),
         lseg=np.zeros(n, dtype=np.int64),
+        vlin=np.zeros((n, MAX_LOCAL_DOFS)),
+        vbeta=np.zeros(n),
     )
 
 
