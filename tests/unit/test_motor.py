@@ -154,6 +154,9 @@ def test_fragment_reads_and_derived_limits(tables) -> None:
     pc = mp.pack_current_pi(motor, inv, 0)
     assert pc[kinv.CPI_VMAX] == pytest.approx(550.0 / math.sqrt(3.0))
     assert pc[kinv.CPI_KFF] == pytest.approx(1.0)  # P_n Psi_a
+    assert pc[kinv.CPI_KDQ] == pytest.approx(4 * 0.8e-3)  # P_n L_d (coupling_feedforward 1)
+    pm = mp.pack_motor(motor, inv)  # the decoupling's current-phase law is the motor's
+    assert (pc[kinv.CPI_TANB], pc[kinv.CPI_IS]) == (pm[kmo.MOT_TANB], pm[kmo.MOT_IS])
     assert np.array_equal(pc[: kinv.SPI_NPAR], mp.pack_speed_pi(motor, inv, 0))
 
 
@@ -202,30 +205,50 @@ def test_motor_kernel_linearization(tables) -> None:
         fd_check(kmo.motor_kernel, p, rng.uniform(-1, 1, 3), ve, ae, np.zeros(1), [1, 5, 100])
 
 
-@pytest.mark.parametrize("case", ["linear", "current_limited", "voltage_limited", "torque_mode"])
+CASES = ["linear", "current_limited", "voltage_limited", "torque_mode", "small_current"]
+
+
+@pytest.mark.parametrize("case", CASES)
 def test_controller_linearization(tables, case: str) -> None:
     motor, inv = tables
     ps = mp.pack_speed_pi(motor, inv, 0)
     pc = mp.pack_current_pi(motor, inv, 0, current_ref_index=1 if case == "torque_mode" else -1)
     w = 50.0
-    zw = {"linear": 0.02, "current_limited": 0.5, "voltage_limited": 0.02, "torque_mode": 0.0}[case]
-    # i_ref: 95 A (linear), 264.9 A (limited) or u[1] = 120 A; V_q = 10 e + 1.3 + 50 V
+    zw = {"linear": 0.02, "current_limited": 0.5, "voltage_limited": 0.02, "torque_mode": 0.0}
+    zw = zw.get(case, 0.001)
+    # i_ref: 95 A (linear), 264.9 A (limited), u[1] = 120 A or 26.6 A (small current);
+    # V_q = 2.0 e + 0.25 + 50 V + V_dq (the decoupling: -0.054 V/A x |i_q| at 50 rad/s)
     iqs = {
         "linear": 90.0,
         "current_limited": 250.0,
         "voltage_limited": -200.0,
         "torque_mode": 110.0,
+        "small_current": 3.0,  # the current-phase law's smoothing of |i_q| (i_s = 5 A) in V_dq
     }
     iq = iqs[case]
     u = np.array([w + 0.1, 120.0])
     qe_s, ve_s = np.array([zw, 3.0]), np.array([0.1, w])
     qe_c, ve_c = np.array([0.01, 2.0, zw, 3.0]), np.array([0.5, iq, 0.1, w])
     code = kinv.current_pi_segment(pc, qe_c, ve_c, u)
-    expect = {"linear": 4, "current_limited": 7, "voltage_limited": 5, "torque_mode": 4}[case]
-    assert code == expect  # 3 (seg_i + 1) + (seg_v + 1)
+    expect = {"linear": 4, "current_limited": 7, "voltage_limited": 5, "torque_mode": 4}
+    assert code == expect.get(case, 4)  # 3 (seg_i + 1) + (seg_v + 1)
     fd_check(kinv.speed_pi_kernel, ps, qe_s, ve_s, np.zeros(2), u, [0.1, 1.0])
-    # piecewise linear: no truncation error, so a large step keeps the rounding error small
+    # piecewise linear but for V_dq's tanh (smooth at the i_s = 5 A scale): a step of 1e-6 A
     fd_check(kinv.current_pi_kernel, pc, qe_c, ve_c, np.zeros(4), u, [0.1, 1.0, 0.1, 1.0])
+
+    # the decoupling term is in the linearization (on a linear voltage segment)
+    def damping(row):
+        g, M, C, K = np.zeros(4), np.zeros((4, 4)), np.zeros((4, 4)), np.zeros((4, 4))
+        kinv.current_pi_kernel(row, qe_c, ve_c, np.zeros(4), u, g, M, C, K)
+        return C
+
+    pc0 = pc.copy()
+    pc0[kinv.CPI_KDQ] = 0.0
+    C, C0 = damping(pc), damping(pc0)
+    idd, did = kmo.d_current(mp.pack_motor(motor, inv), iq)
+    if code % 3 == 1:
+        np.testing.assert_allclose(C[1, 1] - C0[1, 1], -1.5 * 4 * 0.8e-3 * w * did, rtol=1e-9)
+        np.testing.assert_allclose(C[1, 3] - C0[1, 3], -1.5 * 4 * 0.8e-3 * idd, rtol=1e-9)
 
 
 def test_switch_delta_equals_kernel_on_new_segment(tables) -> None:
@@ -416,3 +439,81 @@ def test_closed_loop_stable_at_10ms_and_converges(tables) -> None:
     lag = np.abs(v0[:, 2] - np.array([speed_profile(x) for x in t0]))
     assert np.max(lag[(t0 > 2.3) & (t0 < 4.0)]) < 1.0  # rad/s during the 75 rad/s2 ramp down
     assert abs(v0[-1, 2]) < 0.05
+
+
+# ---------------------------------------------------------------- decoupling feed-forward
+def test_decoupling_cancels_the_coupling_in_the_q_row(tables) -> None:
+    """Motor + current PI (linear segments): the q row's force and its ``d/di_q``, ``d/dthetad_m``
+    do not depend on L_d, i.e. the feed-forward ``P_n thetad_m L_d i_d`` cancels the motor's
+    ``omega_e L_d i_d`` exactly, and with it the coupling's negative resistance."""
+    motor, inv = tables
+    qe, ve = np.array([0.01, 2.0, 0.02, 0.0]), np.array([0.5, 90.0, 0.1, 150.0])
+    ae, u = np.array([0.0, 3e3, 0.0, 0.0]), np.array([150.1])
+    rows = []
+    for ld in (0.8e-3, 1.6e-3):
+        mot = dict(motor, d_inductance=ld)
+        pm, pc = mp.pack_motor(mot, inv), mp.pack_current_pi(mot, inv, 0)
+        assert kinv.current_pi_segment(pc, qe, ve, u) == 4  # both limiters linear
+        g, M, C, K = np.zeros(4), np.zeros((4, 4)), np.zeros((4, 4)), np.zeros((4, 4))
+        kinv.current_pi_kernel(pc, qe, ve, ae, u, g, M, C, K)
+        gm, Mm, Cm, Km = np.zeros(3), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3))
+        # motor DOFs (Q_q, Q_cq, theta_m): Q_cq's rate 0.8 A, its acceleration 0
+        vm, am = np.array([ve[1], 0.8, ve[3]]), np.array([ae[1], 0.0, 0.0])
+        kmo.motor_kernel(pm, np.zeros(3), vm, am, u, gm, Mm, Cm, Km)
+        rows.append((gm[0] + g[1], Cm[0, 0] + C[1, 1], Cm[0, 2] + C[1, 3]))
+        assert abs(Cm[0, 0]) > 0.0 and abs(gm[0] - g[1]) > 100.0  # terms of size
+    np.testing.assert_allclose(rows[0], rows[1], rtol=1e-12)
+    pm = mp.pack_motor(motor, inv)
+    _, dvl = kmo.inverter_drop(pm, ve[1])
+    # d/di_q of the q row: 3/2 (R_a + dV_l/di_q + K_p), positive at any speed
+    assert rows[0][1] == pytest.approx(1.5 * (0.02 + dvl + inv["current_gain"]), rel=1e-12)
+
+
+def speed_step(motor, inverter, reverse_at_s=None):
+    """Step speed demand on the bare rotor (J_m = 0.15 kg m^2, no load): standstill to the
+    speed limit at t = 0, and to minus the limit at ``reverse_at_s``. The speed PI saturates at
+    once, so the rotor accelerates on the current limit (3,400 rad/s^2, 0.04 s). 0.1 ms steps.
+    Returns peak |T_e| [N m], peak |i_q| [A], the current limit [A] and the history."""
+    w_max = inverter["speed_limit"]
+    if reverse_at_s is None:
+        u = lambda t: np.array([w_max])  # noqa: E731
+    else:
+        u = lambda t: np.array([w_max if t < reverse_at_s else -w_max])  # noqa: E731
+    m = closed_loop(motor, inverter)
+    t, _, Vv, _, _ = simulate(m, 1e-4, 0.3 + (reverse_at_s or 0.0), u)
+    te = np.array([kmo.motor_torque(m.els[0][2], v) for v in Vv])
+    return np.max(np.abs(te)), np.max(np.abs(Vv[:, 0])), m.els[1][2][kinv.SPI_IMAX], (t, Vv)
+
+
+@pytest.mark.parametrize("reverse_at_s", [None, 0.15], ids=["start", "reverse"])
+def test_speed_step_stays_within_the_current_and_torque_limits(tables, reverse_at_s) -> None:
+    """With the decoupling feed-forward a step speed demand stays within 1 % of the 510 N m torque
+    limit and of the q-current limit (measured: 507.6 N m on the start, 508.3 N m on the reversal,
+    264.3 A of 264.9 A on both; the torque stays under 510 because the iron-loss branch takes
+    0.1-1.9 A of i_q). Without it:
+    ``test_speed_step_without_decoupling_overshoots``."""
+    motor, inv = tables
+    t_peak, i_peak, i_max, (t, Vv) = speed_step(motor, inv, reverse_at_s)
+    assert t_peak <= 1.01 * inv["torque_limit"]
+    assert i_peak <= 1.01 * i_max
+    assert i_peak > 0.99 * i_max  # the acceleration was current-limited
+    w_end = inv["speed_limit"] if reverse_at_s is None else -inv["speed_limit"]
+    # the demand is reached (208.1 and -205.1 rad/s at the end: the speed PI, tuned for the
+    # reflected 5.5 kg m^2, closes the last rad/s slowly on the bare rotor)
+    assert Vv[-1, 2] == pytest.approx(w_end, rel=0.03)
+
+
+def test_speed_step_without_decoupling_overshoots(tables) -> None:
+    """``coupling_feedforward = 0`` is the controller before the decoupling (the paper's back-EMF
+    feed-forward alone): the uncancelled ``omega_e L_d i_d`` ramps at -960 V/s while the rotor
+    accelerates, faster than the integrator follows, and the same step overshoots.
+
+    Measured before the change (0.1 ms steps): peak torque 541.6 N m, +6.2 % over 510 N m;
+    peak q current 278.8 A, +5.3 % over 264.9 A; above 1.01 x 510 N m for 28 ms.
+    With the decoupling: 507.6 N m (-0.5 %), 264.3 A (-0.2 %).
+    """
+    motor, inv = tables
+    t_peak, i_peak, i_max, _ = speed_step(motor, dict(inv, coupling_feedforward=0.0))
+    assert t_peak == pytest.approx(541.6, abs=0.1)
+    assert i_peak == pytest.approx(278.8, abs=0.1)
+    assert t_peak > 1.05 * inv["torque_limit"] and i_peak > 1.05 * i_max

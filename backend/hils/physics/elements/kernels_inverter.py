@@ -9,10 +9,27 @@ Inverter controls (continuous time, not sampled: the model stays A-stable at dt 
   ``e_w = omega_ref - thetad_m``; ``i_ref = S_imax(K_pw e_w + K_iw z_w)``; anti-windup by
   back-calculation: ``zd_w = e_w + (i_ref - x_w) / (K_iw T_tw)``.
 * current PI (``current_pi_kernel``), local DOFs ``(z_i, Q_q, z_w, theta_m)``: ``z_i = int(e_i)``
-  [C] with ``e_i = i_ref - i_q``; ``V_q = S_vmax(K_pi e_i + K_ii z_i + K_ff thetad_m)`` (back-EMF
-  feed-forward); back-calculation ``zd_i = e_i + (V_q - x_i) / (K_ii T_ti)``. It recomputes
-  ``i_ref`` from the speed-loop block at the head of its own parameter row (same indices as a
-  speed-PI row), or takes it from an input (``CPI_IREF_INPUT >= 0``: current/torque mode).
+  [C] with ``e_i = i_ref - i_q``; ``V_q = S_vmax(K_pi e_i + K_ii z_i + K_ff thetad_m + V_dq)``
+  (back-EMF feed-forward, and the decoupling term ``V_dq`` below); back-calculation
+  ``zd_i = e_i + (V_q - x_i) / (K_ii T_ti)``. It recomputes ``i_ref`` from the speed-loop block
+  at the head of its own parameter row (same indices as a speed-PI row), or takes it from an
+  input (``CPI_IREF_INPUT >= 0``: current/torque mode).
+
+Beyond the paper: **decoupling feed-forward** ``V_dq = K_dq thetad_m i_d(i_q)`` [V], with
+``K_dq = k_dq P_n L_d`` [V s/(rad A)] (``k_dq``: ``inverter.coupling_feedforward``, 0..1; ``P_n``,
+``L_d`` the motor's) and ``i_d(i_q) = -tan(beta) |i_q|`` the motor's current-phase law
+(``kernels_motor.current_phase_law``, its ``tan(beta)`` and smoothing current ``i_s``) at the
+measured ``i_q``. Sign: ``i_d <= 0``, so ``V_dq <= 0`` for ``thetad_m >= 0``: it is the
+``omega_e L_d i_d`` share of the q back-EMF ``omega_e (L_d i_d + Psi_a)`` (``kernels_motor``),
+which the paper's ``K_ff thetad_m = P_n Psi_a thetad_m`` leaves to the PI. With both fractions 1
+the feed-forward is the whole q back-EMF, so the coupling's negative resistance
+``omega_e L_d tan(beta)`` (``kernels_motor``, "Open-loop caution") cancels in the q row and the
+PI sees the bare ``L_q s + R_a``. Without it, on a step speed demand to 209 rad/s the bare
+rotor (J_m = 0.15 kg m^2) accelerates on the current limit at 3,400 rad/s^2 for 0.04 s, the
+uncancelled ``omega_e L_d i_d`` ramps at -960 V/s, faster than the integrator follows, and the
+current overshot its limit by 5.3 %, the torque 510 N m by 6.2 % (541.6 N m); with it the peaks
+are 264.3 A and 507.6 N m (``tests/unit/test_motor.py``). The d axis has no controller in this
+model (``i_d`` is imposed), so the usual d-axis term ``-omega_e L_q i_q`` has no place here.
 
 Each integrator row is first order (C and K terms, no mass). ``S_Y`` is the hard limiter
 ``clip(x, -Y, Y)``, piecewise linear like the check and relief valves: an element is linearized
@@ -35,7 +52,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .kernels_motor import DQ_POWER
+from .kernels_motor import DQ_POWER, current_phase_law
 
 # ---------------------------------------------------------------- piecewise-linear limiter
 SEG_LOW = -1  # output held at -Y
@@ -128,7 +145,10 @@ CPI_VMAX = SPI_NPAR + 2  # q-voltage limit [V] (V_dc / sqrt(3), amplitude-invari
 CPI_TT = SPI_NPAR + 3  # back-calculation tracking time [s]
 CPI_KFF = SPI_NPAR + 4  # back-EMF feed-forward V_ff = K_ff thetad_m [V s/rad]
 CPI_IREF_INPUT = SPI_NPAR + 5  # index in u of a direct current reference [A]; -1: speed loop
-CPI_NPAR = SPI_NPAR + 6
+CPI_KDQ = SPI_NPAR + 6  # decoupling feed-forward V_dq = K_dq thetad_m i_d [V s/(rad A)]
+CPI_TANB = SPI_NPAR + 7  # the motor's tan(beta) of i_d = -tan(beta) |i_q| [-]
+CPI_IS = SPI_NPAR + 8  # the motor's smoothing current of |i_q| in that law [A]
+CPI_NPAR = SPI_NPAR + 9
 
 
 @njit(cache=True)
@@ -142,12 +162,21 @@ def current_reference_input(p, zw, w, u):
 
 
 @njit(cache=True)
+def decoupling_feedforward(p, iq, w):
+    """``V_dq = K_dq thetad_m i_d(i_q)`` [V] and its derivatives ``d/di_q``, ``d/dthetad_m``."""
+    idd, did = current_phase_law(iq, p[CPI_TANB], p[CPI_IS])
+    k = p[CPI_KDQ]
+    return k * w * idd, k * w * did, k * idd
+
+
+@njit(cache=True)
 def current_pi_input(p, qe, ve, u, seg_i):
     """``(x_v, i_ref, e_i)`` of a current PI with its current limiter on segment ``seg_i``."""
     xr, _, _ = current_reference_input(p, qe[2], ve[3], u)
     iref, _ = clip_on(seg_i, xr, p[SPI_IMAX])
     e = iref - ve[1]
-    return p[CPI_KP] * e + p[CPI_KI] * qe[0] + p[CPI_KFF] * ve[3], iref, e
+    vdq, _, _ = decoupling_feedforward(p, ve[1], ve[3])
+    return p[CPI_KP] * e + p[CPI_KI] * qe[0] + p[CPI_KFF] * ve[3] + vdq, iref, e
 
 
 @njit(cache=True)
@@ -180,15 +209,16 @@ def current_pi_on(p, qe, ve, ae, u, code, wt, ge, Me, Ce, Ke):
     dr_dzw = si_slope * dxr_dzw
     dr_dw = si_slope * dxr_dw
     x, _, e = current_pi_input(p, qe, ve, u, si)
+    _, dvdq_iq, dvdq_w = decoupling_feedforward(p, ve[1], ve[3])
     v, s = clip_on(sv, x, p[CPI_VMAX])
     c = 1.0 / (ki * p[CPI_TT])
     ge[0] += wt * (ve[0] - e - c * (v - x))
     ge[1] += wt * (-DQ_POWER * v)
     # d x / d(state): z_i (K), i_q (C), z_w (K), thetad_m (C)
     dx_zi = ki
-    dx_iq = -kp
+    dx_iq = -kp + dvdq_iq
     dx_zw = kp * dr_dzw
-    dx_w = kp * dr_dw + p[CPI_KFF]
+    dx_w = kp * dr_dw + p[CPI_KFF] + dvdq_w
     a = c * (s - 1.0)
     Ce[0, 0] += wt
     Ke[0, 0] += wt * (-a * dx_zi)
@@ -204,12 +234,17 @@ def current_pi_on(p, qe, ve, ae, u, code, wt, ge, Me, Ce, Ke):
 
 @njit(cache=True)
 def current_pi_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
-    """Current PI with back-EMF feed-forward and DC-link limit; drives the motor's ``Q_q`` row.
+    """Current PI with back-EMF and decoupling feed-forward and DC-link limit; drives the motor's
+    ``Q_q`` row.
 
     Local DOFs ``(z_i, Q_q, z_w, theta_m)``. Rows: ``z_i``:
     ``g = zd_i - e_i - (V_q - x) / (K_i T_t)``; ``Q_q``: ``g = -3/2 V_q`` (the inverter's voltage
-    on the motor's scaled circuit row). ``z_w`` and ``theta_m`` are read only (``i_ref``, ``K_ff``).
-    Both limiters are linearized on the segments of this state.
+    on the motor's scaled circuit row), with
+    ``x = K_p e_i + K_i z_i + K_ff thetad_m + K_dq thetad_m i_d(i_q)``: the paper's PI and
+    back-EMF feed-forward plus the decoupling term ``V_dq`` (module docstring: not in the paper;
+    volts, the sign of ``omega_e L_d i_d``). ``z_w`` and ``theta_m`` are read only (``i_ref``,
+    ``K_ff``, ``V_dq``); ``V_dq`` adds ``K_dq thetad_m di_d/di_q`` to ``dx/di_q`` and
+    ``K_dq i_d`` to ``dx/dthetad_m``. Both limiters are linearized on the segments of this state.
     """
     current_pi_on(p, qe, ve, ae, u, current_pi_segment(p, qe, ve, u), 1.0, ge, Me, Ce, Ke)
 

@@ -44,7 +44,8 @@ Open-loop caution: with ``i_d`` tied to ``i_q`` the q back-EMF falls as ``|i_q|`
 negative resistance ``omega_e L_d tan(beta)`` that exceeds ``R_a`` above
 ``omega_m = R_a / (P_n L_d tan(beta)) = 18.6 rad/s``: the voltage-fed motor without its current
 loop is unstable there (a property of eq. 12, not of the numerics); the current PI's
-``K_p = 10 ohm`` dominates it.
+coupling feed-forward ``P_n thetad_m L_d i_d`` (``kernels_inverter.py``) cancels it exactly, and
+its ``K_p = 2.0 ohm`` would dominate it without.
 
 The d-axis is ideal (``i_d`` imposed); its voltage, needed for the inverter's power, is
 ``v_d = R_a i_d + L_d di_d/dt - omega_e L_q i_oq`` (the d-axis has no iron-loss branch and no
@@ -76,15 +77,21 @@ MOT_NPAR = 11
 
 
 @njit(cache=True)
-def d_current(p, iq):
+def current_phase_law(iq, tan_beta, i_s):
     """``i_d = -tan(beta) |i_q|`` [A] (smooth ``|i_q| ~ i_q tanh(i_q / i_s)``) and ``di_d/di_q``.
 
     The current-phase control holds ``i_d <= 0`` for motoring and braking alike (MTPA of a
-    salient machine); the paper's ``i_d = -i_q tan(beta)`` is its motoring half.
+    salient machine); the paper's ``i_d = -i_q tan(beta)`` is its motoring half. ``i_s`` [A] is
+    the smoothing current. Shared by the motor and the current PI's decoupling feed-forward.
     """
-    th = np.tanh(iq / p[MOT_IS])
-    tb = p[MOT_TANB]
-    return -tb * iq * th, -tb * (th + iq / p[MOT_IS] * (1.0 - th * th))
+    th = np.tanh(iq / i_s)
+    return -tan_beta * iq * th, -tan_beta * (th + iq / i_s * (1.0 - th * th))
+
+
+@njit(cache=True)
+def d_current(p, iq):
+    """The motor's ``i_d`` [A] and ``di_d/di_q`` at ``iq`` (``current_phase_law`` on its row)."""
+    return current_phase_law(iq, p[MOT_TANB], p[MOT_IS])
 
 
 @njit(cache=True)

@@ -146,6 +146,14 @@ INVERTER_PARAMS = [
         0.0,
         1.0,
     ),
+    Param(
+        "coupling_feedforward",
+        "1",
+        "fraction of the d-axis coupling P_n thetad_m L_d i_d fed forward to V_q (decoupling)",
+        1.0,
+        0.0,
+        1.0,
+    ),
 ]
 
 
@@ -159,6 +167,11 @@ def read_inverter(table: Mapping[str, Any], file: str) -> dict[str, float]:
     return read_params(table, INVERTER_PARAMS, file, "inverter")
 
 
+def tan_current_phase(motor: Mapping[str, float]) -> float:
+    """``tan(beta)`` of the current-phase law ``i_d = -tan(beta) |i_q|`` [-]."""
+    return math.tan(math.radians(motor["current_phase"]))
+
+
 def pack_motor(motor: Mapping[str, float], inverter: Mapping[str, float]) -> np.ndarray:
     """Row of ``kernels_motor.motor_kernel`` (layout ``MOT_*``); the drop V_l is the inverter's."""
     p = np.zeros(kmo.MOT_NPAR)
@@ -168,7 +181,7 @@ def pack_motor(motor: Mapping[str, float], inverter: Mapping[str, float]) -> np.
     p[kmo.MOT_LQ] = motor["q_inductance"]
     p[kmo.MOT_RA] = motor["armature_resistance"]
     p[kmo.MOT_RC] = motor["iron_loss_resistance"]
-    p[kmo.MOT_TANB] = math.tan(math.radians(motor["current_phase"]))
+    p[kmo.MOT_TANB] = tan_current_phase(motor)
     p[kmo.MOT_VL0] = inverter["voltage_drop"]
     p[kmo.MOT_IS] = inverter["drop_smoothing_current"]
     p[kmo.MOT_JM] = motor["rotor_inertia"]
@@ -184,14 +197,14 @@ def torque_constant(motor: Mapping[str, float]) -> float:
 def torque_of_current(motor: Mapping[str, float], iq: float) -> float:
     """``T_e`` [N m] at q current ``iq`` (no iron-loss current, ``i_d = -|i_q| tan(beta)``,
     without the kernel's smoothing of ``|i_q|``, i.e. for ``|i_q| >> i_s``)."""
-    tb = math.tan(math.radians(motor["current_phase"]))
+    tb = tan_current_phase(motor)
     dl = motor["q_inductance"] - motor["d_inductance"]
     return (torque_constant(motor) + kmo.DQ_POWER * motor["pole_pairs"] * dl * tb * abs(iq)) * iq
 
 
 def current_for_torque(motor: Mapping[str, float], torque: float) -> float:
     """q current [A] giving ``torque`` (>= 0): root of ``a i^2 + b i = T``."""
-    tb = math.tan(math.radians(motor["current_phase"]))
+    tb = tan_current_phase(motor)
     a = kmo.DQ_POWER * motor["pole_pairs"] * (motor["q_inductance"] - motor["d_inductance"]) * tb
     b = torque_constant(motor)
     if abs(a) < 1e-15 * b:
@@ -244,7 +257,8 @@ def pack_current_pi(
 
     ``current_ref_index >= 0`` takes the current reference [A] from ``u`` instead of the speed
     loop (torque mode; the ``z_w`` and speed slots are then unused). The voltage limit is the
-    SVPWM linear range ``V_dc / sqrt(3)`` (amplitude-invariant peak phase voltage).
+    SVPWM linear range ``V_dc / sqrt(3)`` (amplitude-invariant peak phase voltage). The
+    feed-forwards take ``P_n``, ``Psi_a``, ``L_d`` and the current-phase law from ``motor``.
     """
     p = np.zeros(kinv.CPI_NPAR)
     p[: kinv.SPI_NPAR] = pack_speed_pi(motor, inverter, omega_ref_index, reference_scale)
@@ -254,4 +268,8 @@ def pack_current_pi(
     p[kinv.CPI_TT] = inverter["current_tracking_time"]
     p[kinv.CPI_KFF] = inverter["emf_feedforward"] * motor["pole_pairs"] * motor["flux_linkage"]
     p[kinv.CPI_IREF_INPUT] = float(current_ref_index)
+    # decoupling: the motor's P_n L_d and current-phase law (the same numbers as pack_motor's)
+    p[kinv.CPI_KDQ] = inverter["coupling_feedforward"] * motor["pole_pairs"] * motor["d_inductance"]
+    p[kinv.CPI_TANB] = tan_current_phase(motor)
+    p[kinv.CPI_IS] = inverter["drop_smoothing_current"]
     return p
