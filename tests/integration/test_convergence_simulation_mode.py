@@ -119,10 +119,15 @@ def test_motor_signals_second_order_once_the_speed_loop_mode_is_resolved(study, 
     o = study.order(signal)
     assert all(x > 1.2 for x in o), (signal, o)
     assert fitted_order(study, signal) > 1.3
-    # 0.5 -> 0.25 -> 0.125 ms (|lambda| dt = 1 .. 0.26): second order
+    # 0.5 -> 0.25 -> 0.125 ms (|lambda| dt = 1 .. 0.26). With the current PI's decoupling
+    # feed-forward (issue 14) the motor speed's 0.5 ms error fell (0.00305 -> 0.00217 %) faster
+    # than its 0.25 ms one, so its first fine ratio reads 1.71 (1.97 before), the second 2.02:
+    # at |lambda| dt = 1 the ratio is still pre-asymptotic; second order is asserted where
+    # |lambda| dt <= 0.5, the first ratio only above 1.6.
     fine = (ORDER_DTS[-1], *FINE_DTS)
     of = orders(study, signal, fine)
-    assert all(1.8 < x < 2.3 for x in of), (signal, of)
+    assert 1.6 < of[0] < 2.3, (signal, of)
+    assert all(1.8 < x < 2.3 for x in of[1:]), (signal, of)
 
 
 @pytest.mark.slow

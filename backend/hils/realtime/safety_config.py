@@ -125,9 +125,10 @@ LIMIT_DECLARATIONS = (
         "motor_speed", "rad/s", "speed", 215.0, 225.0, 0.020, "measured motor speed |resolver|"
     ),
     # Shaft torque: the reducer's torque exceeds the motor's 510 N m peak while the swing brakes
-    # (the rotor's own inertia torque adds to it): 565 N m in the offline digging cycle and ~600 N m
-    # in HILS (the loop delay lightly excites the reducer's torsion mode). Warn 620 N m is 10 %
-    # above the offline peak; trip 720 N m leaves 80 N m (10 %) to the 800 N m rating for
+    # (the rotor's own inertia torque adds to it): 575 N m in the offline digging cycle (565
+    # before the current PI's decoupling feed-forward, issue 14) and ~600 N m in HILS (the loop
+    # delay lightly excites the reducer's torsion mode). Warn 620 N m is 7.8 % above the offline
+    # peak; trip 720 N m leaves 80 N m (10 %) to the 800 N m rating for
     # torque-meter error. 20 ms spans the dyno torque-lag overshoot and meter noise.
     _LimitDeclaration(
         "shaft_torque", "N m", "torque", 620.0, 720.0, 0.020, "measured shaft torque |meter|"
