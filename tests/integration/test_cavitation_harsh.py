@@ -111,8 +111,12 @@ def _run(cycle: Cycle) -> dict[str, float]:
 
 
 # The energy balance misses by 51 % (boom down) and 35 % (end stops) on these two, and by 46 %
-# and 32 % with the liquid law of the first version too: a defect of the end stops or reliefs
-# held for seconds, not of the fluid law (measured, issue 14's note). Strict: a fix shows.
+# and 32 % with the liquid law too. Not the fluid law, the stops or the reliefs: a tandem
+# bypass land that opens from its 1e-8 m^2 leakage area while the pump sits at its 34.3 MPa
+# relief grows 80-fold in one step; the step linearizes it at the leakage flow (laminar slope)
+# and one solve passes ~41x the flow the orifice law gives (-343 kJ on the arm bypass land at
+# the pilot ramps of t = 0.05, 4, 9 s). A Newton pass on orifices closes the balance (0.009 %)
+# but costs the strokes' second order at 2 -> 1 ms (issue 14's note). Strict: a fix shows.
 ENERGY_OPEN = {"boom-down-full-pilot", "all-end-stops"}
 CYCLES = [*HARSH, "digging-90deg", "truck-loading-180deg"]
 
@@ -145,7 +149,7 @@ def test_no_node_below_the_vapour_pressure(runs, name: str) -> None:
     "name",
     [
         pytest.param(
-            n, marks=pytest.mark.xfail(strict=True, reason="energy gap, not the fluid law")
+            n, marks=pytest.mark.xfail(strict=True, reason="bypass land opening at relief pressure")
         )
         if n in ENERGY_OPEN
         else n

@@ -39,6 +39,7 @@ FD_TESTS: dict[Kind, tuple[str, str]] = {
     Kind.MOTOR: ("test_motor", "test_motor_kernel_linearization"),
     Kind.SPEED_PI: ("test_motor", "test_controller_linearization"),
     Kind.CURRENT_PI: ("test_motor", "test_controller_linearization"),
+    Kind.CUSHION: ("test_elements_fd", "test_cushion_linearization"),
 }
 
 # energy.py's term constants (E_KINETIC ...) -> the registry's term names (TERM_NAMES unitless)
@@ -91,6 +92,7 @@ def test_switching(kind: Kind) -> None:
     e = KINDS[kind]
     src = inspect.getsource(switching.switch_valve_segments.py_func)
     src += inspect.getsource(switching.switch_limiter_segments.py_func)
+    src += inspect.getsource(switching.switch_stop_segments.py_func)
     switched = f"groups.{e.group}" in src
     assert switched == (e.segment is not None), f"{e.group}: switching.py"
 

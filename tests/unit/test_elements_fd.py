@@ -277,6 +277,57 @@ def test_line_loss_at_200_lpm_within_5_percent_of_formula(machine: Machine) -> N
 
 
 # ---------------------------------------------------------------- orifice and spool land
+@pytest.mark.parametrize("name", ["boom_A_line_cushion", "bucket_B_line_cushion"])
+def test_cushion_linearization(machine: Machine, name: str) -> None:
+    """Outside, at the entry ramp and at full depth; out of and into the chamber; turbulent
+    and laminar (|Q| ~ the throttle's Qt); away from the kinks of the depth ramp."""
+    el = machine.model.element(name)
+    p = el.params
+    x0, sgn, ln = p[kh.CUSH_X_START], p[kh.CUSH_DIR], p[kh.CUSH_LEN]
+    qs = p[kh.ORI_CD] * p[kh.CUSH_A_MIN] * math.sqrt(2 * p[kh.ORI_DPT] / p[kh.ORI_RHO])  # laminar
+    for depth in (-0.5, 0.3, 0.7):  # outside, in the ramp (full depth below)
+        xi = x0 + sgn * depth * ln
+        for Q in (-3e-3, 2.0 * qs, -0.3 * qs, 1.5 * qs):
+            sv = [max(abs(Q), qs), 0.1]
+            label = f"d={depth} Q={Q:.2g}"
+            check_linearization(
+                el, [0.0, xi], [Q, 0.1], [0.0, 0.0], [], [1e-3, ln], sv, [1.0, 1.0], label
+            )
+    xi = x0 + sgn * 1.2 * ln  # past full depth: the throttle's area, no xi dependence
+    check_linearization(
+        el,
+        [0.0, xi],
+        [-1e-3, 0.1],
+        [0.0, 0.0],
+        [],
+        [1e-3, ln],
+        [1e-3, 0.1],
+        [1.0, 1.0],
+        "full",
+    )
+
+
+def test_cushion_area_and_law(machine: Machine) -> None:
+    """The port closes from the open to the throttle area over the cushion length (a
+    smoothstep of the depth); the drop is the orifice law's at that area."""
+    el = machine.model.element("boom_A_line_cushion")  # head chamber: the retract end
+    p = el.params
+    ln = p[kh.CUSH_LEN]
+    a_open, a_min = p[kh.CUSH_A_OPEN], p[kh.CUSH_A_MIN]
+    assert p[kh.CUSH_DIR] == -1.0 and p[kh.CUSH_X_START] == pytest.approx(ln)
+    q_out = -5e-3
+    smooth = 0.75**2 * (3 - 2 * 0.75)  # the smoothstep at a quarter of the way in
+    cases = [(0.5, a_open), (ln, a_open), (0.5 * ln, 0.5 * (a_open + a_min)), (0.0, a_min)]
+    cases.append((0.25 * ln, a_open + (a_min - a_open) * smooth))
+    for xi, want in cases:
+        area, _ = kh.cushion_area(p, xi)
+        assert area == pytest.approx(want, rel=1e-6)
+    fluid = fluid_row(machine)
+    g, _, _, _ = el.evaluate([0.0, 0.0], [q_out, 0.0], [0.0, 0.0], [])
+    rho, cd = fluid["density"], fluid["discharge_coefficient"]
+    assert g[0] == pytest.approx(-rho / (2 * cd**2 * a_min**2) * q_out**2, rel=1e-3)
+
+
 def test_orifice_fixed_linearization_and_flow(machine: Machine) -> None:
     fluid = fluid_row(machine)
     area = 5e-5

@@ -562,12 +562,16 @@ def test_update_is_cheap_and_creates_no_lasting_objects():
     args = (0.5, 150.0, 680.0, 650.0, 150.0, 0.001, True, False, False)  # two warnings active
     first = sup.update(*args)
     sup.drain_events()
+    # only what the supervisor's own code allocates: a thread another test left running (CI
+    # saw 1,498 bytes under xdist) must not count
+    own = [tracemalloc.Filter(True, "*/hils/realtime/*")]
     tracemalloc.start()
-    before = tracemalloc.get_traced_memory()[0]
+    before = tracemalloc.take_snapshot().filter_traces(own)
     for _ in range(10_000):
         assert sup.update(*args) is first
-    grown = tracemalloc.get_traced_memory()[0] - before
+    after = tracemalloc.take_snapshot().filter_traces(own)
     tracemalloc.stop()
+    grown = sum(d.size_diff for d in after.compare_to(before, "filename"))
     assert grown < 1024  # bytes: nothing accumulates per update
     assert sup.state is RunState.RUNNING and sup.warnings == {"shaft_torque", "torque_command"}
     n = 20_000

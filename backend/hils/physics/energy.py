@@ -114,6 +114,12 @@ def dissipated_powers(groups, q, v, u, pn, out, qe, ve):
         dpn = (pn[i] if i >= 0 else 0.0) - (pn[j] if j >= 0 else 0.0)
         dp, _ = kh.pwd_law(p, Q, kh.pwd_segment_of_pressure(p, dpn))
         out[P_THROTTLING] += dp * Q
+    P, D = groups.cushion
+    for e in range(P.shape[0]):
+        Q = v[D[e, 0]]
+        area, _ = kh.cushion_area(P[e], q[D[e, 1]])
+        dp, _ = kh.orifice_loss(P[e], Q, area)
+        out[P_THROTTLING] += dp * Q
     P, D = groups.cylinder_mech
     for e in range(P.shape[0]):
         out[P_FRICTION] += km.cylinder_mech_dissipation(P[e], q[D[e, 0]], v[D[e, 0]])

@@ -32,7 +32,9 @@ from .solver.assembly import (
     assemble_reference,
     limiter_segments,
     relinearize_volumes_reference,
+    stop_segments,
     switch_limiters_reference,
+    switch_stops_reference,
     switch_valves_reference,
     valve_segments,
     volume_linearization,
@@ -282,6 +284,7 @@ class Simulation:
         lsegs = limiter_segments(self.model, self.q, self.v, u)
         q_n, v_n, a_n = self.q.copy(), self.v.copy(), self.a.copy()
         lin = volume_linearization(self.model, q_n)
+        ssegs = stop_segments(self.model, q_n)
         passes = [0]
 
         def correct(q_new, v_new, g, C, K) -> bool:
@@ -289,9 +292,10 @@ class Simulation:
             limiters = switch_limiters_reference(
                 self.model, q_n, v_n, a_n, q_new, v_new, u, lsegs, g, C, K, passes[0]
             )
+            stops = switch_stops_reference(self.model, q_n, q_new, ssegs, g, K)
             volumes = relinearize_volumes_reference(self.model, q_n, q_new, lin, g, K)
             passes[0] += 1
-            return valves or limiters or volumes
+            return valves or limiters or stops or volumes
 
         q, v, a, r = newmark_step_reference(
             asm,

@@ -99,6 +99,19 @@ LINE_PARAMS = [
 
 ORIFICE_PARAMS = [Param("area", "m2", "orifice area", positive=True, maximum=0.01)]
 
+# A cushion sits on the branch into a cylinder chamber: its end and length come from the
+# chamber's cylinder (head chamber: the retract end; rod chamber: the extend end).
+CUSHION_PARAMS = [
+    Param("open_area", "m2", "port area outside the cushion", positive=True, maximum=0.01),
+    Param(
+        "throttle_area",
+        "m2",
+        "throttle area left at full cushion depth (the cushion screw)",
+        positive=True,
+        maximum=0.01,
+    ),
+]
+
 CHECK_PARAMS = [
     Param(
         "cracking_pressure",
@@ -242,6 +255,30 @@ def pack_line(fluid: dict[str, float], line: dict[str, float]) -> np.ndarray:
     p[kh.LINE_C1] = c["c1"]
     p[kh.LINE_C2] = c["c2"]
     p[kh.LINE_QT] = c["qt"]
+    return p
+
+
+def pack_cushion(
+    fluid: dict[str, float],
+    cushion: dict[str, float],
+    x_start_m: float,
+    direction: float,
+    length_m: float,
+) -> np.ndarray:
+    """Parameter row of a cushion (``kernels_hydraulic.CUSH_*``): the port closes from
+    ``open_area`` to ``throttle_area`` over ``length_m`` past ``x_start_m`` in ``direction``
+    (+1 extend end, -1 retract end)."""
+    if cushion["throttle_area"] > cushion["open_area"]:
+        raise ValueError("cushion: throttle_area must not exceed open_area")
+    p = np.zeros(kh.CUSH_NPAR)
+    p[kh.ORI_RHO] = fluid["density"]
+    p[kh.ORI_CD] = fluid["discharge_coefficient"]
+    p[kh.ORI_DPT] = fluid["orifice_laminar_pressure"]
+    p[kh.CUSH_X_START] = x_start_m
+    p[kh.CUSH_DIR] = direction
+    p[kh.CUSH_LEN] = length_m
+    p[kh.CUSH_A_OPEN] = cushion["open_area"]
+    p[kh.CUSH_A_MIN] = cushion["throttle_area"]
     return p
 
 

@@ -302,6 +302,76 @@ def orifice_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     Ce[0, 0] += slope
 
 
+# ---------------------------------------------------------------- end-of-stroke cushion
+# Parameter row of a cushion: the first three entries are an orifice's (``orifice_loss``).
+CUSH_X_START = 3  # stroke where the cushion spear enters the bore [m]
+CUSH_DIR = 4  # +1: cushion while xi > x_start (extend end); -1: while xi < x_start (retract end)
+CUSH_LEN = 5  # cushion length [m]
+CUSH_A_OPEN = 6  # flow area of the port outside the cushion [m^2]
+CUSH_A_MIN = 7  # throttle area at full cushion depth (the cushion screw) [m^2]
+CUSH_NPAR = 8
+
+
+@njit(cache=True)
+def cushion_area(p, xi):
+    """Flow area ``A(xi)`` [m^2] and ``dA/dxi`` [m].
+
+    The spear closes the port over the cushion length, from ``A_open`` at the entry to
+    ``A_min`` at full depth: ``A = A_open + (A_min - A_open) d`` with the depth fraction
+    ``t`` (0..1) through ``d = 3 t^2 - 2 t^3`` (no kink at either end: with a linear ramp the
+    boom stroke's convergence order fell to 1.5 between 2 and 1 ms), for the flow either way.
+    A real cushion lets the oil back in through a check; here the start out of the end is
+    throttled too (a flow-direction switch over the throttle's small laminar flow made the
+    10 ms step unstable: its dA/dQ is a stiff damper that changes sign).
+    """
+    ln = p[CUSH_LEN]
+    t = p[CUSH_DIR] * (xi - p[CUSH_X_START]) / ln
+    if t <= 0.0:
+        depth, ddepth = 0.0, 0.0
+    elif t >= 1.0:
+        depth, ddepth = 1.0, 0.0
+    else:  # smoothstep: no kink in the area at the entry or at full depth
+        depth = t * t * (3.0 - 2.0 * t)
+        ddepth = 6.0 * t * (1.0 - t) * p[CUSH_DIR] / ln
+    a_open = p[CUSH_A_OPEN]
+    span = p[CUSH_A_MIN] - a_open
+    return a_open + span * depth, span * ddepth
+
+
+@njit(cache=True)
+def orifice_loss_area_slope(p, Q, area):
+    """``d dp / dA`` of ``orifice_loss`` at fixed Q [Pa/m^2]: ``k = rho / (2 Cd^2 A^2)`` falls
+    as ``A^-2`` and the laminar floor ``Qt`` rises as ``A``."""
+    rho = p[ORI_RHO]
+    cd = p[ORI_CD]
+    k = rho / (2.0 * cd * cd * area * area)
+    qt = cd * area * np.sqrt(2.0 * p[ORI_DPT] / rho)
+    q2 = Q * Q
+    s = q2 * q2 + qt**4
+    f = Q * s**0.25
+    df_dqt = Q * qt**3 / s**0.75
+    return -2.0 * k * f / area + k * df_dqt * qt / area
+
+
+@njit(cache=True)
+def cushion_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
+    """End-of-stroke cushion on the branch out of a chamber: an orifice whose area the piston
+    closes. Local DOFs ``(q_branch, xi)``.
+
+    ``g_q = rho/(2 Cd^2 A^2) Q (Q^4 + Qt^4)^(1/4)`` with ``A = A(xi)`` (``cushion_area``): the
+    pressure drop the outgoing oil needs through the closing port, so the chamber's pressure
+    rises and brakes the piston (the force reaches the rod through the volume element, as a
+    real cushion's does). No force on ``xi`` (the spear's flow force is neglected).
+    ``C_qq = d dp/dQ``, ``K_q,xi = d dp/dA dA/dxi``.
+    """
+    Q = ve[0]
+    area, da_dxi = cushion_area(p, qe[1])
+    dp, slope = orifice_loss(p, Q, area)
+    ge[0] += dp
+    Ce[0, 0] += slope
+    Ke[0, 1] += orifice_loss_area_slope(p, Q, area) * da_dxi
+
+
 # ---------------------------------------------------------------- check / relief valve
 PWD_R_CLOSED = 0  # resistance while closed (leakage) [Pa s/m^3]
 PWD_P_OPEN = 1  # forward opening pressure: cracking (check) or set (relief) [Pa]

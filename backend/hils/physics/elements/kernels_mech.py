@@ -42,6 +42,34 @@ def stop_overrun(p, x):
     return 0.0
 
 
+STOP_BELOW = -1  # in the stop below 0 (retracted past the stroke's start)
+STOP_FREE = 0
+STOP_ABOVE = 1  # in the stop beyond the full stroke
+
+
+@njit(cache=True)
+def stop_segment(p, x):
+    """Which line of the piecewise-linear end-stop spring the stroke ``x`` is on."""
+    if x < 0.0:
+        return STOP_BELOW
+    if x > p[CYL_STROKE]:
+        return STOP_ABOVE
+    return STOP_FREE
+
+
+@njit(cache=True)
+def stop_law(p, x, seg):
+    """End-stop force [N] and stiffness [N/m] on segment ``seg``, its line extended to ``x``
+    (``k (x - 0)`` below, ``k (x - stroke)`` above, 0 free): the switching pass moves a
+    cylinder that enters or leaves a stop within a step onto the other line."""
+    k = p[CYL_KSTOP]
+    if seg == STOP_BELOW:
+        return k * x, k
+    if seg == STOP_ABOVE:
+        return k * (x - p[CYL_STROKE]), k
+    return 0.0, 0.0
+
+
 @njit(cache=True)
 def cylinder_mech_force(p, x, v):
     """Friction, cushion damping and end-stop force on the stroke [N] (opposes motion/overrun)."""
@@ -62,15 +90,17 @@ def cylinder_mech_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     ``F = Fc tanh(v / v_s) + c_v v + c_cush d(xi) v + k_stop overrun(xi)``, where ``d`` rises
     linearly from 0 to 1 over the cushion length at each end (the cushion spear throttling the
     outlet), and the stop spring acts only beyond the stroke. Positive F opposes extension.
+    The stop is piecewise linear (``stop_segment``): linearized on the segment of step n and
+    switched within the step like the valves (``switching.switch_stop_segments``).
     """
     x = qe[0]
     v = ve[0]
     th = np.tanh(v / p[CYL_VS])
     depth, ddepth = cushion_depth(p, x)
-    over = stop_overrun(p, x)
+    _, k_stop = stop_law(p, x, stop_segment(p, x))
     ge[0] += cylinder_mech_force(p, x, v)
     Ce[0, 0] += p[CYL_FC] * (1.0 - th * th) / p[CYL_VS] + p[CYL_CV] + p[CYL_CCUSH] * depth
-    Ke[0, 0] += p[CYL_CCUSH] * ddepth * v + (p[CYL_KSTOP] if over != 0.0 else 0.0)
+    Ke[0, 0] += p[CYL_CCUSH] * ddepth * v + k_stop
 
 
 @njit(cache=True)

@@ -29,6 +29,7 @@ from ..model import machine_params as mp
 from ..params import Param
 from . import hydraulics as hyd
 from .kernels_hydraulic import (
+    cushion_kernel,
     line_kernel,
     orifice_kernel,
     pwd_kernel,
@@ -42,7 +43,7 @@ from .kernels_inverter import (
     speed_pi_segment,
 )
 from .kernels_linkage import linkage_kernel
-from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
+from .kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel, stop_segment
 from .kernels_motor import motor_kernel
 from .kernels_soil import soil_kernel
 from .linkage_params import LINKAGE_PARAMS
@@ -64,6 +65,7 @@ class Kind(IntEnum):
     MOTOR = 9  # PMSM q-axis circuit + rotor (simulation mode only)
     SPEED_PI = 10  # inverter speed loop (limiter segments switched like the valves)
     CURRENT_PI = 11  # inverter current loop
+    CUSHION = 12  # end-of-stroke cushion: the chamber's outlet throttled by the piston
 
 
 Domain = Literal["mechanical", "hydraulic", "electrical"]
@@ -175,10 +177,10 @@ KINDS: dict[Kind, ElementKind] = {
             (_, C, K),
             "mechanical",
             ("elastic", "friction"),
-            None,
+            stop_segment,
             {},
             ("cylinders",),
-            "cylinder seal friction, end stops and cushions on the stroke",
+            "cylinder seal friction and end stops on the stroke (a rod cushion damper, optional)",
         ),
         ElementKind(
             Kind.REDUCER,
@@ -245,6 +247,17 @@ KINDS: dict[Kind, ElementKind] = {
             {"inverter": INVERTER_PARAMS},
             (),
             "inverter current loop with its voltage limiter (simulation mode only)",
+        ),
+        ElementKind(
+            Kind.CUSHION,
+            cushion_kernel,
+            (_, C, K),
+            "hydraulic",
+            ("throttling",),
+            None,
+            {},
+            ("hydraulics.branches.cushion",),
+            "end-of-stroke cushion: the port out of a chamber closed by the piston over its length",
         ),
     )
 }

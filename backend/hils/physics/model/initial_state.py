@@ -15,8 +15,8 @@ def holding_pressures(m: Machine) -> dict[str, float]:
     """Node pressures [Pa] at t = 0: each cylinder's chambers hold the initial pose against
     gravity (static ``A_h f(p_h) - A_r f(p_r) = dV/dxi`` with the chamber force per unit area
     ``f(p)`` of the fluid law, ``kernels_hydraulic.chamber_force_per_area``), the unloaded side
-    at the pose's hold pressure; nodes joined to a chamber by a plain line share its pressure.
-    Other nodes start at 0 and settle in the Simulation's pre-roll."""
+    at the pose's hold pressure; nodes joined to a chamber by a line (and its cushion) share
+    its pressure. Other nodes start at 0 and settle in the Simulation's pre-roll."""
     pose = m.initial_pose
     s = np.array(
         [pose["boom_stroke"], pose["arm_stroke"], pose["bucket_stroke"], pose["swing_angle"]]
@@ -46,7 +46,7 @@ def holding_pressures(m: Machine) -> dict[str, float]:
         p[f"{c}_head"] = ph
         p[f"{c}_rod"] = pr
     for b in m.netlist.branches.values():
-        if set(b.series) == {"line"}:
+        if set(b.series) <= {"line", "cushion"}:  # at rest neither drops any pressure
             for x, y in ((b.from_node, b.to_node), (b.to_node, b.from_node)):
                 if y in p and x not in p:
                     p[x] = p[y]

@@ -28,6 +28,7 @@ from ..elements.hydraulics import (
     FLUID_PARAMS,
     fluid_law,
     pack_check,
+    pack_cushion,
     pack_line,
     pack_orifice,
     pack_relief,
@@ -423,3 +424,22 @@ def _add_hydraulics(m: Machine, pump_branches: dict[str, tuple[str, str]], file:
                 model.add(
                     Element(ename, Kind.VALVE_PWL, dof, valve(pack_relief(val), b), role="relief")
                 )
+            elif typ == "cushion":
+                model.add(_cushion(m, ename, b, val))
+
+
+def _cushion(m: Machine, name: str, b: BranchSpec, val: dict[str, float]) -> Element:
+    """The cushion of the chamber at one end of branch ``b``: a head chamber's cushion acts at
+    the retract end (xi < L_c), a rod chamber's at the extend end (xi > stroke - L_c)."""
+    net = m.netlist
+    into = b.to_node != TANK and net.nodes[b.to_node].cylinder is not None
+    node = net.nodes[b.to_node if into else b.from_node]
+    cyl = m.cylinders[str(node.cylinder)]
+    length = float(m.model.element(f"{node.cylinder}_cylinder").params[km.CYL_LCUSH])
+    if node.side == "head":
+        x_start, direction = length, -1.0
+    else:
+        x_start, direction = cyl.stroke_m - length, 1.0
+    params = pack_cushion(m.fluid, val, x_start, direction, length)
+    dofs = (f"q_{b.name}", f"xi_{node.cylinder}")
+    return Element(name, Kind.CUSHION, dofs, params, role="cushion")

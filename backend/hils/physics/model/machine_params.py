@@ -36,8 +36,10 @@ CYLINDER_PARAMS = [
           positive=True, maximum=1.0),
     # 0.3 m: a quarter of the shortest stroke
     Param("cushion_length", "m", "cushion length at each end", 0.03, positive=True, maximum=0.3),
-    Param("cushion_damping", "N_s_per_m", "cushion damping at full depth, per cylinder", 0.0,
-          minimum=0.0, maximum=1e8),  # 30x the boom's 3e6
+    # 0 in the shipped machine: its cushions are throttles on the chambers' branches
+    # (``hydraulics.branches.<b>.cushion``, issue 14); a rod damper only for a machine without
+    Param("cushion_damping", "N_s_per_m", "mechanical cushion damping at full depth, per cylinder",
+          0.0, minimum=0.0, maximum=1e8),
     # 1e11 N/m: 100x steel end stop; stiffer only shortens the step the solver needs
     Param("stop_stiffness", "N_per_m", "end-stop stiffness beyond the stroke, per cylinder", 1e9,
           positive=True, maximum=1e11),

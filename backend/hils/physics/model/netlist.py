@@ -38,6 +38,7 @@ from typing import Any
 
 from ..elements.hydraulics import (
     CHECK_PARAMS,
+    CUSHION_PARAMS,
     LINE_PARAMS,
     NODE_PARAMS,
     ORIFICE_PARAMS,
@@ -47,7 +48,7 @@ from ..errors import ModelFileError
 from ..params import Param, read_params
 
 TANK = "tank"
-SERIES_TYPES = ("line", "orifice", "land", "check", "relief")
+SERIES_TYPES = ("line", "orifice", "land", "check", "relief", "cushion")
 CHAMBER_PARAMS = [
     Param(
         "dead_volume",
@@ -166,6 +167,7 @@ def read_netlist(
         "orifice": ORIFICE_PARAMS,
         "check": CHECK_PARAMS,
         "relief": RELIEF_PARAMS,
+        "cushion": CUSHION_PARAMS,
     }
     branches: dict[str, BranchSpec] = {}
     for bname, bt in _table(h.get("branches", {}), file, "hydraulics.branches").items():
@@ -203,6 +205,12 @@ def read_netlist(
                 spec.series[k] = (vn, ln)
             else:
                 spec.series[k] = read_params(sub, decl[k], file, f"{key}.{k}")
+            if k == "cushion":
+                chambers = [n for n in ends if n != TANK and nodes[n].cylinder is not None]
+                if len(chambers) != 1:
+                    raise ModelFileError(
+                        file, f"{key}.cushion", "a cushion needs a branch into one cylinder chamber"
+                    )
         if not spec.series:
             raise ModelFileError(
                 file, key, "a branch needs at least one element (" + ", ".join(SERIES_TYPES) + ")"

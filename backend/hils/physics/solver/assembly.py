@@ -15,6 +15,7 @@ import numpy as np
 
 from ..elements import kernels_hydraulic as kh
 from ..elements import kernels_inverter as kinv
+from ..elements import kernels_mech as km
 from ..elements.element import Element, Kind
 from .volume_newton import BETA_RATIO, volume_stiffness
 
@@ -269,4 +270,36 @@ def relinearize_volumes_reference(
             K[np.ix_(gi, gi)] += sign * Ke[np.ix_(use, use)]
         lin[e.name] = (qe_new, b_new)
         changed = True
+    return changed
+
+
+def stop_segments(model: Model, q: np.ndarray) -> dict[str, int]:
+    """End-stop segment of every cylinder at state ``q`` (``kernels_mech.stop_segment``)."""
+    return {
+        e.name: int(km.stop_segment(e.params, q[model.index(e.dofs[0])]))  # type: ignore[arg-type]
+        for e in model.elements
+        if e.kind == Kind.CYLINDER_MECH
+    }
+
+
+def switch_stops_reference(
+    model: Model,
+    q_n: np.ndarray,
+    q_new: np.ndarray,
+    segs: dict[str, int],
+    g: np.ndarray,
+    K: np.ndarray,
+) -> bool:
+    """Readable twin of ``switching.switch_stop_segments`` (``segs`` is updated)."""
+    changed = False
+    for name, s1 in stop_segments(model, q_new).items():
+        if s1 != segs[name]:
+            e = model.element(name)
+            i = model.index(e.dofs[0])  # type: ignore[arg-type]
+            f0, k0 = km.stop_law(e.params, q_n[i], segs[name])
+            f1, k1 = km.stop_law(e.params, q_n[i], s1)
+            g[i] += f1 - f0
+            K[i, i] += k1 - k0
+            segs[name] = s1
+            changed = True
     return changed

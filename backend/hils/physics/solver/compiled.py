@@ -15,6 +15,7 @@ from numba import njit
 
 from ..elements.element import Kind
 from ..elements.kernels_hydraulic import (
+    cushion_kernel,
     line_kernel,
     orifice_kernel,
     pwd_kernel,
@@ -29,7 +30,12 @@ from ..elements.kernels_inverter import (
     speed_pi_segment,
 )
 from ..elements.kernels_linkage import linkage_kernel
-from ..elements.kernels_mech import bearing_kernel, cylinder_mech_kernel, reducer_kernel
+from ..elements.kernels_mech import (
+    bearing_kernel,
+    cylinder_mech_kernel,
+    reducer_kernel,
+    stop_segment,
+)
 from ..elements.kernels_motor import motor_kernel
 from ..elements.kernels_soil import soil_kernel
 from .assembly import Model
@@ -40,6 +46,7 @@ from .switching import (
     node_pressure_difference,
     node_pressures,
     switch_limiter_segments,
+    switch_stop_segments,
     switch_valve_segments,
 )
 from .volume_newton import note_linearization, relinearize_volumes
@@ -73,11 +80,12 @@ def assemble(groups, q, v, a, u, g, M, C, K, le, pn, ctx):
     K[:, :] = 0.0
     seg = np.zeros(groups.valve_pwl.P.shape[0], dtype=np.int64)
     lseg = np.zeros(groups.speed_pi.P.shape[0] + groups.current_pi.P.shape[0], dtype=np.int64)
-    add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg)
+    sseg = np.zeros(groups.cylinder_mech.P.shape[0], dtype=np.int64)
+    add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg, sseg)
 
 
 @njit(cache=True)
-def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg):
+def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg, sseg):
     """Add every element group into ``g, M, C, K``, in ``Kind`` order.
 
     One explicit loop per kind (numba cannot cache a function that receives kernels as
@@ -117,6 +125,7 @@ def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg):
     P, D = groups.cylinder_mech
     for e in range(P.shape[0]):
         gather_local(D, e, q, v, a, le, False, True, True)
+        sseg[e] = stop_segment(P[e], qe[0])
         cylinder_mech_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, True)
     P, D = groups.reducer
@@ -151,6 +160,11 @@ def add_elements(groups, q, v, a, u, g, M, C, K, le, pn, ctx, seg, lseg):
         gather_local(D, e, q, v, a, le, False, True, True)
         lseg[ns + e] = current_pi_segment(P[e], qe, ve, u)
         current_pi_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
+        scatter_local(D, e, le, g, M, C, K, False, True, True)
+    P, D = groups.cushion
+    for e in range(P.shape[0]):
+        gather_local(D, e, q, v, a, le, False, True, True)
+        cushion_kernel(P[e], qe, ve, ae, u, ge, Me, Ce, Ke)
         scatter_local(D, e, le, g, M, C, K, False, True, True)
 
 
@@ -189,7 +203,7 @@ def newmark_step(groups, pat, st, u_next, f_next, pr, it, ws, le):
         qn[i] = q[i]
         vn[i] = v[i]
         an[i] = a[i]
-    add_elements(groups, q, v, a, u_next, g, M, C, K, le, ws.pn, ws.ctx, ws.seg, ws.lseg)
+    add_elements(groups, q, v, a, u_next, g, M, C, K, le, ws.pn, ws.ctx, ws.seg, ws.lseg, ws.sseg)
     note_linearization(groups, q, ws, le)
     ok = linear_update(pat, ws, f_next, pr, it, st)
     for k in range(MAX_VALVE_PASSES + 1):
@@ -198,8 +212,9 @@ def newmark_step(groups, pat, st, u_next, f_next, pr, it, ws, le):
             break
         switched_valves = switch_valve_segments(groups, ws)
         switched_limiters = switch_limiter_segments(groups, ws, st, u_next, le, k)
+        switched_stops = switch_stop_segments(groups, ws, q)
         switched_volumes = relinearize_volumes(groups, ws, q, le)
-        if not (switched_valves or switched_limiters or switched_volumes):
+        if not (switched_valves or switched_limiters or switched_stops or switched_volumes):
             break
         ok = linear_update(pat, ws, f_next, pr, it, st)
     pres, fbar, reaction = pat.pres, ws.fbar, pr.reaction

@@ -41,6 +41,7 @@ class Groups(NamedTuple):
     motor: Group
     speed_pi: Group
     current_pi: Group
+    cushion: Group
 
 
 class State(NamedTuple):
@@ -97,6 +98,7 @@ class Workspace(NamedTuple):
     vn: np.ndarray
     an: np.ndarray
     lseg: np.ndarray  # limiter segments of the inverter controllers (speed PIs, then current)
+    sseg: np.ndarray  # end-stop segment each cylinder was linearized on (kernels_mech.STOP_*)
     vlin: np.ndarray  # linearization point (local q) of each volume node (volume_newton)
     vbeta: np.ndarray  # stiffness dp/deps [Pa] each volume node was linearized with
 
@@ -149,6 +151,7 @@ def workspace(n: int) -> Workspace:
         vn=np.zeros(n),
         an=np.zeros(n),
         lseg=np.zeros(n, dtype=np.int64),
+        sseg=np.zeros(n, dtype=np.int64),
         vlin=np.zeros((n, MAX_LOCAL_DOFS)),
         vbeta=np.zeros(n),
     )

@@ -24,6 +24,7 @@ from ..elements.kernels_inverter import (
     segment_toward,
     switch_delta,
 )
+from ..elements.kernels_mech import stop_law, stop_segment
 from .scatter import gather_local, scatter_local
 
 
@@ -66,6 +67,28 @@ def switch_valve_segments(groups, ws):
             g[i] += dp1 - dp0
             C[i, i] += sl1 - sl0
             seg[e] = s1
+            changed = True
+    return changed
+
+
+@njit(cache=True)
+def switch_stop_segments(groups, ws, q_new):
+    """Move cylinders whose stroke at n+1 (``q_new``) lies in another end-stop segment onto
+    that segment's line, as if linearized there at step n (``ws.qn``); ``ws.sseg`` holds each
+    cylinder's segment. Without it a step that runs into a steel stop (1e9 N/m) is solved
+    without its spring, and at 10 ms the rebound diverged. Returns True if any switched."""
+    qn, sseg, g, K = ws.qn, ws.sseg, ws.g, ws.K
+    P, D = groups.cylinder_mech
+    changed = False
+    for e in range(P.shape[0]):
+        i = D[e, 0]
+        s1 = stop_segment(P[e], q_new[i])
+        if s1 != sseg[e]:
+            f0, k0 = stop_law(P[e], qn[i], sseg[e])
+            f1, k1 = stop_law(P[e], qn[i], s1)
+            g[i] += f1 - f0
+            K[i, i] += k1 - k0
+            sseg[e] = s1
             changed = True
     return changed
 
