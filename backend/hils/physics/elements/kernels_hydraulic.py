@@ -369,7 +369,8 @@ def cushion_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     dp, slope = orifice_loss(p, Q, area)
     ge[0] += dp
     Ce[0, 0] += slope
-    Ke[0, 1] += orifice_loss_area_slope(p, Q, area) * da_dxi
+    if da_dxi != 0.0:  # in the cushion's ramp
+        Ke[0, 1] += orifice_loss_area_slope(p, Q, area) * da_dxi
 
 
 # ---------------------------------------------------------------- check / relief valve

@@ -44,6 +44,8 @@ def note_linearization(groups, q, ws, le):
     P, D = groups.volume
     nloc = D.shape[1]
     for e in range(P.shape[0]):
+        if P[e, VOL_AIR] <= 0.0:  # the liquid law: constant stiffness, never re-linearized
+            continue
         for i in range(nloc):
             k = D[e, i]
             le.qe[i] = q[k] if k >= 0 else 0.0
@@ -82,6 +84,8 @@ def relinearize_volumes(groups, ws, q_new, le):
     nloc = D.shape[1]
     changed = False
     for e in range(P.shape[0]):
+        if P[e, VOL_AIR] <= 0.0:
+            continue
         gather_local(D, e, q_new, ws.qn, ws.qn, le, False, False, True)
         b_new = volume_stiffness(P[e], le.qe)
         b_old = ws.vbeta[e]
