@@ -16,7 +16,7 @@ from ..elements import hydraulics as hyd
 from ..elements.registry import fixed_tables
 from ..params import Param
 from . import machine_params as mp
-from .netlist import CHAMBER_PARAMS
+from .netlist import BRANCH_PARAMS, CHAMBER_PARAMS
 
 # single tables of the machine file and their declarations: those of the element kinds (the
 # registry, ``registry.KINDS``) and those of the machine that no element owns, in the
@@ -31,12 +31,7 @@ FIXED_TABLES: dict[str, list[Param]] = {
     **{k: _TABLES[k] for k in _ORDER},
     **{k: v for k, v in _TABLES.items() if k not in _ORDER},
 }
-BRANCH_ELEMENTS: dict[str, list[Param]] = {
-    "line": hyd.LINE_PARAMS,
-    "orifice": hyd.ORIFICE_PARAMS,
-    "check": hyd.CHECK_PARAMS,
-    "relief": hyd.RELIEF_PARAMS,
-}
+BRANCH_ELEMENTS: dict[str, list[Param]] = BRANCH_PARAMS  # one declaration (netlist.py)
 
 
 def sub_table(doc: Mapping[str, Any], dotted: str) -> Mapping[str, Any]:

@@ -49,6 +49,14 @@ from ..params import Param, read_params
 
 TANK = "tank"
 SERIES_TYPES = ("line", "orifice", "land", "check", "relief", "cushion")
+# the declared parameters of each series element a branch table holds (a land names its valve)
+BRANCH_PARAMS: dict[str, list[Param]] = {
+    "line": LINE_PARAMS,
+    "orifice": ORIFICE_PARAMS,
+    "check": CHECK_PARAMS,
+    "relief": RELIEF_PARAMS,
+    "cushion": CUSHION_PARAMS,
+}
 CHAMBER_PARAMS = [
     Param(
         "dead_volume",
@@ -162,13 +170,7 @@ def read_netlist(
         else:
             v = read_params(nt, NODE_PARAMS, file, key)
             nodes[nname] = NodeSpec(nname, v["volume"])
-    decl: dict[str, list[Param]] = {
-        "line": LINE_PARAMS,
-        "orifice": ORIFICE_PARAMS,
-        "check": CHECK_PARAMS,
-        "relief": RELIEF_PARAMS,
-        "cushion": CUSHION_PARAMS,
-    }
+    decl = BRANCH_PARAMS
     branches: dict[str, BranchSpec] = {}
     for bname, bt in _table(h.get("branches", {}), file, "hydraulics.branches").items():
         key = f"hydraulics.branches.{bname}"
