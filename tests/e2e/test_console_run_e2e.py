@@ -132,7 +132,7 @@ def test_hils_run_from_the_console_to_the_comparison(
 
     def fresh() -> bool:
         seen.append(f"{link.get_attribute('data-level')}: {' '.join(link.inner_text().split())}")
-        return seen[-1].startswith("ok: live link up")
+        return seen[-1].startswith("ok:") and "live link up" in seen[-1]
 
     try:
         _wait_until(fresh, 30, "live link up")
