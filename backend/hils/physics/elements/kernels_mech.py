@@ -88,8 +88,10 @@ def cylinder_mech_kernel(p, qe, ve, ae, u, ge, Me, Ce, Ke):
     """Seal friction, end cushions and end stops of a double-acting cylinder (DOF: stroke xi).
 
     ``F = Fc tanh(v / v_s) + c_v v + c_cush d(xi) v + k_stop overrun(xi)``, where ``d`` rises
-    linearly from 0 to 1 over the cushion length at each end (the cushion spear throttling the
-    outlet), and the stop spring acts only beyond the stroke. Positive F opposes extension.
+    linearly from 0 to 1 over the cushion length at each end (an optional rod damper: the
+    shipped machine's cushions are throttles of the chambers' outlets, ``cushion_kernel``,
+    and its ``c_cush`` is 0), and the stop spring acts only beyond the stroke. Positive F
+    opposes extension.
     The stop is piecewise linear (``stop_segment``): linearized on the segment of step n and
     switched within the step like the valves (``switching.switch_stop_segments``).
     """
