@@ -36,3 +36,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if "realtime_lock" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.realtime)
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    """Print why a test's first attempt failed when ``--reruns`` retries it (the real-time
+    phase of ``make test``): the rerun plugin keeps only the name, and a flake that passes on
+    its second attempt would otherwise leave nothing to diagnose in a CI log."""
+    if report.outcome == "rerun":
+        import sys
+
+        text = report.longreprtext
+        sys.stderr.write(f"\n--- first attempt of {report.nodeid} failed ({report.when}):\n")
+        sys.stderr.write(text[-4000:] + "\n")
