@@ -18,12 +18,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_energy_balance import energy_history
 
-from hils.physics.energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, energy_terms
 from hils.physics.model.cycle import VALUE_COLUMNS, Cycle, load_cycle
 from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation
-from hils.physics.solver.newmark import NewmarkSettings
 
 AIR = 0.005  # entrained air fraction at 0 Pa gauge (Simscape's default)
 FULL_PILOT_PA = 3.2e6  # the spools' full-stroke pilot pressure (machine file, valve tables)
@@ -70,41 +69,20 @@ HARSH = {
 
 def _run(cycle: Cycle) -> dict[str, float]:
     m = load_machine("excavator-20t", overrides={"fluid.entrained_air_fraction": AIR})
-    sim = Simulation(m, NewmarkSettings(DT_S), cycle=cycle)
-    cols = [cycle.columns.index(n) for n in m.model.input_names]
-    mc = cycle.columns.index("motor_speed_target_rad_per_s")
-    n = int(round(cycle.duration_s / DT_S))
     nodes = len(m.netlist.nodes)
     fluid = m.fluid
-    floor = fluid["vapour_pressure"] - fluid["atmospheric_pressure"]  # gauge [Pa]
-    terms = np.zeros((n + 1, N_TERMS))
-    p_in, t, pn = np.zeros(n + 1), np.zeros(n + 1), np.zeros(m.model.n)
-    p_min = np.inf
+    p_min = [np.inf]
 
-    def record(k: int) -> None:
-        energy_terms(sim.groups, sim.q, sim.v, sim.u, pn, terms[k])
-        p_in[k] = float(np.dot(sim.reaction, sim.v[sim.pres]))
-        t[k] = sim.t
-
-    record(0)
-    for k in range(n):
-        row = cycle.at(sim.t + DT_S)
-        sim.step(row[mc], row[cols])
-        record(k + 1)
-        p_min = min(p_min, float(sim.ws.pn[:nodes].min()))
+    def check(sim: Simulation) -> None:
+        p_min[0] = min(p_min[0], float(sim.ws.pn[:nodes].min()))
         assert np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.v)), f"t={sim.t:.3f}"
 
-    def cum(y: np.ndarray) -> np.ndarray:
-        return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))])
-
-    work = cum(p_in)
-    stored = terms[:, :4].sum(axis=1) - terms[0, :4].sum()
-    dissipated = sum(cum(terms[:, j]) for j in (P_THROTTLING, P_FRICTION, P_SOIL))
-    residual = work - stored - dissipated
-    scale = max(float(np.max(np.abs(work))), float(np.max(dissipated)))
+    h = energy_history(DT_S, cycle.duration_s, m, cycle, check)
+    residual = h["work_in"] - h["stored"] - h["dissipated"]
+    scale = max(float(np.max(np.abs(h["work_in"]))), float(np.max(h["dissipated"])))
     return {
-        "p_min": p_min,
-        "floor": floor,
+        "p_min": p_min[0],
+        "floor": fluid["vapour_pressure"] - fluid["atmospheric_pressure"],  # gauge [Pa]
         "residual": float(np.max(np.abs(residual))) / scale,
         "work": scale,
     }

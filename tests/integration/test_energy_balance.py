@@ -10,12 +10,14 @@ the per-step linearization of the nonlinear elements (it shrinks as dt^2).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
 from hils.physics.energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, energy_terms
-from hils.physics.model.cycle import load_cycle
-from hils.physics.model.machine import load_machine
+from hils.physics.model.cycle import Cycle, load_cycle
+from hils.physics.model.machine import Machine, load_machine
 from hils.physics.simulation import Simulation
 from hils.physics.solver.newmark import NewmarkSettings
 
@@ -24,9 +26,17 @@ def _cumtrapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))])
 
 
-def energy_history(dt_s: float, duration_s: float) -> dict[str, np.ndarray]:
-    m = load_machine("excavator-20t")
-    c = load_cycle("digging-90deg")
+def energy_history(
+    dt_s: float,
+    duration_s: float,
+    m: Machine | None = None,
+    c: Cycle | None = None,
+    after_step: Callable[[Simulation], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Work in, stored and dissipated energy over a run (the demo machine and cycle unless
+    given); ``after_step(sim)`` sees the state after every step."""
+    m = load_machine("excavator-20t") if m is None else m
+    c = load_cycle("digging-90deg") if c is None else c
     sim = Simulation(m, NewmarkSettings(dt_s), cycle=c)
     cols = [c.columns.index(n) for n in m.model.input_names]
     mc = c.columns.index("motor_speed_target_rad_per_s")
@@ -46,6 +56,8 @@ def energy_history(dt_s: float, duration_s: float) -> dict[str, np.ndarray]:
         row = c.at(sim.t + dt_s)
         sim.step(row[mc], row[cols])
         record(k + 1)
+        if after_step is not None:
+            after_step(sim)
     work_in = _cumtrapz(p_in, t)
     stored = terms[:, :4].sum(axis=1) - terms[0, :4].sum()
     dissipated = sum(_cumtrapz(terms[:, j], t) for j in (P_THROTTLING, P_FRICTION, P_SOIL))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hils.physics.elements import kernels_fluid as kf
 from hils.physics.elements import kernels_hydraulic as kh
 from hils.physics.model.machine import Machine, load_machine
 
@@ -39,7 +40,7 @@ def _closed_chamber(m: Machine, name: str, p0: float, xi0: float) -> tuple[np.nd
     par = el.params.copy()
     kappa, air, s0 = _law(m)
     v0 = par[kh.VOL_V_BASE] + par[kh.VOL_V_SLOPE] * xi0
-    par[kh.VOL_C0] = kh.fluid_strain(p0, kappa, air, s0) * v0 + par[kh.VOL_V_SLOPE] * xi0
+    par[kh.VOL_C0] = kf.fluid_strain(p0, kappa, air, s0) * v0 + par[kh.VOL_V_SLOPE] * xi0
     qe = np.zeros(len(el.dofs))
     qe[0] = xi0
     return par, qe
@@ -90,7 +91,7 @@ def test_stiffness_follows_the_isothermal_mixture_modulus_within_one_percent(aer
     el = aerated.model.element("node_p1")
     par = el.params.copy()
     V = par[kh.VOL_V_BASE]
-    par[kh.VOL_C0] = kh.fluid_strain(pressure, kappa, air, s0) * V
+    par[kh.VOL_C0] = kf.fluid_strain(pressure, kappa, air, s0) * V
     n = len(el.dofs)
     g, M, C, K = (np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)))
     qe = np.zeros(n)

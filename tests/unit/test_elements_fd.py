@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from hils.physics.elements import hydraulics as hy
+from hils.physics.elements import kernels_fluid as kf
 from hils.physics.elements import kernels_hydraulic as kh
 from hils.physics.elements import kernels_mech as km
 from hils.physics.elements.element import Element, Kind
@@ -105,7 +106,7 @@ def _volume_state(el: Element, rng, p_target, xi=None):
         qe[0] = xi
     qe[1:] = rng.uniform(-2e-4, 2e-4, n)  # accumulated branch volumes [m^3]
     _, V = kh.volume_compressed(p, qe)
-    e_target = kh.fluid_strain(p_target, p[kh.VOL_KAPPA], p[kh.VOL_AIR], p[kh.VOL_S0]) * V
+    e_target = kf.fluid_strain(p_target, p[kh.VOL_KAPPA], p[kh.VOL_AIR], p[kh.VOL_S0]) * V
     e_now, _ = kh.volume_compressed(p, qe)
     qe[1] += (e_target - e_now) / p[kh.VOL_LAM0]
     return qe
@@ -178,7 +179,7 @@ def test_volume_analytic_pressure_and_piston_force(vol_machine: Machine) -> None
             assert (1.0 + e / vol) * r == pytest.approx(1.0, rel=1e-12)
             eps = e / vol
             w, _ = quad(
-                lambda x: kh.fluid_pressure(x, kappa, air, s0)[0], 0.0, eps, epsabs=0, epsrel=1e-12
+                lambda x: kf.fluid_pressure(x, kappa, air, s0)[0], 0.0, eps, epsabs=0, epsrel=1e-12
             )
             force = pr * (1.0 + eps) - w
             g, _, _, _ = el.evaluate(qe, np.zeros(2), np.zeros(2), np.zeros(3))

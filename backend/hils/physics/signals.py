@@ -15,7 +15,7 @@ from numba import njit
 
 from .elements import kernels_inverter as kinv
 from .elements import kernels_motor as kmo
-from .elements.kernels_hydraulic import chamber_force_per_area
+from .elements.kernels_fluid import chamber_force_per_area
 from .elements.linkage import swing_inertia
 from .energy import N_TERMS, P_FRICTION, P_SOIL, P_THROTTLING, dissipated_powers
 from .solver.compiled_data import SignalSpec

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .elements import kernels_hydraulic as kh
+from .elements.kernels_fluid import fluid_strain
 from .model.cycle import Cycle
 from .model.initial_state import holding_pressures
 from .model.machine import CYLINDERS, MOTOR_DOFS, MOTOR_SPEED_INPUT, Machine
@@ -122,7 +123,7 @@ class Simulation:
             e = model.element(f"node_{node}")
             xi = self.q[model.index(e.dofs[0])] if e.dofs[0] is not None else 0.0
             V = e.params[kh.VOL_V_BASE] + e.params[kh.VOL_V_SLOPE] * xi
-            eps0 = kh.fluid_strain(
+            eps0 = fluid_strain(
                 p0.get(node, 0.0),
                 e.params[kh.VOL_KAPPA],
                 e.params[kh.VOL_AIR],

@@ -202,7 +202,7 @@ def pack_volume(
     ``V(xi) = v_base + v_slope xi`` [m^3], never below ``v_min`` (a floor for a stroke overrun
     into the end stop; a cylinder chamber uses a fraction of its dead volume). ``air`` [1] the
     entrained air fraction at 0 Pa gauge, ``floor_Pa`` [Pa] atmospheric minus vapour pressure
-    (the fluid law of ``kernels_hydraulic``; ``air = 0``: the pure liquid, no floor).
+    (the fluid law of ``kernels_fluid``; ``air = 0``: the pure liquid, no floor).
     """
     if len(lams) > kh.MAX_PORTS:
         raise ValueError(f"a node has at most {kh.MAX_PORTS} ports (got {len(lams)})")
@@ -220,7 +220,7 @@ def pack_volume(
 
 
 def fluid_law(fluid: dict[str, float]) -> tuple[float, float, float]:
-    """``(kappa [Pa], air [1], s0 [Pa])`` of the fluid law (``kernels_hydraulic``); ``s0`` is
+    """``(kappa [Pa], air [1], s0 [Pa])`` of the fluid law (``kernels_fluid``); ``s0`` is
     atmospheric minus vapour pressure, the depth of the gauge floor."""
     s0 = fluid["atmospheric_pressure"] - fluid["vapour_pressure"]
     if s0 <= 0.0:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from ..elements import kernels_hydraulic as kh
 from ..elements.hydraulics import fluid_law
+from ..elements.kernels_fluid import chamber_force_per_area
 from ..elements.linkage import linkage_force
 from .machine import CYLINDERS, Machine
 
@@ -14,7 +14,7 @@ from .machine import CYLINDERS, Machine
 def holding_pressures(m: Machine) -> dict[str, float]:
     """Node pressures [Pa] at t = 0: each cylinder's chambers hold the initial pose against
     gravity (static ``A_h f(p_h) - A_r f(p_r) = dV/dxi`` with the chamber force per unit area
-    ``f(p)`` of the fluid law, ``kernels_hydraulic.chamber_force_per_area``), the unloaded side
+    ``f(p)`` of the fluid law, ``kernels_fluid.chamber_force_per_area``), the unloaded side
     at the pose's hold pressure; nodes joined to a chamber by a line (and its cushion) share
     its pressure. Other nodes start at 0 and settle in the Simulation's pre-roll."""
     pose = m.initial_pose
@@ -26,7 +26,7 @@ def holding_pressures(m: Machine) -> dict[str, float]:
     kappa, air, s0 = fluid_law(m.fluid)
 
     def f(pr: float) -> float:
-        return float(kh.chamber_force_per_area(pr, kappa, air, s0))
+        return float(chamber_force_per_area(pr, kappa, air, s0))
 
     lo, hi = -0.999 * s0, 1e8  # f rises monotonically from about -s0 at the floor
 

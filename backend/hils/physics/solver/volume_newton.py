@@ -3,7 +3,7 @@
 The Newmark step linearizes every element once, at step n. That is second order while the
 elements are smooth on the scale of a step, which the fluid law of a volume is not near the
 cavitation floor: its stiffness ``beta = dp/deps`` falls four decades (``kappa`` to ``air s0``)
-over a few kPa (``kernels_hydraulic``, "The fluid law of a volume"). A chamber that leaves a
+over a few kPa (``kernels_fluid``). A chamber that leaves a
 cavity within a step is then solved with the cavity's stiffness and overshoots.
 
 So after each solve, every volume whose stiffness at n+1 differs from the one it was
@@ -18,11 +18,11 @@ from __future__ import annotations
 
 from numba import njit
 
+from ..elements.kernels_fluid import fluid_pressure
 from ..elements.kernels_hydraulic import (
     VOL_AIR,
     VOL_KAPPA,
     VOL_S0,
-    fluid_pressure,
     volume_compressed,
     volume_kernel,
 )
