@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from hils.assessment.spec import ENERGY_FIGURES, Assessment, parse_assessments
+from hils.realtime.assessment_spec import ENERGY_FIGURES, Assessment, parse_assessments
 from hils.realtime.campaign_errors import CampaignError
 
 STEPS = ("dig", "hold", "feedback loss")

@@ -52,17 +52,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-STATISTICS = (
-    "max",
-    "min",
-    "max_abs",
-    "mean",
-    "rms",
-    "final",
-    "time_above",
-    "settling_time",
-    "overshoot",
-)
+from hils.realtime.assessment_spec import STATISTICS
+
 FLAT_FINAL_FRACTION = 1e-12  # |y_final| below this fraction of the range: the band uses the range
 
 Array = npt.NDArray[np.float64]

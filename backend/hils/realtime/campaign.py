@@ -49,11 +49,22 @@ from typing import Any
 
 from .campaign_bounds import FieldBound, bound_in_any_mode, bound_of
 from .campaign_errors import CampaignError, CampaignErrors, _Problems
+from .sequence_steps import SequenceChoice, Step, parse_sequence
 
 MODES = ("hils", "simulation")
 SCHEMES = ("monolithic", "cosim")
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
-SECTIONS = ("campaign", "machine_overrides", "solver", "bench", "realtime", "limits")
+SECTIONS = (
+    "campaign",
+    "machine_overrides",
+    "solver",
+    "bench",
+    "realtime",
+    "limits",
+    "sequence",
+    "steps",
+    "assessments",
+)
 
 
 @dataclass(frozen=True)
@@ -96,6 +107,16 @@ class Campaign:
     bench: BenchChoice = field(default_factory=BenchChoice)
     realtime: RealtimeChoice = field(default_factory=RealtimeChoice)
     limits: dict[str, Any] = field(default_factory=dict)
+    # a test (docs/test-sequences.md): its steps (none: the cycle, repetitions times), the
+    # machine keys its set_parameter steps may write, and its assessments (tables)
+    steps: tuple[Step, ...] = ()
+    sequence: SequenceChoice = field(default_factory=SequenceChoice)
+    assessments: tuple[dict[str, Any], ...] = ()
+
+    @property
+    def is_test(self) -> bool:
+        """A campaign with steps or assessments: a test with a verdict and a report."""
+        return bool(self.steps or self.assessments)
 
     def to_dict(self) -> dict[str, Any]:
         """The campaign as the nested document ``parse_campaign`` reads (JSON/TOML-ready)."""
@@ -109,7 +130,17 @@ class Campaign:
             "bench": d["bench"],
             "realtime": {k: v for k, v in d["realtime"].items() if v is not None},
             "limits": d["limits"],
-        }
+        } | self._test_dict()
+
+    def _test_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        if self.sequence.settable:
+            out["sequence"] = self.sequence.to_dict()
+        if self.steps:
+            out["steps"] = [s.to_dict() for s in self.steps]
+        if self.assessments:
+            out["assessments"] = [dict(a) for a in self.assessments]
+        return out
 
 
 def _table(doc: Mapping[str, Any], key: str, required: bool = False) -> Mapping[str, Any]:
@@ -250,6 +281,9 @@ def parse_campaign_all(doc: Mapping[str, Any]) -> tuple[Campaign, list[CampaignE
         pr.guard(_bounded, r, bound_in_any_mode("realtime.host_check_max_age_s"), fallback=3600.0),
     )
     limits = dict(pr.guard(_table, doc, "limits", fallback={}))
+    steps, sequence, step_errors = parse_sequence(doc.get("steps"), doc.get("sequence"))
+    pr.errors.extend(step_errors)
+    assessments = _assessment_tables(doc.get("assessments"), steps, pr)
     c = Campaign(
         name=name,
         machine=machine,
@@ -263,8 +297,25 @@ def parse_campaign_all(doc: Mapping[str, Any]) -> tuple[Campaign, list[CampaignE
         bench=bench,
         realtime=rt,
         limits=limits,
+        steps=steps,
+        sequence=sequence,
+        assessments=assessments,
     )
     return c, pr.errors
+
+
+def _assessment_tables(
+    doc: Any, steps: tuple[Step, ...], pr: _Problems
+) -> tuple[dict[str, Any], ...]:
+    """The ``[[assessments]]`` tables, validated (``assessment_spec``); errors go to ``pr``."""
+    if doc is None:
+        return ()
+    from .assessment_spec import parse_assessments
+
+    names = [s.name for s in steps] or ["cycle"]
+    parsed, errors = parse_assessments(doc, names)
+    pr.errors.extend(errors)
+    return tuple(a.to_dict() for a in parsed)
 
 
 def load_campaign(path: str | Path) -> Campaign:

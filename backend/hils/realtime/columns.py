@@ -32,6 +32,8 @@ WORKER_COLUMNS: tuple[tuple[str, str], ...] = (
     ("can_tx_errors", "send failures since the loop started"),
     ("warning_mask", "bit i: limit i of the safety config is at warning level"),
     ("bench_state", "BenchHeartbeat.BenchState"),
+    ("step_index", "the test sequence's step being played (0-based; -1: none)"),
+    ("step_time_s", "plant time since the current step started"),
 )
 WORKER_COLUMN_NAMES = tuple(n for n, _ in WORKER_COLUMNS)
 N_WORKER_COLUMNS = len(WORKER_COLUMNS)

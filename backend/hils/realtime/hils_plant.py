@@ -1,4 +1,4 @@
-"""The plant side of one HILS step: cycle inputs, the machine model, the load torque request.
+"""The plant side of one HILS step: the schedule's inputs, the machine, the load torque request.
 
 The machine runs in ``hils-plant`` mode (``hils.physics.model.machine``): the motor shaft angle is
 prescribed by the speed measured on the bench and the load torque is the reaction on it,
@@ -29,14 +29,19 @@ compensation, 0.45 % with inertia compensation and t_d = 2 ms.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hils.physics.model.cycle import load_cycle
 from hils.physics.model.machine import load_machine
 from hils.physics.simulation import Simulation, SimulationDiverged
 from hils.physics.solver.newmark import NewmarkSettings
+
+from .sequence_player import SequencePlayer
+from .test_sequence import ParameterWrite
+
+if TYPE_CHECKING:
+    from .campaign import Campaign
 
 ACCEL_FILTER_S = (
     0.004  # E: 4 ms, above the 1 ms period and the 1 ms dyno lag, far below the swing dynamics
@@ -44,40 +49,33 @@ ACCEL_FILTER_S = (
 
 
 class HilsPlant:
-    """The plant a HILS worker advances once per period with the measured speed."""
+    """The plant a HILS worker (or the offline loop of a test) advances once per period with
+    the measured speed, playing the campaign's compiled schedule (``test_sequence``): the
+    cycle repetitions times for a campaign without steps."""
 
     def __init__(
         self,
-        machine: str,
-        cycle: str,
-        dt_s: float,
-        repetitions: int = 1,
-        overrides: Mapping[str, float] | None = None,
+        campaign: Campaign,
         compensation_inertia_kg_m2: float = 0.0,
         delay_compensation_s: float = 0.0,
         models_dir: str | None = None,
     ) -> None:
         from pathlib import Path
 
+        from .test_sequence import compile_schedule
+
         md = Path(models_dir) if models_dir else None
-        self.machine = load_machine(machine, md, mode="hils-plant", overrides=overrides)
-        self.sim = Simulation(self.machine, NewmarkSettings(dt_s))
-        self.dt_s = dt_s
-        cyc = load_cycle(cycle, md)
-        _, values = cyc.resample(dt_s)
-        cols = list(cyc.columns)
-        inputs = self.machine.model.input_names
-        self.pilots = np.ascontiguousarray(values[:, [cols.index(n) for n in inputs]])
-        self.speed_targets = np.ascontiguousarray(
-            values[:, cols.index("motor_speed_target_rad_per_s")]
-        )
-        self.steps_per_cycle = len(values) - 1
-        self.total_steps = self.steps_per_cycle * repetitions
+        c = campaign
+        self.machine = load_machine(c.machine, md, mode="hils-plant", overrides=c.machine_overrides)
+        self.sim = Simulation(self.machine, NewmarkSettings(c.dt_s))
+        self.dt_s = c.dt_s
         self.signal_names = list(self.sim.signal_names)
+        self.schedule = compile_schedule(c, self.machine.model.input_names, self.signal_names, md)
+        self.player = SequencePlayer(self.schedule)
         self.i_shaft = self.signal_names.index("shaft_torque_Nm")
         self.j_comp = float(compensation_inertia_kg_m2)
         self.t_delay = float(delay_compensation_s)
-        self.alpha_gain = 1.0 - math.exp(-dt_s / ACCEL_FILTER_S)
+        self.alpha_gain = 1.0 - math.exp(-c.dt_s / ACCEL_FILTER_S)
         self.steps = 0
         self.ok = True
         self.error = ""
@@ -86,7 +84,7 @@ class HilsPlant:
 
     def warm_up(self) -> None:
         """Compile (or load from the numba cache) the step before the loop, then reset."""
-        self.sim.step(0.0, self.pilots[0])
+        self.sim.step(0.0, self.schedule.pilots[0])
         self.sim.reset()
 
     @property
@@ -99,28 +97,30 @@ class HilsPlant:
 
     @property
     def finished(self) -> bool:
-        return self.steps >= self.total_steps
+        return self.player.finished
 
     def speed_target(self) -> float:
-        """The cycle's motor speed target for the coming step (held at the end)."""
-        k = min(self.steps, self.total_steps - 1)
-        return float(self.speed_targets[k % self.steps_per_cycle + 1])
+        """The schedule's motor speed target for the coming step (held at the end)."""
+        return self.player.speed_target()
+
+    def write(self, w: ParameterWrite) -> None:
+        """A set_parameter step's entry: one packed element parameter of the running plant."""
+        self.sim.groups[w.group].P[w.row, w.column] = w.value
 
     def step(self, speed_measured_rad_per_s: float) -> float:
         """Advance one period; returns the load torque request [N m] (NaN once diverged)."""
         if not self.ok:
             return math.nan
-        k = min(self.steps, self.total_steps - 1) % self.steps_per_cycle + 1
         alpha = (speed_measured_rad_per_s - self._speed_prev) / self.dt_s
         self._speed_prev = speed_measured_rad_per_s
         self._alpha_f += self.alpha_gain * (alpha - self._alpha_f)
+        pilots, _ = self.player.inputs()
         try:
-            sig = self.sim.step(
-                speed_measured_rad_per_s + self.t_delay * self._alpha_f, self.pilots[k]
-            )
+            sig = self.sim.step(speed_measured_rad_per_s + self.t_delay * self._alpha_f, pilots)
         except SimulationDiverged as exc:
             self.ok = False
             self.error = str(exc)
             return math.nan
         self.steps += 1
+        self.player.after_step(sig, self.time_s)
         return float(sig[self.i_shaft]) - self.j_comp * self._alpha_f

@@ -153,6 +153,7 @@ class RunSession:
         self.columns = run_columns(plant_names)
         self.col = worker_column_index(len(plant_names))
         overrides: dict[str, Any] = {}
+        control: dict[str, Any] | None = None
         endpoint = self.bench_endpoint
         if endpoint is None and c.bench.start_virtual:
             self.bench_proc = VirtualBenchProcess(
@@ -166,6 +167,11 @@ class RunSession:
                 "port": int(endpoint["can_port"]),
                 "secret_file": endpoint["secret_file"],
                 "node": "worker",
+            }
+            control = {
+                "host": endpoint["host"],
+                "port": int(endpoint["control_port"]),
+                "secret_file": endpoint["secret_file"],
             }
             self._prepare_bench(endpoint)
         self.record["bench"] = {
@@ -195,6 +201,7 @@ class RunSession:
             bus_overrides=overrides,
             auto_start=self.auto_start,
             session_id=self.session_id,
+            bench_control=control,
             test_stall=self.test_stall,
         )
         self.proc = ctx.Process(target=worker_main, args=(cfg, child), name="hils-worker")
@@ -384,6 +391,8 @@ class RunSession:
         if self.campaign.mode == "simulation":
             if self.stop_requested:
                 status, cause = "stopped", "operator stop"
+            elif state == "faulted" and trip:  # a test's offline loop tripped
+                status, cause = "faulted", trip["cause"]
             elif f.get("completed"):
                 status, cause = "completed", "end of cycle"
             else:

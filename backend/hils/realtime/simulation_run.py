@@ -117,6 +117,8 @@ def run_simulation(cfg: SimulationConfig, conn: Any = None) -> dict[str, Any]:
 
     c = parse_campaign(cfg.campaign)
     md = Path(cfg.models_dir) if cfg.models_dir else None
+    if c.is_test:
+        return _run_test_offline(c, md, Path(cfg.run_dir), conn)
     mode = "hils-plant" if c.scheme == "cosim" else "simulation"
     machine = load_machine(c.machine, md, mode=mode, overrides=c.machine_overrides)
     cycle = repeat_cycle(load_cycle(c.cycle, md), c.repetitions)
@@ -154,3 +156,23 @@ def run_simulation(cfg: SimulationConfig, conn: Any = None) -> dict[str, Any]:
         "real_time_factor": float(sig["time_s"][-1]) / max(wall, 1e-9),
         "rows": n,
     }
+
+
+def _run_test_offline(c: Any, md: Path | None, run_dir: Path, conn: Any) -> dict[str, Any]:
+    """A test campaign (steps or assessments): its sequence in the offline loop, the trace with
+    the HILS run's columns (``offline_loop``); the events go to the parent like the worker's."""
+    from hils.traces import write_trace
+
+    from .offline_loop import run_offline_test
+    from .run_record import TRACE_PARQUET
+
+    def progress(plant_time_s: float) -> None:
+        if conn is not None:
+            conn.send(("progress", {"plant_time_s": plant_time_s}))
+
+    trace, stats, events = run_offline_test(c, md, progress)
+    if conn is not None and events:
+        conn.send(("events", events))
+    meta = {"machine": c.machine, "cycle": c.cycle, "dt_s": str(c.dt_s), "scheme": "offline-loop"}
+    write_trace(run_dir / TRACE_PARQUET, trace, meta)
+    return stats

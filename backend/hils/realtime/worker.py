@@ -83,6 +83,9 @@ class WorkerConfig:
     bus_overrides: dict[str, Any] = field(default_factory=dict)
     auto_start: bool = True
     session_id: int = 0  # the run's session value carried by every bench frame (0: none)
+    # {"host", "port", "secret_file"} of the virtual bench's control channel: the test
+    # sequence's bench faults go there (None: a sequence with bench faults is refused)
+    bench_control: dict[str, Any] | None = None
     # test hook: at this plant time [s] one period sleeps this long [s] (a provoked miss)
     test_stall: tuple[float, float] | None = None
 
@@ -138,11 +141,7 @@ class HilsLoop(WorkerReports):
             else 0.0
         )
         self.plant = HilsPlant(
-            c.machine,
-            c.cycle,
-            c.dt_s,
-            c.repetitions,
-            c.machine_overrides,
+            c,
             compensation_inertia_kg_m2=j_d,
             delay_compensation_s=c.bench.delay_compensation_s,
             models_dir=cfg.models_dir,
@@ -191,6 +190,15 @@ class HilsLoop(WorkerReports):
         self.recording = False
         self.finish_requested = False
         self.start_refused = ""
+        from .bench_faults import BenchFaultChannel
+        from .sequence_actions import SequenceActions
+
+        self.fault_channel = BenchFaultChannel.open_for(self.plant.schedule, cfg.bench_control)
+        self.actions = SequenceActions(
+            self.plant, self.fault_channel.inject if self.fault_channel else None
+        )
+        self._loss_speed = self._loss_torque = self._loss_age_s = 0.0  # feedback_loss: held
+        self._loss_since_ns = 0
 
     # ------------------------------------------------------------------ parent link
     def _send(self, msg: tuple) -> None:
@@ -277,6 +285,8 @@ class HilsLoop(WorkerReports):
         i_enable, i_age = C["command_enable"], C["feedback_age_ms"]
         i_rej, i_txe = C["can_rx_rejected"], C["can_tx_errors"]
         i_warn, i_bench = C["warning_mask"], C["bench_state"]
+        i_sidx, i_stime = C["step_index"], C["step_time_s"]
+        player, actions, faults = plant.player, self.actions, self.fault_channel
         late_ns = period_ns // 2  # a wake this late is reported like a skipped period
         stall = self.cfg.test_stall
         freeze_gc()
@@ -315,10 +325,23 @@ class HilsLoop(WorkerReports):
             t1 = time.monotonic_ns()
             age = link.feedback_age_s(t1)  # after the poll: no frame is newer than t1
             speed = link.speed_measured_rad_per_s
+            torque_meas = link.torque_measured_Nm
             if state is RunState.RUNNING:
+                if player.transitions:  # a step began or ended: its faults, writes, events
+                    actions.apply(player.take())
+                    self.pending_events += actions.events
+                    actions.events = []
+                    self._hold_feedback(actions.feedback_lost, speed, torque_meas, age, t1)
+                if actions.feedback_lost:  # the sequence's fault: no feedback reaches us
+                    speed, torque_meas = self._loss_speed, self._loss_torque
+                    age = self._loss_age_s + (t1 - self._loss_since_ns) / NS_PER_S
+                speed += actions.speed_offset_rad_per_s
                 torque_req = plant.step(speed)
                 speed_req = plant.speed_target()
-                if plant.finished:
+                if player.stop_requested:
+                    player.stop_requested = False
+                    safety.stop()
+                elif plant.finished:
                     safety.stop()
                 if stall is not None and plant.time_s >= stall[0]:  # test hook: a stall
                     time.sleep(stall[1])
@@ -332,7 +355,7 @@ class HilsLoop(WorkerReports):
             cmd = safety.update(
                 plant.time_s,
                 speed,
-                link.torque_measured_Nm,
+                torque_meas,
                 torque_req,
                 speed_req,
                 age,
@@ -352,6 +375,8 @@ class HilsLoop(WorkerReports):
                     link.send_heartbeat_if_due(int(state), t3)
                 except LINK_ERRORS as exc:
                     self._lose_bench(exc)
+            if faults is not None and t3 >= faults.next_keepalive_ns:
+                faults.keepalive(t3)
             if safety.events or self.pending_events:
                 self._flush_events(plant.error)
             t4 = time.monotonic_ns()
@@ -362,7 +387,7 @@ class HilsLoop(WorkerReports):
             row[i_step] = step_ns / 1000.0
             row[i_miss] = clock.misses
             row[i_speed] = speed
-            row[i_torque] = link.torque_measured_Nm
+            row[i_torque] = torque_meas
             row[i_cspeed] = cmd.speed_rad_per_s
             row[i_ctorque] = cmd.torque_Nm
             row[i_rspeed] = speed_req
@@ -373,6 +398,8 @@ class HilsLoop(WorkerReports):
             row[i_txe] = link.tx_errors
             row[i_warn] = safety.warning_mask
             row[i_bench] = link.bench_state
+            row[i_sidx] = player.step_index
+            row[i_stime] = plant.time_s - player.step_start_s
             row[:n_p] = plant.signals
             ring.write(row)
             if self.recording:
@@ -391,6 +418,16 @@ class HilsLoop(WorkerReports):
                 if tail >= TAIL_PERIODS:
                     break
         self._shutdown(clock)
+
+    def _hold_feedback(
+        self, lost: bool, speed: float, torque: float, age_s: float, now_ns: int
+    ) -> None:
+        """A feedback_loss fault begins: the readings and the feedback age as they were."""
+        if lost and not self._loss_since_ns:
+            self._loss_speed, self._loss_torque, self._loss_age_s = speed, torque, age_s
+            self._loss_since_ns = now_ns
+        elif not lost:
+            self._loss_since_ns = 0
 
     def _auto_arm(self, t_s: float, deadline: float) -> None:
         """Headless runs arm and start as soon as the permissives hold (or fault on timeout)."""

@@ -45,6 +45,8 @@ class WorkerReports:
     last_recorded_loop_s: float
     misses_reported: int
     poller: Any
+    actions: Any
+    fault_channel: Any
     misses_this_second: int
     miss_second: int
 
@@ -118,6 +120,9 @@ class WorkerReports:
                 self.link.send_heartbeat_if_due(int(self.safety.state), now)
             except self.link_errors as exc:
                 self._lose_bench(exc)
+        self.plant.player.end()
+        self.actions.end(self.plant.time_s)
+        self.pending_events += self.actions.events
         self._flush_events(self.plant.error)
         trip = self.safety.first_trip
         stats = {
@@ -141,6 +146,7 @@ class WorkerReports:
             "parent_lost": self.parent_lost,
             "last_recorded_loop_time_s": self.last_recorded_loop_s,
             "miss_reports": self.misses_reported,
+            "sequence": {"outcomes": list(self.plant.player.outcomes)},
             "bench_faults": {
                 drive: describe(code, self.fault_names).to_dict()
                 for drive, code in zip(("inverter", "dyno"), self.fault_codes_seen, strict=True)
@@ -151,6 +157,12 @@ class WorkerReports:
             stats["tail_rows"] = write_tail(
                 self.cfg.run_dir, self.ring.rows_since(self.ring.durable), self.columns
             )
+        if self.fault_channel is not None:
+            stats["bench_fault_channel"] = {
+                "sent": self.fault_channel.sent,
+                "send_errors": self.fault_channel.send_errors,
+            }
+            self.fault_channel.close()
         self.journal.final(stats)
         self._send(("final", stats))
         if self.poller is not None:

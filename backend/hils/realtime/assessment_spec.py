@@ -47,9 +47,20 @@ from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from hils.realtime.campaign_errors import CampaignError
+from .campaign_errors import CampaignError
 
-from .statistics import STATISTICS
+# the statistics of kind "statistic" (hils.assessment.statistics computes them)
+STATISTICS = (
+    "max",
+    "min",
+    "max_abs",
+    "mean",
+    "rms",
+    "final",
+    "time_above",
+    "settling_time",
+    "overshoot",
+)
 
 KINDS = ("statistic", "reference", "event", "energy")
 SEVERITIES = ("error", "warning")
