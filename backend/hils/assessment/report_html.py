@@ -33,16 +33,18 @@ h3 { font-size: 15px; margin: 20px 0 6px; } .sub { color: var(--muted); margin: 
 .banner.pass { background: var(--pass); } .banner.fail { background: var(--fail); }
 .banner.error { background: var(--error); }
 table { border-collapse: collapse; width: 100%; margin: 6px 0 10px; font-size: 13px; }
+table.fixed { table-layout: fixed; } table.kv th:first-child { width: 28%; }
+td { overflow-wrap: anywhere; }
 th, td { border: 1px solid var(--rule); padding: 4px 8px; text-align: left;
   vertical-align: top; } th { background: var(--head); font-weight: 600; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-.res { font-weight: 700; text-transform: uppercase; white-space: nowrap; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; overflow-wrap: normal; }
+.res { font-weight: 700; text-transform: uppercase; }
 .res.pass { color: var(--pass); } .res.fail { color: var(--fail); }
 .res.warning { color: var(--warn); } .res.error { color: var(--error); }
 tr.not-reached td { color: var(--muted); font-style: italic; }
 .msg { color: var(--muted); font-size: 12px; } .none { color: var(--muted); }
 figure { margin: 12px 0 18px; break-inside: avoid; } figcaption { font-size: 12px;
-  color: var(--muted); } svg.plot { max-width: 100%; height: auto; display: block; }
+  color: var(--muted); } svg.plot { width: 100%; height: auto; display: block; }
 svg text { font-family: inherit; } .tick { font-size: 11px; fill: #333; }
 .plot-title { font-size: 13px; font-weight: 600; } .axis-label { font-size: 12px; }
 .bound-label { font-size: 11px; } .plot-empty { font-size: 14px; fill: var(--muted); }
@@ -54,7 +56,27 @@ code, .hash { font-family: "DejaVu Sans Mono", Consolas, monospace; font-size: 1
   h2 { break-after: avoid; } table, figure { break-inside: avoid; } pre { white-space: pre-wrap; } }
 """
 
-ASSESSMENT_COLUMNS = ("id", "title", "kind", "measured", "bound", "margin", "severity", "result")
+# column -> width [%]: every assessment table of the page lines up with the others
+ASSESSMENT_COLUMNS = {
+    "id": 11,
+    "title": 28,
+    "kind": 9,
+    "measured": 11,
+    "bound": 11,
+    "margin": 9,
+    "severity": 8,
+    "result": 13,
+}
+STEP_COLUMNS = {"index": 8, "name": 31, "kind": 16, "start [s]": 11, "end [s]": 11, "status": 23}
+
+
+def _head(columns: dict[str, int]) -> str:
+    cols = "".join(f'<col style="width:{w}%">' for w in columns.values())
+    return (
+        f"<colgroup>{cols}</colgroup><thead><tr>"
+        + "".join(f"<th>{escape(c)}</th>" for c in columns)
+        + "</tr></thead>"
+    )
 
 
 def _e(value: object) -> str:
@@ -62,8 +84,9 @@ def _e(value: object) -> str:
 
 
 def _with_unit(value: object, unit: str) -> str:
+    """``value`` and its unit, kept on one line (no-break spaces)."""
     text = format_number(value)
-    return text if value is None or not unit else f"{text} {unit}"
+    return text if value is None or not unit else f"{text} {unit}".replace(" ", "\u00a0")
 
 
 def result_class(a: Mapping[str, Any]) -> tuple[str, str]:
@@ -98,7 +121,6 @@ def _banner(result: Mapping[str, Any]) -> str:
 def _assessment_table(items: Sequence[Mapping[str, Any]]) -> str:
     if not items:
         return '<p class="none">No assessments.</p>'
-    head = "".join(f"<th>{c}</th>" for c in ASSESSMENT_COLUMNS)
     rows = []
     for a in items:
         unit = str(a.get("unit") or "")
@@ -113,7 +135,7 @@ def _assessment_table(items: Sequence[Mapping[str, Any]]) -> str:
             f"<td>{_e(a.get('severity'))}</td>"
             f'<td class="res {_e(css)}">{_e(word)}</td></tr>'
         )
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+    return f'<table class="fixed">{_head(ASSESSMENT_COLUMNS)}<tbody>{"".join(rows)}</tbody></table>'
 
 
 def _steps(result: Mapping[str, Any]) -> str:
@@ -127,8 +149,7 @@ def _steps(result: Mapping[str, Any]) -> str:
         row_css = ' class="not-reached"' if status == "not reached" else ""
         out.append(
             f"<h3>Step {_e(step.get('index'))}: {_e(step.get('name'))}</h3>"
-            "<table><thead><tr><th>index</th><th>name</th><th>kind</th><th>start [s]</th>"
-            "<th>end [s]</th><th>status</th></tr></thead><tbody>"
+            f'<table class="fixed">{_head(STEP_COLUMNS)}<tbody>'
             f'<tr{row_css}><td class="num">{_e(step.get("index"))}</td>'
             f"<td>{_e(step.get('name'))}</td><td>{_e(step.get('kind'))}</td>"
             f'<td class="num">{_e(format_number(step.get("start_s")))}</td>'
@@ -187,7 +208,7 @@ def _key_values(d: Mapping[str, Any]) -> str:
         for k, v in d.items()
         if not isinstance(v, Mapping | list)
     )
-    return f"<table><tbody>{rows}</tbody></table>" if rows else ""
+    return f'<table class="kv"><tbody>{rows}</tbody></table>' if rows else ""
 
 
 def _timing(timing: Mapping[str, Any]) -> str:
@@ -205,7 +226,8 @@ def _timing(timing: Mapping[str, Any]) -> str:
             for k, v in dists.items()
         )
         out.append(
-            f"<table><thead><tr><th>quantity</th>{head}</tr></thead><tbody>{rows}</tbody></table>"
+            f'<table class="kv"><thead><tr><th>quantity</th>{head}</tr></thead>'
+            f"<tbody>{rows}</tbody></table>"
         )
     out.append(_key_values(timing) or ("" if dists else '<p class="none">No timing.</p>'))
     return "".join(out)

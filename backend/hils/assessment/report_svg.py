@@ -128,8 +128,8 @@ def line_plot_svg(
     window_s: Sequence[float] | None = None,
     bound: Mapping[str, object] | None = None,
     reference_y: Sequence[float] | None = None,
-    width_px: int = 760,
-    height_px: int = 280,
+    width_px: int = 1000,
+    height_px: int = 300,
     plot_id: str = "plot",
 ) -> str:
     """One ``<svg>`` element: ``y`` [``unit``] over ``t_s`` [s] with window, bounds, reference
@@ -186,7 +186,7 @@ def line_plot_svg(
             f'stroke="{GRID_COLOUR}"/><text x="{px:.1f}" y="{y1 + 16}" '
             f'text-anchor="middle" class="tick">{format_number(tick)}</text>'
         )
-    for tick in nice_ticks(vlo, vhi, 6):
+    for tick in nice_ticks(vlo, vhi, 8):
         py = sy(tick)
         out.append(
             f'<line x1="{x0}" y1="{py:.1f}" x2="{x1}" y2="{py:.1f}" '
@@ -210,11 +210,13 @@ def line_plot_svg(
     for key, value in lines:
         py = sy(value)
         label = f"{BOUND_WORDS.get(key, key)} {format_number(value)} {unit}".strip()
+        label_y = py - 4 if py - 4 > y0 + 12 else py + 13  # below a line at the top edge
         out.append(
             f'<line x1="{x0}" y1="{py:.1f}" x2="{x1}" y2="{py:.1f}" '
             f'stroke="{BOUND_COLOUR}" stroke-width="1.5" stroke-dasharray="6 4" '
-            f'class="bound"/><text x="{x1 - 4}" y="{py - 4:.1f}" text-anchor="end" '
-            f'class="bound-label" fill="{BOUND_COLOUR}">{escape(label)}</text>'
+            f'class="bound"/><text x="{x1 - 4}" y="{label_y:.1f}" text-anchor="end" '
+            f'class="bound-label" fill="{BOUND_COLOUR}" stroke="white" stroke-width="3" '
+            f'paint-order="stroke">{escape(label)}</text>'
         )
     for colour, group in ((REFERENCE_COLOUR, ref_runs), (SIGNAL_COLOUR, runs)):
         for run in group:
@@ -222,18 +224,20 @@ def line_plot_svg(
                 f'<path d="{_path(run, sx, sy)}" fill="none" stroke="{colour}" '
                 f'stroke-width="1.6" stroke-linejoin="round" {clip}/>'
             )
-    out.append(_legend(x0 + 8, y0 + 8, signal, bool(ref_runs), bool(lines), len(window) == 2))
+    out.append(_legend(x1, 6, signal, bool(ref_runs), bool(lines), len(window) == 2))
     out.append("</svg>")
     return "".join(out)
 
 
-def _legend(x: float, y: float, signal: str, reference: bool, bound: bool, window: bool) -> str:
+def _legend(right: float, y: float, signal: str, reference: bool, bound: bool, window: bool) -> str:
+    """The legend in the top margin, its right edge at ``right``."""
     items: list[tuple[str, str]] = [(f'stroke="{SIGNAL_COLOUR}"', signal)]
     if reference:
         items.append((f'stroke="{REFERENCE_COLOUR}"', "reference"))
     if bound:
         items.append((f'stroke="{BOUND_COLOUR}" stroke-dasharray="6 4"', "bound"))
     width = 8 + sum(34 + 7 * len(label) for _, label in items) + (70 if window else 0)
+    x = right - width
     out = [
         f'<g class="legend"><rect x="{x}" y="{y}" width="{width}" height="20" '
         f'fill="white" fill-opacity="0.9" stroke="{GRID_COLOUR}"/>'
