@@ -320,7 +320,12 @@ def test_junit_failures_errors_and_a_warning_that_passes() -> None:
     assert cases["REQ-ST-05"].find("error") is not None
     props = {p.get("name"): p.get("value") for p in suite.iter("property")}
     assert props["REQ-SP-03.warning"] == "max |speed| 705 > 700 (warning)"
-    assert props["REQ-LT-01.measured"] == "712 N m" and props["REQ-LT-01.bound"] == "≤ 700 N m"
+    assert props["REQ-LT-01.measured"] == "712.0" and props["REQ-LT-01.bound"] == "max=700.0"
+    assert props["REQ-LT-01.unit"] == "N m" and props["REQ-ST-05.measured"] == ""
+    assert props["REQ-NAN-04.measured"] == "NaN" and props["REQ-NAN-04.margin"] == "inf"
+    assert "measured: 712 N m\nbound: ≤ 700 N m\nmargin: -12 N m" in (
+        cases["REQ-LT-01"].findtext("failure") or ""
+    )
     assert props["verdict"] == "fail" and props["run.machine_sha256"] == "ab" * 32
     assert "feedback timeout <x> & y" in (suite.findtext("system-out") or "")
 

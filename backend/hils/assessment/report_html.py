@@ -51,7 +51,7 @@ svg text { font-family: inherit; } .tick { font-size: 11px; fill: #333; }
 pre { background: #f7f7f8; border: 1px solid var(--rule); padding: 10px; font-size: 12px;
   overflow-x: auto; white-space: pre-wrap; word-break: break-word; }
 code, .hash { font-family: "DejaVu Sans Mono", Consolas, monospace; font-size: 12px; }
-@media print { body { max-width: none; padding: 0; font-size: 11px; }
+@media print { body { max-width: none; padding: 0; font-size: 11px; } table { font-size: 10.5px; }
   .banner { -webkit-print-color-adjust: exact; print-color-adjust: exact; }
   h2 { break-after: avoid; } table, figure { break-inside: avoid; } pre { white-space: pre-wrap; } }
 """
@@ -86,7 +86,9 @@ def _e(value: object) -> str:
 def _with_unit(value: object, unit: str) -> str:
     """``value`` and its unit, kept on one line (no-break spaces)."""
     text = format_number(value)
-    return text if value is None or not unit else f"{text} {unit}".replace(" ", "\u00a0")
+    if not unit or text in ("—", "NaN", "inf", "-inf"):
+        return text
+    return f"{text} {unit}".replace(" ", "\u00a0")
 
 
 def result_class(a: Mapping[str, Any]) -> tuple[str, str]:

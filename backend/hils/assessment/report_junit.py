@@ -54,6 +54,7 @@ def _window_s(a: Mapping[str, Any]) -> float:
 
 
 def _field(a: Mapping[str, Any], key: str) -> str:
+    """A figure as people read it (a ``<system-out>`` line): value with unit, bound in words."""
     unit = str(a.get("unit") or "")
     if key == "bound":
         return format_bound(a.get("bound"), unit)
@@ -61,6 +62,18 @@ def _field(a: Mapping[str, Any], key: str) -> str:
         text = format_number(a.get(key), digits=8)
         return f"{text} {unit}" if unit and a.get(key) is not None else text
     return "" if a.get(key) is None else str(a.get(key))
+
+
+def _property(a: Mapping[str, Any], key: str) -> str:
+    """A figure for machines (a suite property): bare number ("" when absent), "min=1;max=2"."""
+    value = a.get(key)
+    if value is None:
+        return ""
+    if key == "bound" and isinstance(value, Mapping):
+        return ";".join(f"{k}={_property({'v': v}, 'v')}" for k, v in value.items())
+    if isinstance(value, float):
+        return format_number(value, digits=12) if not math.isfinite(value) else repr(value)
+    return str(value)
 
 
 def _outcome(a: Mapping[str, Any]) -> str:
@@ -127,7 +140,7 @@ def render_junit(result: dict[str, Any]) -> str:
         outcome = _testcase(suite, campaign, a)
         counts[outcome] = counts.get(outcome, 0) + 1
         for key in CASE_FIELDS:
-            prop(f"{a.get('id')}.{key}", _field(a, key))
+            prop(f"{a.get('id')}.{key}", _property(a, key))
         if outcome == "warning":
             prop(f"{a.get('id')}.warning", a.get("message"))
     events = result.get("events") or []

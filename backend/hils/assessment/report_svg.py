@@ -37,9 +37,9 @@ def format_number(value: object, digits: int = 4) -> str:
         return "inf" if v > 0 else "-inf"
     if v == 0.0:
         return "0"
-    if 1e-3 <= abs(v) < 1e6:
-        return f"{v:.{digits}g}" if abs(v) < 10**digits else f"{v:.0f}"
-    return f"{v:.{digits - 1}e}"
+    if 1e-3 <= abs(v) < 1e6 and abs(v) >= 10**digits:
+        return f"{v:.0f}"  # 12346, not 1.235e+04
+    return f"{v:.{digits}g}"
 
 
 def format_bound(bound: Mapping[str, object] | None, unit: str = "") -> str:
