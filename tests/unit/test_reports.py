@@ -211,6 +211,7 @@ def test_html_is_self_contained_verdict_first_with_every_assessment(case: str) -
         assert f'id="a-{a["id"]}"' in page
     for bad in ('src="http', 'href="http', "<script", "url(http", "@import", "<link"):
         assert bad not in page.lower()
+    assert 'style="' not in page and page.count("<style>") == 1, "one hashable inline style"
     order = [
         page.index(h)
         for h in (

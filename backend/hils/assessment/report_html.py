@@ -69,9 +69,15 @@ ASSESSMENT_COLUMNS = {
 }
 STEP_COLUMNS = {"index": 8, "name": 31, "kind": 16, "start [s]": 11, "end [s]": 11, "status": 23}
 
+# the page's one inline style is the <style> element (no style attributes): a CSP can hash it
+CSS += "".join(
+    f"col.w{w} {{ width: {w}%; }}\n"
+    for w in sorted(set(ASSESSMENT_COLUMNS.values()) | set(STEP_COLUMNS.values()))
+)
+
 
 def _head(columns: dict[str, int]) -> str:
-    cols = "".join(f'<col style="width:{w}%">' for w in columns.values())
+    cols = "".join(f'<col class="w{w}">' for w in columns.values())
     return (
         f"<colgroup>{cols}</colgroup><thead><tr>"
         + "".join(f"<th>{escape(c)}</th>" for c in columns)
