@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -290,7 +291,13 @@ def test_nice_ticks_and_bounds() -> None:
 
 
 def _junit(result: dict[str, Any]) -> ET.Element:
-    xmlschema = pytest.importorskip("xmlschema")
+    """The JUnit XML of ``result``, validated (xmlschema is a dev dependency: CI must have it)."""
+    try:
+        import xmlschema
+    except ImportError:
+        if os.environ.get("CI"):
+            raise
+        pytest.skip("the xmlschema package is missing: pip install -e '.[dev]'")
     text = render_junit(result)
     xmlschema.XMLSchema(str(XSD)).validate(text)
     return ET.fromstring(text)
