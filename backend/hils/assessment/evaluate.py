@@ -130,7 +130,7 @@ def _unit(a: Assessment) -> str:
         return "s" if a.expect == "trip" else "trips"
     if a.kind == "energy":
         f = a.figure or ""
-        return "1" if f.endswith("fraction") else ("J" if f.endswith("_J") else "N m")
+        return "" if f.endswith("fraction") else ("J" if f.endswith("_J") else "N m")
     if a.statistic in ("time_above", "settling_time"):
         return "s"
     if a.statistic == "overshoot":
@@ -146,7 +146,7 @@ def _unit_of_name(name: str) -> str:
     ):  # fmt: skip
         if name.endswith(suffix):
             return unit
-    return "1"
+    return ""
 
 
 def _window_of(a: Assessment, st: StepTimes) -> tuple[float, float]:

@@ -75,9 +75,27 @@ def load_run(run_dir: Path, campaign: Campaign) -> RunData:
     record = read_record(run_dir)
     p = run_dir / TRACE_PARQUET
     trace = read_trace(p) if p.exists() else {}
+    if "time_s" in trace:
+        trace["time_s"] = monotonic_time(trace["time_s"], campaign.dt_s)
     data = RunData(run_dir, record, campaign, trace)
     data.steps = step_times(campaign, trace, data.statistics)
     return data
+
+
+def monotonic_time(t: np.ndarray, dt_s: float) -> np.ndarray:
+    """The plant time made strictly increasing: a row at which the plant did not advance (the
+    stop ramp after a trip or the cycle's end, while the loop went on) is one period after the
+    row before it, so what the loop did after the plant stopped keeps its place in time."""
+    t = np.asarray(t, dtype=np.float64)
+    if len(t) < 2:
+        return t
+    still = np.concatenate([[False], np.diff(t) <= 0.0])
+    if not still.any():
+        return t
+    out = t.copy()
+    for k in np.flatnonzero(still):
+        out[k] = out[k - 1] + dt_s
+    return out
 
 
 def step_times(
