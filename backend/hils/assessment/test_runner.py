@@ -23,7 +23,6 @@ from hils.realtime.run_record import read_record
 
 from .evaluate import evaluate_run
 
-
 REFERENCE_DIR = "reference-simulation"
 SIMULATION_REFERENCE = "simulation"
 

@@ -2,7 +2,8 @@
 
 Its commands, by module: ``offline`` (simulate, study stability), ``runs`` (run, compile,
 serve), ``test_command`` (test), ``host`` (bench virtual, rt check), ``users`` (user
-create/password/list); ``group`` is the group itself and its rule that a bad argument gives one ``error:`` line and exit code 2.
+create/password/list); ``group`` is the group itself and its rule that a bad argument gives
+one ``error:`` line and exit code 2.
 """
 
 from __future__ import annotations
