@@ -302,7 +302,8 @@ def _document(run: RunData, results: list[dict[str, Any]], models_dir: Path | No
         "format": RESULT_FORMAT,
         "verdict": verdict,
         "run": {
-            "id": rec.get("run_id", run.run_dir.name),
+            "id": rec.get("id", run.run_dir.name),
+            "hostname": rec.get("host", ""),
             "campaign": c.name,
             "mode": c.mode,
             "status": rec.get("status"),

@@ -35,9 +35,18 @@ def check_campaign(
         pr.guard(_check_machine, c, models_dir)
     if "cycle" in parts:
         pr.guard(_check_cycle, c, models_dir)
-    if c.mode == "hils" and "bench" in parts:
+    if (c.mode == "hils" or c.is_test) and "bench" in parts:  # a test's offline loop: its bench
         pr.guard(_check_bench, c, models_dir)
+    if c.steps and "machine" in parts and "cycle" in parts and not pr.errors:
+        pr.guard(_check_sequence, c, models_dir)
     pr.raise_any()
+
+
+def _check_sequence(c: Campaign, models_dir: Path | None) -> None:
+    """The steps compiled against the machine: wait signals, cycles, set_parameter writes."""
+    from .test_sequence import schedule_table
+
+    schedule_table(c, models_dir)
 
 
 def _check_overrides(c: Campaign, path: Path, pr: _Problems) -> dict[str, float]:

@@ -110,6 +110,13 @@ class RunSession:
         self.record["status"] = "starting"
         write_record(self.run_dir, self.record)
         try:
+            if self.campaign.is_test or self.campaign.mode == "hils":
+                from .test_sequence import schedule_table
+
+                md = Path(self.models_dir) if self.models_dir else None
+                steps = schedule_table(self.campaign, md)
+                total = sum(s["nominal_s"] for s in steps)
+                self.record["sequence"] = {"steps": steps, "nominal_s": total}
             if self.campaign.mode == "hils":
                 self._start_hils()
             else:

@@ -199,6 +199,17 @@ def compile_schedule(
     )
 
 
+def schedule_table(c: Campaign, models_dir: Path | None = None) -> list[dict[str, Any]]:
+    """The steps of ``c`` with their nominal start and length [s] (``Schedule.table``), as the
+    run record keeps them under ``sequence.steps`` (the console's progress bar and bands)."""
+    from hils.physics.model.machine import load_machine
+    from hils.physics.signal_table import build_signal_table
+
+    m = load_machine(c.machine, models_dir, mode="hils-plant", overrides=c.machine_overrides)
+    names = build_signal_table(m).names
+    return compile_schedule(c, m.model.input_names, names, models_dir).table()
+
+
 def _rows(duration_s: float, dt_s: float) -> int:
     return max(1, int(round(duration_s / dt_s)))
 
