@@ -319,13 +319,17 @@ def _assessment_tables(
 
 
 def load_campaign(path: str | Path) -> Campaign:
-    """Read a campaign TOML file; errors name the file and the field."""
+    """Read a campaign file: TOML, or JSON when it ends in ``.json`` (the document the
+    console's REST API stores and returns); errors name the file and the field."""
+    import json
+
     p = Path(path)
     try:
-        doc = tomllib.loads(p.read_text())
+        text = p.read_text()
+        doc = json.loads(text) if p.suffix.lower() == ".json" else tomllib.loads(text)
     except FileNotFoundError as exc:
         raise CampaignError("file", f"campaign file not found: {p}") from exc
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
         raise CampaignError("file", f"{p}: {exc}") from exc
     return parse_campaign(doc)
 

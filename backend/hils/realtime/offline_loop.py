@@ -167,6 +167,7 @@ def run_offline_test(
         else:
             held, age = None, 0.0
         w_read += actions.speed_offset_rad_per_s
+        step_idx, step_start = player.step_index, player.step_start_s  # the step this row plays
         if state is RunState.RUNNING:
             torque_req = plant.step(w_read)
             speed_req = plant.speed_target()
@@ -199,8 +200,8 @@ def run_offline_test(
         row[C["can_rx_rejected"]] = rejected
         row[C["warning_mask"]] = safety.warning_mask
         row[C["bench_state"]] = int(state)
-        row[C["step_index"]] = player.step_index
-        row[C["step_time_s"]] = plant.time_s - player.step_start_s
+        row[C["step_index"]] = step_idx
+        row[C["step_time_s"]] = plant.time_s - step_start
         n += 1
         if on_progress is not None and plant.time_s >= next_progress:
             next_progress += 1.0

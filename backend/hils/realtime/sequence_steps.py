@@ -85,19 +85,6 @@ class Step:
             out[key] = [list(p) for p in v] if key == "points" else v
         return out
 
-    @property
-    def nominal_s(self) -> float | None:
-        """Planned length [s] without the cycle's (None: a cycle step, known once loaded)."""
-        if self.kind in ("hold", "fault"):
-            return self.duration_s
-        if self.kind == "speed_profile":
-            return self.points[-1][0]
-        if self.kind == "wait":
-            return self.timeout_s
-        if self.kind == "set_parameter":
-            return 0.0
-        return None
-
 
 @dataclass(frozen=True)
 class SequenceChoice:

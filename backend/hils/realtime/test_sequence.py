@@ -225,7 +225,9 @@ def _packed(c: Campaign, models_dir: Path | None, mode: str, extra: Mapping[str,
 def _writes(
     c: Campaign, st: Step, at: str, base: Any, models_dir: Path | None, mode: str
 ) -> tuple[ParameterWrite, ...]:
-    """The packed entries that ``st.parameter = st.value`` changes (module docstring)."""
+    """The packed entries that ``st.parameter = st.value`` changes (module docstring). Which
+    entries the key acts on is found with a probe value away from both the campaign's and the
+    step's, so a step that sets the campaign's value back writes those entries too."""
     from hils.physics.errors import ModelFileError
 
     try:
@@ -234,13 +236,21 @@ def _writes(
         raise CampaignError(f"{at}.value", exc.reason) from exc
     except (KeyError, ValueError) as exc:
         raise CampaignError(f"{at}.parameter", str(exc)) from exc
+    probe_value = 1.5 * abs(st.value) + 1.0
+    try:
+        probe = _packed(c, models_dir, mode, {st.parameter: probe_value})
+    except (ModelFileError, KeyError, ValueError):
+        probe = new  # the probe left the key's range: the step's own value shows the entries
     writes: list[ParameterWrite] = []
-    for g, (a, b) in enumerate(zip(base, new, strict=True)):
-        if a.P.shape != b.P.shape or not np.array_equal(a.D, b.D):
-            raise CampaignError(
-                f"{at}.parameter", f"{st.parameter} changes the model's structure: not at run time"
-            )
-        for r, col in zip(*np.nonzero(a.P != b.P), strict=True):
+    for g, (a, b, p) in enumerate(zip(base, new, probe, strict=True)):
+        for other in (b, p):
+            if a.P.shape != other.P.shape or not np.array_equal(a.D, other.D):
+                raise CampaignError(
+                    f"{at}.parameter",
+                    f"{st.parameter} changes the model's structure: not at run time",
+                )
+        touched = (a.P != b.P) | (a.P != p.P)
+        for r, col in zip(*np.nonzero(touched), strict=True):
             writes.append(ParameterWrite(g, int(r), int(col), float(b.P[r, col])))
     if not writes:
         raise CampaignError(

@@ -336,6 +336,7 @@ class HilsLoop(WorkerReports):
                     speed, torque_meas = self._loss_speed, self._loss_torque
                     age = self._loss_age_s + (t1 - self._loss_since_ns) / NS_PER_S
                 speed += actions.speed_offset_rad_per_s
+                step_idx, step_start = player.step_index, player.step_start_s  # this row's
                 torque_req = plant.step(speed)
                 speed_req = plant.speed_target()
                 if player.stop_requested:
@@ -349,6 +350,7 @@ class HilsLoop(WorkerReports):
             else:
                 torque_req = 0.0
                 speed_req = 0.0
+                step_idx, step_start = player.step_index, player.step_start_s
             t2 = time.monotonic_ns()
             if link.inverter_fault or link.dyno_fault:
                 self._fault_details()
@@ -398,8 +400,8 @@ class HilsLoop(WorkerReports):
             row[i_txe] = link.tx_errors
             row[i_warn] = safety.warning_mask
             row[i_bench] = link.bench_state
-            row[i_sidx] = player.step_index
-            row[i_stime] = plant.time_s - player.step_start_s
+            row[i_sidx] = step_idx
+            row[i_stime] = plant.time_s - step_start
             row[:n_p] = plant.signals
             ring.write(row)
             if self.recording:

@@ -1,7 +1,8 @@
 """Campaigns: the document (``hils.realtime.campaign``) as the API body, and the stored row.
 
 The body of POST/PUT is the campaign document itself (sections ``campaign``,
-``machine_overrides``, ``solver``, ``bench``, ``realtime``, ``limits``). Types are checked here
+``machine_overrides``, ``solver``, ``bench``, ``realtime``, ``limits``; a test also
+``sequence``, ``steps``, ``assessments``). Types are checked here
 (strictly: no string-to-number coercion); ranges, names and the model files are checked by
 ``parse_campaign`` + ``check_campaign``, whose defaults apply to fields left out.
 
@@ -111,6 +112,21 @@ class CampaignDocument(BaseModel):
     limits: dict[str, Any] = Field(
         default_factory=dict,
         description=f"safety limits (hils.realtime.safety_config); at most {MAX_LIMIT_KEYS} keys",
+    )
+    # a test (docs/test-sequences.md); hils.realtime.campaign.parse_campaign_all checks each
+    # field and names it (steps[i].key, assessments[i].key, sequence.settable)
+    sequence: dict[str, Any] | None = Field(
+        default=None, description="{settable: [machine keys a set_parameter step may write]}"
+    )
+    steps: list[dict[str, Any]] | None = Field(
+        default=None,
+        description="the test sequence: tables with a kind (cycle, hold, speed_profile, wait, "
+        "fault, set_parameter) and its keys; none: the cycle is played",
+    )
+    assessments: list[dict[str, Any]] | None = Field(
+        default=None,
+        description="requirements judged after the run: tables with an id, a kind (statistic, "
+        "reference, event, energy), a step and a bound",
     )
 
     @model_validator(mode="before")

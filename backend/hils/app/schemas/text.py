@@ -16,7 +16,7 @@ a string longer than ``MAX_TEXT``  4,000 characters (``campaign.description``'s 
 a key longer than ``MAX_KEY``      128 characters
 more keys in one table than        ``MAX_TABLE_KEYS`` (1,000; ``section_keys`` may lower it
                                    per section, e.g. ``limits``: 64)
-a list longer than ``MAX_LIST``    1,000 items (no campaign field is a list today)
+a list longer than ``MAX_LIST``    1,000 items (a test's ``steps`` and ``assessments``)
 nesting deeper than ``MAX_DEPTH``  8 levels
 more values than ``MAX_VALUES``    20,000 in the whole document
 =================================  =========================================================
