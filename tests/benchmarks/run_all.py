@@ -111,6 +111,10 @@ def main() -> None:
     schemes_section(args.quick)
     simulation_mode_section(args.quick)
 
+    from tests.benchmarks import sequence_bench  # a test campaign offline, its verdict
+
+    sequence_bench.print_section(table, args.quick)
+
     from tests.benchmarks import peers  # solver peers (CVODE, scipy) and the convergence table
 
     peers.print_section(table, args.quick)
