@@ -5,6 +5,8 @@ import type { LiveRunInfo, LiveRunState } from "../src/live/messages";
 import { LiveStore } from "../src/live/store";
 import { niceTicks, tickLabels } from "../src/plots/ticks";
 
+const NO_ALARMS = { active: 0, latest: [] }; // the server's alarm latch, nothing latched
+
 const open = { state: "open" as const, attempt: 0, retryInMs: null, reason: "" };
 const run: LiveRunInfo = {
   run_id: "r1",
@@ -124,12 +126,12 @@ describe("the live store measures on the server's clock and catches up", () => {
     s.nowMs = () => now;
     s.link = open;
     s.handle({ type: "run", ...run });
-    s.handle({ type: "state", server_time_s: 200, run_id: "r1", state: { status: "running", phase: "running", run_state: 2 }, health: {}, alarms: [], latch: null });
+    s.handle({ type: "state", server_time_s: 200, run_id: "r1", state: { status: "running", phase: "running", run_state: 2 }, health: {}, alarms: [], latch: null, alarm_latch: NO_ALARMS });
     const batch = { type: "batch" as const, run_id: "r1", seq: 1, server_time_s: 200, pushed_time_s: 199.97, newest_push_s: 199.99, rows_in_batch: 3, stride: 5, signals: { time_s: [1, 1.005] }, min: {}, max: {} };
     s.handle(batch);
     expect(s.dataAgeS()).toBeCloseTo(0.01, 6);
     now += 2500; // heartbeats keep coming, the rows do not
-    s.handle({ type: "state", server_time_s: 202.5, run_id: "r1", state: { status: "running", phase: "running", run_state: 2 }, health: {}, alarms: [], latch: null });
+    s.handle({ type: "state", server_time_s: 202.5, run_id: "r1", state: { status: "running", phase: "running", run_state: 2 }, health: {}, alarms: [], latch: null, alarm_latch: NO_ALARMS });
     expect(s.dataAgeS()).toBeCloseTo(2.51, 6);
     expect(s.status().link).toMatchObject({ text: "live data late", level: "warn" });
     s.markDrawn(0.5); // the plots show t = 0.5 s while 1.005 s arrived
@@ -146,7 +148,7 @@ describe("a page that falls behind the stream drops its backlog", () => {
     (s as unknown as { socket: unknown }).socket = { reconnectNow, stop() {} };
     s.link = open;
     const state = (serverS: number) =>
-      s.handle({ type: "state", server_time_s: serverS, run_id: null, state: {}, health: {}, alarms: [], latch: null });
+      s.handle({ type: "state", server_time_s: serverS, run_id: null, state: {}, health: {}, alarms: [], latch: null, alarm_latch: NO_ALARMS });
     state(500); // on time: the clock's reference
     // one stall of 4 s, then the queue drains in 50 ms: no reconnect
     now = 504_000;

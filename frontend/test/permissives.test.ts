@@ -4,6 +4,8 @@ import { limitsCheck, permissivesOf } from "../src/components/Permissives";
 import type { LiveMessage } from "../src/live/messages";
 import { LiveStore } from "../src/live/store";
 
+const NO_ALARMS = { active: 0, latest: [] }; // the server's alarm latch, nothing latched
+
 const bench: BenchPublic = {
   name: "virtual-bench",
   description: "",
@@ -39,7 +41,7 @@ function liveStore(linkOpen: boolean): LiveStore {
   const s = new LiveStore(null);
   if (linkOpen) {
     s.link = { state: "open", attempt: 0, retryInMs: null, reason: "" };
-    s.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: {}, health: {}, alarms: [], latch: null });
+    s.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: {}, health: {}, alarms: [], latch: null, alarm_latch: NO_ALARMS });
   }
   return s;
 }
@@ -87,10 +89,11 @@ describe("start permissives", () => {
       health: {},
       alarms: [{ level: "trip", text: "first trip: inverter fault", t_s: 27.5 }],
       latch: null,
+      alarm_latch: NO_ALARMS,
     });
     expect(store.liveTrip?.text).toBe("first trip: inverter fault");
     expect(store.latched).toBeNull();
-    store.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: { status: "faulted" }, health: {}, alarms: [], latch });
+    store.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: { status: "faulted" }, health: {}, alarms: [], latch, alarm_latch: NO_ALARMS });
     expect(store.latched?.text).toContain("inverter fault (run r1, faulted)");
     expect(store.latched?.text).toContain("InjectedFault");
     expect(store.latched?.recovery).toBe("clear it");
@@ -98,12 +101,12 @@ describe("start permissives", () => {
     expect(trip?.ok).toBe(false);
     // a reload (hello) shows the same latch; a state without a latch field keeps it
     const other = liveStore(true);
-    other.handle({ type: "hello", server_time_s: NOW_S, run: null, batch_hz: 30, samples_per_s: 200, default_signals: [], run_id: null, state: {}, health: {}, alarms: [], latch });
+    other.handle({ type: "hello", server_time_s: NOW_S, run: null, batch_hz: 30, samples_per_s: 200, default_signals: [], run_id: null, state: {}, health: {}, alarms: [], latch, alarm_latch: NO_ALARMS });
     expect(other.latched?.run_id).toBe("r1");
     // (the server always sends latch; a state without it, of an older server, must not clear it)
     store.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: {}, health: {}, alarms: [] } as unknown as LiveMessage);
     expect(store.latched).not.toBeNull();
-    store.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: {}, health: {}, alarms: [], latch: null }); // acknowledged
+    store.handle({ type: "state", server_time_s: NOW_S, run_id: null, state: {}, health: {}, alarms: [], latch: null, alarm_latch: NO_ALARMS }); // acknowledged
     expect(permissivesOf({ campaign: campaign({}), bench, health, store }).find((c) => c.id === "trip")).toBeUndefined();
   });
 });

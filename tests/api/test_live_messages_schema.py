@@ -100,6 +100,17 @@ def test_every_message_of_a_live_session_is_its_model(client, login, monkeypatch
     assert any(set(s) == {"run_id", "mode", "status", "phase"} for s in states)  # it ended
 
 
+LATCHED_ALARM = {
+    "id": 7,
+    "run_id": "r1",
+    "limit_name": "speed_error",
+    "text": "speed_error: 37.6 rad/s above warn 30 rad/s for 200 ms",
+    "t_s": 2.5,
+    "count": 2,
+    "cleared": True,
+}
+
+
 def test_a_resync_and_the_alarms_are_their_models():
     async def go() -> list[dict[str, Any]]:
         hub = LiveHub(queue_messages=2, samples_per_s=1000)
@@ -110,6 +121,7 @@ def test_a_resync_and_the_alarms_are_their_models():
         alarms = health.alarms([[0.5, "trip", "motor overspeed"], [0.1, "note", "x"]])
         assert [a["level"] for a in alarms] == ["warning", "warning", "trip"]
         hub.set_state({"run_id": "r1", "status": "running"}, health.health(), alarms)
+        hub.set_alarm_latch({"active": 3, "latest": [LATCHED_ALARM]})
         slow = hub.connect()
         for _ in range(4):  # never read: reset to a resync
             hub.push_rows(rows)
@@ -123,6 +135,7 @@ def test_a_resync_and_the_alarms_are_their_models():
     assert msgs[0]["type"] == "resync" and msgs[0]["dropped"] >= 1
     for m in msgs:
         check(m)
+    assert msgs[0]["alarm_latch"] == {"active": 3, "latest": [LATCHED_ALARM]}
     assert msgs[0]["alarms"][0] == {
         "level": "warning",
         "limit": LIMIT_NAMES[0],

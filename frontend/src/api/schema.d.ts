@@ -657,6 +657,67 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/alarms": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Alarms
+         * @description Alarms, newest raise first (default: the active ones, at most 50).
+         */
+        get: operations["list_alarms_api_alarms_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/alarms/acknowledge": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Acknowledge All
+         * @description Acknowledge every active alarm, or those of ``run_id`` (operator); none active: an empty
+         *     list, nothing recorded.
+         */
+        post: operations["acknowledge_all_api_alarms_acknowledge_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/alarms/{alarm_id}/acknowledge": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Acknowledge
+         * @description Acknowledge one alarm (operator): it leaves the latch, named, timed and audited.
+         */
+        post: operations["acknowledge_api_alarms__alarm_id__acknowledge_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/metrics": {
         parameters: {
             query?: never;
@@ -713,6 +774,104 @@ export interface components {
              * @default
              */
             note?: string;
+        };
+        /**
+         * AlarmAcknowledge
+         * @description Body of POST /api/alarms/{alarm_id}/acknowledge.
+         */
+        AlarmAcknowledge: {
+            /**
+             * Note
+             * @description what was found and done (optional)
+             * @default
+             */
+            note?: string;
+        };
+        /**
+         * AlarmAcknowledgeAll
+         * @description Body of POST /api/alarms/acknowledge: every active alarm, or those of one run.
+         */
+        AlarmAcknowledgeAll: {
+            /**
+             * Run Id
+             * @description only this run's alarms (null: every run's)
+             */
+            run_id?: string | null;
+            /**
+             * Note
+             * @description what was found and done (optional)
+             * @default
+             */
+            note?: string;
+        };
+        /**
+         * AlarmPublic
+         * @description A warning of a HILS run, latched until an operator acknowledges it.
+         */
+        AlarmPublic: {
+            /** Id */
+            id: number;
+            /** Run Id */
+            run_id: string;
+            /**
+             * Limit Name
+             * @description the limit (hils.realtime.safety_config.LIMIT_NAMES)
+             */
+            limit_name: string;
+            /**
+             * Level
+             * @constant
+             */
+            level: "warning";
+            /**
+             * Text
+             * @description the newest raise's text, as the worker wrote it
+             */
+            text: string;
+            /**
+             * T S
+             * @description plant time of the newest raise [s]
+             */
+            t_s: number | null;
+            /**
+             * Count
+             * @description raises folded into this alarm while unacknowledged
+             */
+            count: number;
+            /**
+             * Raised At
+             * Format: date-time
+             * @description first raise (server wall clock)
+             */
+            raised_at: string;
+            /**
+             * Last Raised At
+             * Format: date-time
+             * @description newest raise (server wall clock)
+             */
+            last_raised_at: string;
+            /**
+             * Cleared At
+             * @description when the worker said the limit was back (null: still active, or the run ended before)
+             */
+            cleared_at: string | null;
+            /**
+             * Acknowledged At
+             * @description null: latched
+             */
+            acknowledged_at: string | null;
+            /** Acknowledged By */
+            acknowledged_by: string | null;
+            /** Note */
+            note: string | null;
+        };
+        /** AlarmsAcknowledged */
+        AlarmsAcknowledged: {
+            /**
+             * Acknowledged
+             * @description the alarms acknowledged now
+             */
+            acknowledged: components["schemas"]["AlarmPublic"][];
         };
         /** AuditEntryPublic */
         AuditEntryPublic: {
@@ -2049,6 +2208,24 @@ export interface components {
             text: string;
         };
         /**
+         * LiveAlarmLatch
+         * @description The server's alarm latch (``hils.app.runs.alarm_latch.summary``): alarms not yet
+         *     acknowledged by an operator, the same for every viewer.
+         */
+        LiveAlarmLatch: {
+            /**
+             * Active
+             * @description alarms waiting for an acknowledgement
+             * @default 0
+             */
+            active?: number;
+            /**
+             * Latest
+             * @description the newest of them (at most 5), newest first
+             */
+            latest?: components["schemas"]["LiveLatchedAlarm"][];
+        };
+        /**
          * LiveBatch
          * @description The rows that arrived since the last tick, strided on the run's grid, column-major.
          */
@@ -2253,6 +2430,8 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /** @description alarms latched until acknowledged (alarms: what is at warning level now) */
+            alarm_latch: components["schemas"]["LiveAlarmLatch"];
             /** @description the streaming run (null: none) */
             run: components["schemas"]["LiveRunInfo"] | null;
             /**
@@ -2326,6 +2505,44 @@ export interface components {
             runs: string[];
         };
         /**
+         * LiveLatchedAlarm
+         * @description An alarm latched on the server (``hils.app.runs.alarm_latch.describe``).
+         */
+        LiveLatchedAlarm: {
+            /**
+             * Id
+             * @description the alarm's id (POST /api/alarms/{id}/acknowledge)
+             */
+            id: number;
+            /** Run Id */
+            run_id: string;
+            /**
+             * Limit Name
+             * @description the limit (hils.realtime.safety_config.LIMIT_NAMES)
+             */
+            limit_name: string;
+            /**
+             * Text
+             * @description the newest raise's text
+             */
+            text: string;
+            /**
+             * T S
+             * @description plant time of the newest raise [s]
+             */
+            t_s: number | null;
+            /**
+             * Count
+             * @description raises folded into this alarm while unacknowledged
+             */
+            count: number;
+            /**
+             * Cleared
+             * @description the worker said the limit is back (still latched)
+             */
+            cleared: boolean;
+        };
+        /**
          * LiveResync
          * @description A hello after this viewer's queue overflowed: what it had not read was dropped.
          */
@@ -2351,6 +2568,8 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /** @description alarms latched until acknowledged (alarms: what is at warning level now) */
+            alarm_latch: components["schemas"]["LiveAlarmLatch"];
             /** @description the streaming run (null: none) */
             run: components["schemas"]["LiveRunInfo"] | null;
             /**
@@ -2584,6 +2803,8 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /** @description alarms latched until acknowledged (alarms: what is at warning level now) */
+            alarm_latch: components["schemas"]["LiveAlarmLatch"];
         };
         /**
          * LiveSubscribe
@@ -4052,6 +4273,122 @@ export interface operations {
                 content?: never;
             };
             /** @description nothing to clear */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    list_alarms_api_alarms_get: {
+        parameters: {
+            query?: {
+                /** @description active: not acknowledged yet; all: acknowledged too */
+                state?: "active" | "all";
+                /** @description only this run's */
+                run_id?: string | null;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AlarmPublic"][];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    acknowledge_all_api_alarms_acknowledge_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["AlarmAcknowledgeAll"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AlarmsAcknowledged"];
+                };
+            };
+            /** @description a bad run id or note */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    acknowledge_api_alarms__alarm_id__acknowledge_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description alarm id */
+                alarm_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["AlarmAcknowledge"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AlarmPublic"];
+                };
+            };
+            /** @description no such alarm */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description already acknowledged */
             409: {
                 headers: {
                     [name: string]: unknown;

@@ -23,6 +23,9 @@ export type BenchFault = Schemas["LiveBenchFault"];
 export type LiveTrip = Schemas["LiveTrip"];
 /** `latch`: the server's trip latch (hils.app.runs.trip_latch.latched), the same for every viewer. */
 export type LiveLatch = Schemas["LiveLatch"];
+/** `alarm_latch`: alarms latched until an operator acknowledges them (hils.app.runs.alarm_latch.summary). */
+export type LiveAlarmLatch = Schemas["LiveAlarmLatch"];
+export type LiveLatchedAlarm = Schemas["LiveLatchedAlarm"];
 
 /** The first message of a connection, or the same after this viewer was too slow (`resync`). */
 export type HelloMessage = Schemas["LiveHello"] | Schemas["LiveResync"];

@@ -180,3 +180,37 @@ class AuditLog(Base):
     action: Mapped[str] = mapped_column(String(64), index=True)
     target: Mapped[str] = mapped_column(String(TEXT_LENGTH), default="")
     detail: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+
+
+# ---------------------------------------------------------------------------- alarms (issue 15)
+class Alarm(Base):
+    """A warning of a HILS run latched on the console (``hils.app.runs.alarm_latch``): raised
+    by a worker event of kind "warning", ``cleared_at`` set by its "warning_cleared", latched
+    until an operator acknowledges it. At most one unacknowledged alarm per (run, limit): a
+    repeat counts (``count``) and updates ``text``/``t_s``/``last_raised_at``."""
+
+    __tablename__ = "alarms"
+    __table_args__ = (
+        Index(
+            "uq_alarms_run_limit_open",
+            "run_id",
+            "limit_name",
+            unique=True,
+            sqlite_where=sql_text("acknowledged_at IS NULL"),
+            postgresql_where=sql_text("acknowledged_at IS NULL"),
+        ),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    limit_name: Mapped[str] = mapped_column(String(NAME_LENGTH))
+    level: Mapped[str] = mapped_column(String(16), default="warning")
+    text: Mapped[str] = mapped_column(Text)  # the newest raise's text
+    t_s: Mapped[float | None] = mapped_column(Float, nullable=True)  # plant time of the newest
+    count: Mapped[int] = mapped_column(Integer, default=1)  # raises folded into this alarm
+    raised_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now, index=True)
+    last_raised_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    cleared_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    acknowledged_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    acknowledged_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    note: Mapped[str | None] = mapped_column(Text, nullable=True)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from .alarms import router as alarms_router
 from .audit import router as audit_router
 from .auth import router as auth_router
 from .bench_control import router as bench_control_router
@@ -38,6 +39,7 @@ ROUTERS: list[APIRouter] = [
     run_traces_router,  # before runs_router: /api/runs/compare is not a run id
     runs_router,
     trips_router,
+    alarms_router,
     live_router,
     metrics_router,
     host_router,

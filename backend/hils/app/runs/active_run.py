@@ -38,6 +38,7 @@ class ActiveRun:
     task: asyncio.Task[None] | None = None
     poll_time_max_s: float = 0.0
     state_sent_s: float = 0.0
+    events_seen: int = 0  # events of the session's record handed to the alarm latch
     stop_by: str = ""  # who asked for a stop / e-stop (before the session existed, too)
     estop_by: str = ""
     done: threading.Event = field(default_factory=threading.Event)

@@ -18,10 +18,13 @@ viewer one message per tick, encoded once per distinct subscription:
   a peak that falls between two strided rows still shows (as an envelope or a tick in a
   statistics panel). ``time_s`` is always included. Non-finite values are null.
 - ``{"type": "state", "server_time_s", "run_id", "state": {...}, "health": {...}, "alarms":
-  [...], "latch": {...} | null}``: when it changed, and once a second as a heartbeat (also when
-  no rows come, so a viewer always has the server's clock: ``server_time_s``); ``latch`` is the
-  server's trip latch (``trip_latch.latched``), the same for every viewer. ``state`` is the run
-  manager's ``ActiveRun.live_status`` (``status``, ``phase``, ``phase_since_s``, ``progress``...).
+  [...], "latch": {...} | null, "alarm_latch": {...}}``: when it changed, and once a second as
+  a heartbeat (also when no rows come, so a viewer always has the server's clock:
+  ``server_time_s``); ``latch`` is the server's trip latch (``trip_latch.latched``), the same
+  for every viewer; ``alarm_latch`` (``{"active": n, "latest": [...]}``) the alarms latched
+  until an operator acknowledges them (``alarm_latch.summary``), the same for every viewer too.
+  ``state`` is the run manager's ``ActiveRun.live_status`` (``status``, ``phase``,
+  ``phase_since_s``, ``progress``...).
 - ``{"type": "run", "run_id", "mode", "columns", "row_rate_hz", "duration_s", "cycle_duration_s",
   "phases": [{"name", "start_s", "end_s"}]}``: a run started (also sent on connect, in
   ``hello``; ``duration_s``: the planned plant time of the run, every repetition [s];
@@ -64,6 +67,7 @@ from pydantic import BaseModel
 
 from hils.app.schemas.live import (
     LiveAlarm,
+    LiveAlarmLatch,
     LiveBatch,
     LiveHealth,
     LiveHello,
@@ -177,6 +181,7 @@ class LiveHub:
             "health": LiveHealth(),
             "alarms": [],
             "latch": None,
+            "alarm_latch": LiveAlarmLatch(active=0, latest=[]),
         }
         self.seq = 0
         self.rows_seen = 0  # rows of the current run pushed so far (the stride's phase)
@@ -286,6 +291,13 @@ class LiveHub:
         valid = None if latch is None else LiveLatch.model_validate(latch)
         with self._lock:
             self.state["latch"] = valid
+            self._state_changed = True
+
+    def set_alarm_latch(self, alarms: dict[str, Any]) -> None:
+        """The server's alarm latch (``alarm_latch.summary``), sent with every state message."""
+        valid = LiveAlarmLatch.model_validate(alarms)
+        with self._lock:
+            self.state["alarm_latch"] = valid
             self._state_changed = True
 
     # ------------------------------------------------------------------ viewer side

@@ -27,8 +27,13 @@ drives when the commands stop); then the virtual bench is stopped.
 
 Trip latch (``trip_latch``): a HILS start is refused while a tripped run is unacknowledged; the
 latch is pushed to every viewer with the live state (``refresh_latch`` after each HILS run and
-each acknowledgement). The virtual bench lives only as long as a HILS run needs it: started for
-the run, stopped when it ends (no bench process listens between runs).
+each acknowledgement). Alarm latch (``alarm_latch``): every new "warning"/"warning_cleared"
+event of a HILS run becomes (or updates) an alarm row after the poll that brought it
+(``_take_alarms``, through ``alarm_latch.take_events``), and the alarms latched until an
+operator acknowledges them are pushed to every viewer (``refresh_alarms`` after a change and
+each acknowledgement); they do not block starts. The virtual bench lives only as long as a
+HILS run needs it: started for the run, stopped when it ends (no bench process listens between
+runs).
 """
 
 from __future__ import annotations
@@ -48,7 +53,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from hils.app.core.settings import Settings
 from hils.app.core.tables import Run, User
-from hils.app.runs import run_store, trip_latch
+from hils.app.runs import alarm_latch, run_store, trip_latch
 from hils.app.runs.active_run import ActiveRun
 from hils.app.runs.bench_manager import BenchManager
 from hils.app.runs.live import LiveHub
@@ -92,6 +97,7 @@ class RunManager:
         self.loop = asyncio.get_running_loop()
         self.hub.start()
         await asyncio.to_thread(self.refresh_latch)
+        await asyncio.to_thread(self.refresh_alarms)
 
     def host_check_busy(self) -> bool:
         """A host check (``routes/host.py``) is running its probe on the worker's CPU."""
@@ -111,6 +117,34 @@ class RunManager:
             assert latch is not None
             self.hub.set_latch({**latch, "first_trip": None, "trips": [], "bench_faults": {}})
         return latch
+
+    def refresh_alarms(self) -> dict[str, Any]:
+        """Read the alarm latch from the database and push it to every viewer."""
+        with self.session_factory() as db:
+            alarms = alarm_latch.summary(db)
+        self.hub.set_alarm_latch(alarms)
+        return alarms
+
+    def record_alarms(self, run_id: str, events: list[Any]) -> int:
+        """Worker events of a HILS run into alarms (``alarm_latch.take_events``) and, when any
+        changed, the alarm latch to every viewer; returns the events taken."""
+        with self.session_factory() as db:
+            n = alarm_latch.take_events(db, run_id, events)
+        if n:
+            self.refresh_alarms()
+        return n
+
+    async def _take_alarms(self, run: ActiveRun) -> None:
+        """The run's events not seen yet that raise or clear an alarm (HILS runs)."""
+        if run.mode != "hils" or run.session is None:
+            return
+        events = run.session.record.get("events") or []
+        new, run.events_seen = events[run.events_seen :], len(events)
+        if any(len(e) >= 3 and e[1] in alarm_latch.EVENT_KINDS for e in new):
+            try:
+                await asyncio.to_thread(self.record_alarms, run.run_id, list(new))
+            except Exception:  # an alarm not recorded must not stop the run
+                log.exception("run %s: alarms not recorded", run.run_id)
 
     async def stop(self) -> None:
         self._stopping = True
@@ -233,6 +267,7 @@ class RunManager:
                 if not run.session.done:  # the last poll finalizes the trace: not counted
                     run.poll_time_max_s = max(run.poll_time_max_s, time.perf_counter() - t0)
                 status = self._after_poll(run, rows)
+                await self._take_alarms(run)
                 if status is not None:  # starting -> running: into the row (awaited, in order)
                     started = run.session.record.get("started_at")
                     await self._db(run_store.write_status, run.run_id, status, started)
@@ -244,6 +279,7 @@ class RunManager:
                 await self._db(run_store.write_end, run.run_id, "failed", cause)
         finally:
             try:
+                await self._take_alarms(run)  # the last poll's events (the alarms stay latched)
                 if run.session is not None and run.session.done:
                     await self._db(
                         run_store.write_final,

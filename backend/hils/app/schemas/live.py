@@ -7,9 +7,10 @@ with ``LiveSubscribe``, and the OpenAPI document carries them all in ``component
 (``frontend/src/live/messages.ts``) are generated from them like the REST types.
 
 Server to client: ``LiveHello`` (on connect), ``LiveResync`` (this viewer was too slow),
-``LiveRunMessage`` (a run started), ``LiveState`` (state, health, alarms, latch: on change and
-once a second), ``LiveBatch`` (telemetry rows, ``batch_hz`` times a second), ``LiveRunEnded``
-and ``LiveError`` (a client message was not understood). Client to server: ``LiveSubscribe``.
+``LiveRunMessage`` (a run started), ``LiveState`` (state, health, alarms, trip latch, alarm
+latch: on change and once a second), ``LiveBatch`` (telemetry rows, ``batch_hz`` times a
+second), ``LiveRunEnded`` and ``LiveError`` (a client message was not understood). Client to
+server: ``LiveSubscribe``.
 
 A field that is sometimes absent (no run yet, a run that ended: ``LiveRunState`` has only a few
 of its fields) is optional, without null, unless null is one of its values: the hub serializes
@@ -196,6 +197,28 @@ class LiveLatch(LiveModel):
     runs: list[str] = Field(description="their ids, newest first")
 
 
+class LiveLatchedAlarm(LiveModel):
+    """An alarm latched on the server (``hils.app.runs.alarm_latch.describe``)."""
+
+    id: int = Field(description="the alarm's id (POST /api/alarms/{id}/acknowledge)")
+    run_id: str
+    limit_name: str = Field(description="the limit (hils.realtime.safety_config.LIMIT_NAMES)")
+    text: str = Field(description="the newest raise's text")
+    t_s: float | None = Field(description="plant time of the newest raise [s]")
+    count: int = Field(description="raises folded into this alarm while unacknowledged")
+    cleared: bool = Field(description="the worker said the limit is back (still latched)")
+
+
+class LiveAlarmLatch(LiveModel):
+    """The server's alarm latch (``hils.app.runs.alarm_latch.summary``): alarms not yet
+    acknowledged by an operator, the same for every viewer."""
+
+    active: int = Field(0, description="alarms waiting for an acknowledgement")
+    latest: list[LiveLatchedAlarm] = Field(
+        default_factory=list, description="the newest of them (at most 5), newest first"
+    )
+
+
 # ---------------------------------------------------------------------------- server messages
 class _StatePayload(LiveModel):
     type: str = Field(description="the message's kind")  # a Literal in every message
@@ -207,6 +230,9 @@ class _StatePayload(LiveModel):
     health: LiveHealth
     alarms: list[LiveAlarm]
     latch: LiveLatch | None = Field(description="the trip latch (null: nothing latched)")
+    alarm_latch: LiveAlarmLatch = Field(
+        description="alarms latched until acknowledged (alarms: what is at warning level now)"
+    )
 
 
 class _HelloPayload(_StatePayload):
