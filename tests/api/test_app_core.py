@@ -81,7 +81,9 @@ def test_first_start_prints_a_generated_admin_password_once(app_settings, capsys
         assert r.status_code == 200
         with c.app.state.session_factory() as db:
             assert db.scalar(select(func.count()).select_from(User)) == 1
-            assert db.scalar(select(func.count()).select_from(Campaign)) == 2  # seeded once
+            shipped = len(list((default_models_dir() / "campaigns").glob("*.toml")))
+            assert shipped == 3  # demo-hils, demo-simulation, demo-test
+            assert db.scalar(select(func.count()).select_from(Campaign)) == shipped  # seeded once
             stored = json.dumps([a.detail for a in db.scalars(select(AuditLog))])
             assert password not in stored
 

@@ -39,10 +39,11 @@ def _error(r) -> tuple[str, list, str]:
 
 def test_seeded_demo_campaigns(client, login):
     rows = client.get("/api/campaigns", headers=login(client, "viewer")).json()
-    assert [c["name"] for c in rows] == ["demo-hils", "demo-simulation"]
+    assert [c["name"] for c in rows] == ["demo-hils", "demo-simulation", "demo-test"]
     assert rows[0]["mode"] == "hils" and rows[0]["machine"] == "excavator-20t"
     assert rows[0]["document"]["solver"]["dt_s"] == 0.001
-    assert len(_audit(client, "campaign.seed")) == 2
+    assert len(rows[2]["document"]["steps"]) == 5 and len(rows[2]["document"]["assessments"]) == 8
+    assert len(_audit(client, "campaign.seed")) == 3
 
 
 def test_create_read_update_delete(client, login):

@@ -15,7 +15,7 @@ def _demo() -> dict:
     return load_campaign(CAMPAIGNS / "demo-hils.toml").to_dict()
 
 
-@pytest.mark.parametrize("name", ["demo-hils", "demo-simulation"])
+@pytest.mark.parametrize("name", ["demo-hils", "demo-simulation", "demo-test"])
 def test_shipped_campaigns_load_check_and_round_trip(name):
     c = load_campaign(CAMPAIGNS / f"{name}.toml")
     check_campaign(c)

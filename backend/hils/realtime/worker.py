@@ -7,7 +7,11 @@ Per period (1 ms by default), in this order::
                  counted and skipped, never caught up
     receive      the frames left on the bus, without blocking
     commands     the supervisor's requests (start, stop, estop) from the pipe, without blocking
-    plant        RUNNING only: one step with the measured speed -> load torque request
+    sequence     RUNNING only: a step that began or ended acts (its faults on or off, its
+                 parameter writes, its events: ``sequence_actions``); a feedback_loss fault
+                 holds the readings and ages the feedback, a speed_offset adds to the speed
+    plant        RUNNING only: one step of the compiled schedule (``test_sequence``) with the
+                 measured speed -> load torque request; a wait that timed out stops the run
     safety       limits, watchdog, state machine, clamp + slew (``SafetySupervisor.update``)
     send         HilsInverterCmd + HilsDynoCmd every period, HilsHeartbeat when due
     telemetry    one row into the shared-memory ring (worker columns + plant signals)
