@@ -230,3 +230,22 @@ def test_list_filters(client, login):
     assert client.get("/api/campaigns?mode=x", headers=v).status_code == 422
     assert client.get("/api/campaigns/0", headers=v).status_code == 422
     assert client.get(f"/api/campaigns/{2**40}", headers=v).status_code == 422
+
+
+def test_a_stored_test_campaign_downloads_as_toml_that_hils_reads(client, login, tmp_path):
+    from hils.realtime.campaign import load_campaign
+
+    rows = client.get("/api/campaigns", headers=login(client, "viewer")).json()
+    demo = next(r for r in rows if r["name"] == "demo-test")
+    r = client.get(f"/api/campaigns/{demo['id']}/campaign.toml", headers=login(client, "viewer"))
+    assert r.status_code == 200 and r.headers["content-type"].startswith("application/toml")
+    assert 'filename="demo-test.toml"' in r.headers["content-disposition"]
+    (tmp_path / "c.toml").write_text(r.text)
+    assert load_campaign(tmp_path / "c.toml") == load_campaign(CAMPAIGNS_DIR / "demo-test.toml")
+    assert (
+        client.get(
+            "/api/campaigns/99999/campaign.toml", headers=login(client, "viewer")
+        ).status_code
+        == 404
+    )
+    assert client.get(f"/api/campaigns/{demo['id']}/campaign.toml").status_code == 401

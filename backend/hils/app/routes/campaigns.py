@@ -214,6 +214,26 @@ def get_campaign(campaign_id: IdPath, db: SessionDep, _user: ViewerUser) -> Camp
     return _public(_live(db, campaign_id))
 
 
+@router.get(
+    "/{campaign_id}/campaign.toml",
+    response_class=Response,
+    responses={**NOT_FOUND, 200: {"content": {"application/toml": {}}}},
+)
+def campaign_toml(campaign_id: IdPath, db: SessionDep, _user: ViewerUser) -> Response:
+    """The campaign document as a TOML file (what ``hils run`` and ``hils test`` read): the
+    same test runs headless or in CI from what the console stores."""
+    import tomli_w
+
+    row = _live(db, campaign_id)
+    doc = {k: v for k, v in row.document.items() if v not in (None, [], {})}
+    text = f"# campaign {row.name!r} as stored by the console (id {row.id})\n" + tomli_w.dumps(doc)
+    return Response(
+        text,
+        media_type="application/toml",
+        headers={"Content-Disposition": f'attachment; filename="{row.name}.toml"'},
+    )
+
+
 @router.put(
     "/{campaign_id}",
     response_model=CampaignPublic,
