@@ -147,9 +147,16 @@ class Run(Base):
     acknowledged_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
     acknowledged_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
     acknowledge_note: Mapped[str | None] = mapped_column(Text, nullable=True)
+    # a test's verdict (``hils.app.runs.run_judging``): pass, fail, error; null: not a test or
+    # not judged yet; ``verdict_message`` says why judging failed (verdict "error")
+    verdict: Mapped[str | None] = mapped_column(String(16), nullable=True)
+    verdict_message: Mapped[str | None] = mapped_column(Text, nullable=True)
 
     events: Mapped[list[RunEvent]] = relationship(
         back_populates="run", order_by="RunEvent.id", cascade="all, delete-orphan"
+    )
+    assessments: Mapped[list[RunAssessment]] = relationship(
+        back_populates="run", order_by="RunAssessment.position", cascade="all, delete-orphan"
     )
 
 
@@ -167,6 +174,32 @@ class RunEvent(Base):
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
 
     run: Mapped[Run] = relationship(back_populates="events")
+
+
+class RunAssessment(Base):
+    """One judged assessment of a test run (the result document's ``assessments[position]``);
+    ``bound_min``/``bound_max`` null where the bound has no such side, ``measured`` and
+    ``margin`` null where nothing was measured."""
+
+    __tablename__ = "run_assessments"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    position: Mapped[int] = mapped_column(Integer)
+    assessment_id: Mapped[str] = mapped_column(String(TEXT_LENGTH), index=True)
+    title: Mapped[str] = mapped_column(Text)
+    step: Mapped[str | None] = mapped_column(String(TEXT_LENGTH), nullable=True)
+    kind: Mapped[str] = mapped_column(String(32))
+    severity: Mapped[str] = mapped_column(String(16))
+    result: Mapped[str] = mapped_column(String(16))
+    measured: Mapped[float | None] = mapped_column(Float, nullable=True)
+    bound_min: Mapped[float | None] = mapped_column(Float, nullable=True)
+    bound_max: Mapped[float | None] = mapped_column(Float, nullable=True)
+    margin: Mapped[float | None] = mapped_column(Float, nullable=True)
+    unit: Mapped[str] = mapped_column(String(32))
+    message: Mapped[str] = mapped_column(Text)
+
+    run: Mapped[Run] = relationship(back_populates="assessments")
 
 
 class AuditLog(Base):
