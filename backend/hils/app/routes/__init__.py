@@ -18,6 +18,7 @@ from .host import router as host_router
 from .live import router as live_router
 from .machines import router as machines_router
 from .metrics import router as metrics_router
+from .run_reports import router as run_reports_router
 from .run_traces import router as run_traces_router
 from .runs import router as runs_router
 from .scene import router as scene_router
@@ -37,6 +38,7 @@ ROUTERS: list[APIRouter] = [
     scene_router,
     run_traces_router,  # before runs_router: /api/runs/compare is not a run id
     runs_router,
+    run_reports_router,
     trips_router,
     live_router,
     metrics_router,

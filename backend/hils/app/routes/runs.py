@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from datetime import UTC, datetime
+from pathlib import Path as FsPath
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Path, Query, Request, status
@@ -30,12 +31,13 @@ from hils.app.core.deps import (
 )
 from hils.app.core.errors import ResponsesDoc
 from hils.app.core.tables import Run, RunEvent, User
-from hils.app.runs import campaign_store
+from hils.app.runs import campaign_store, report_files, run_results
 from hils.app.runs.active_run import ActiveRun
 from hils.app.runs.run_manager import RunConflict, RunManager
 
 from ..schemas.runs import (
     RUN_ID_PATTERN,
+    AssessmentsSummary,
     EstopPublic,
     NoteCreate,
     RunDetail,
@@ -43,6 +45,7 @@ from ..schemas.runs import (
     RunLive,
     RunPublic,
     RunStatus,
+    RunStep,
     StopPublic,
 )
 from .campaigns import validate_campaign_document
@@ -188,12 +191,21 @@ def list_runs(
 
 @router.get("/api/runs/{run_id}", response_model=RunDetail, responses=NOT_FOUND)
 def get_run(run_id: RunIdPath, request: Request, db: SessionDep, _user: ViewerUser) -> RunDetail:
-    """The run's row (settings frozen at start, statistics, first trip), its events and notes,
-    and while it is active its live status."""
-    row = db.scalar(select(Run).where(Run.id == run_id).options(selectinload(Run.events)))
+    """The run's row (settings frozen at start, statistics, first trip, a test's verdict), its
+    events and notes, a test's steps and the counts of its judged assessments, and while it is
+    active its live status."""
+    q = select(Run).where(Run.id == run_id)
+    row = db.scalar(q.options(selectinload(Run.events), selectinload(Run.assessments)))
     if row is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no run {run_id}")
-    return public(row, getattr(request.app.state, "run_manager", None), RunDetail)
+    out: RunDetail = public(row, getattr(request.app.state, "run_manager", None), RunDetail)
+    judged = row.verdict is not None
+    out.steps = [RunStep(**s) for s in report_files.run_steps(FsPath(row.run_dir), judged)]
+    if judged and row.assessments:
+        out.assessments_summary = AssessmentsSummary(
+            **run_results.assessments_summary(row.assessments)
+        )
+    return out
 
 
 @router.post(

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from hils.app.runs.run_health import RunHealth, state_name
-from hils.app.runs.run_phase import BENCH_COMING_UP, CyclePlan, phase_of
+from hils.app.runs.run_phase import BENCH_COMING_UP, JUDGING, CyclePlan, phase_of
 from hils.realtime.campaign import Campaign
 from hils.realtime.session import RunSession
 
@@ -45,6 +45,7 @@ class ActiveRun:
     phase: str = BENCH_COMING_UP  # hils.app.runs.run_phase
     phase_since_s: float = field(default_factory=time.time)  # server wall time it began [s]
     plan: CyclePlan = field(default_factory=CyclePlan)
+    judging: bool = False  # a finished test run being judged (run_manager._judge)
 
     def time_s(self) -> float | None:
         s = self.session
@@ -75,9 +76,11 @@ class ActiveRun:
         s = self.session
         code = int(s.run_state) if s is not None else 0
         time_s = self.time_s()
+        phase = self.update_phase()
         return {
             "status": self.status,
-            "phase": self.update_phase(),
+            "phase": JUDGING if self.judging else phase,
+            "judging": self.judging,
             "phase_since_s": self.phase_since_s,
             "created_s": self.created_s,
             "progress": self.plan.progress(self.computed_time_s()),

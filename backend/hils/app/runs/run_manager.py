@@ -19,7 +19,9 @@ Per run::
                died or a campaign needs another bench/machine) -> RunSession.start() -> every
                POLL_S: poll() -> rows to the LiveHub and the 3D scene, health/alarms, status
                changes into the row -> at the end the final record into the row (status, cause,
-               times, statistics, first_trip) and its events into run_events
+               times, statistics, first_trip) and its events into run_events -> a test
+               campaign's run is judged (``run_judging``; phase "judging"), its verdict and
+               assessments into the row and run_assessments (``run_results``)
 
 Shutdown stops every run safely: stop (torque ramps to zero), wait ``SHUTDOWN_STOP_S``, then
 e-stop, wait ``SHUTDOWN_ESTOP_S``, then the worker is killed (the bench's watchdog disables the
@@ -48,11 +50,12 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from hils.app.core.settings import Settings
 from hils.app.core.tables import Run, User
-from hils.app.runs import run_store, trip_latch
+from hils.app.runs import run_results, run_store, trip_latch
 from hils.app.runs.active_run import ActiveRun
 from hils.app.runs.bench_manager import BenchManager
 from hils.app.runs.live import LiveHub
 from hils.app.runs.run_health import RunHealth
+from hils.app.runs.run_judging import judge_finished_run
 from hils.app.runs.run_phase import CyclePlan
 from hils.realtime.campaign import Campaign
 from hils.realtime.run_record import FINAL_STATUSES
@@ -251,10 +254,44 @@ class RunManager:
                         run.session.record,
                         run.poll_time_max_s,
                     )
+                if run.campaign.is_test:
+                    await self._judge(run)
             finally:
                 self._finish(run)
                 if run.mode == "hils":
                     await self._after_hils_run()
+
+    async def _judge(self, run: ActiveRun) -> None:
+        """Judge a finished test run in its executor thread (``run_judging``: a HILS run's
+        simulation reference first) and store the verdict and assessments; viewers see the
+        phase "judging" meanwhile. Nothing here may lose the run: failures are logged."""
+        run.judging = True
+        if run.session is not None:  # the final status, as the row has it now
+            run.status = run.session.record.get("status", run.status)
+        if run.mode == "hils":
+            self._push_state(run)
+        models_dir = Path(self.settings.models_dir) if self.settings.models_dir else None
+        try:
+            loop = asyncio.get_running_loop()
+            judgement = await loop.run_in_executor(
+                run.executor,
+                judge_finished_run,
+                run.campaign,
+                run.run_dir,
+                models_dir,
+                lambda rid: run_results.run_dir_of(self.session_factory, rid),
+            )
+            await self._db(
+                run_results.write_verdict,
+                run.run_id,
+                judgement.verdict,
+                judgement.message,
+                judgement.result,
+            )
+        except Exception:
+            log.exception("run %s: its verdict could not be stored", run.run_id)
+        finally:
+            run.judging = False
 
     async def _after_hils_run(self) -> None:
         """The bench is not needed any more (stop it), and the latch may have changed."""

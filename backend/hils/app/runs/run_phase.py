@@ -7,7 +7,8 @@ loaded machine; it ends with the worker's ``ready``), ``arming`` (the worker's l
 safety supervisor waits for the bench's permissives and a settled loop: run state idle/armed),
 then ``running``, ``stopping`` and ``ended``. ``phase_of`` derives it from what the run manager
 knows (the run's status, whether ``RunSession.start`` returned, the newest row's run state). A
-simulation run has no bench and no loop to arm: ``starting``, ``running``, ``ended``.
+simulation run has no bench and no loop to arm: ``starting``, ``running``, ``ended``. A run
+of a test campaign is ``judging`` between its end and its verdict (``run_manager._judge``).
 
 ``CyclePlan.of(campaign, models_dir)``: the planned plant time of the run (cycle duration x
 repetitions) and the cycle file's phases, for the progress bar and the phase readout;
@@ -30,9 +31,10 @@ RUNNING = "running"
 STOPPING = "stopping"
 ENDED = "ended"
 STARTING = "starting"  # a simulation run's process starting
+JUDGING = "judging"  # a test run ended and is being judged (its verdict follows)
 # every phase above, as the live messages and their schema state it (hils.app.schemas.live)
 RunPhase = Literal[
-    "bench coming up", "compiling", "arming", "running", "stopping", "ended", "starting"
+    "bench coming up", "compiling", "arming", "running", "stopping", "ended", "starting", "judging"
 ]
 # run states of hils.realtime.safety.RunState: idle, armed, running, stopping, stopped, faulted
 _RUN_STATE_PHASE = {0: ARMING, 1: ARMING, 2: RUNNING, 3: STOPPING, 4: ENDED, 5: ENDED}

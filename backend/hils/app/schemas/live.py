@@ -85,8 +85,8 @@ class LiveRunState(LiveModel):
     status: RunStatus | Absent = Field(None, description="the run's status (a final one: ended)")
     phase: RunPhase | Absent = Field(
         None,
-        description="HILS: bench coming up, compiling, arming, running, stopping, ended "
-        "(hils.app.runs.run_phase)",
+        description="HILS: bench coming up, compiling, arming, running, stopping, ended; "
+        "judging: a test run ended, its verdict follows (hils.app.runs.run_phase)",
     )
     phase_since_s: float | Absent = Field(
         None, description="server wall clock when the phase began [s since the epoch]"
@@ -114,6 +114,11 @@ class LiveRunState(LiveModel):
         None, description="telemetry rows the recorder could not read in time (lost)"
     )
     stop_requested: bool | Absent = Field(None, description="a stop or e-stop was asked for")
+    judging: bool | Absent = Field(
+        None,
+        description="the run (of a test campaign) ended and is being judged: its verdict "
+        "follows (GET /api/runs/{run_id})",
+    )
 
 
 class LiveHealth(LiveModel):

@@ -55,6 +55,9 @@ class RunLive(BaseModel):
     rows_recorded: int
     rows_lost: int
     stop_requested: bool
+    judging: bool = Field(
+        False, description="the run (of a test campaign) ended and is being judged"
+    )
     health: dict[str, Any] = Field(
         description="lateness_p99_us, step_time_p99_us, missed_periods, can_rx_rejected, ..."
     )
@@ -93,12 +96,47 @@ class RunPublic(BaseModel):
     acknowledged_at: datetime | None = Field(None, description="when the trip was acknowledged")
     acknowledged_by: str | None = None
     acknowledge_note: str | None = None
+    verdict: Literal["pass", "fail", "error"] | None = Field(
+        None,
+        description="a test run's verdict once judged (GET /api/runs/{run_id}/report); null: "
+        "not a test, or not judged yet (``live.judging`` while it is being judged)",
+    )
+    verdict_message: str | None = Field(None, description="why judging failed (verdict error)")
     live: RunLive | None = None
+
+
+class RunStep(BaseModel):
+    """A step of a test run: its nominal place in the schedule and, once judged, where it
+    actually ran and how it ended."""
+
+    index: int
+    name: str
+    kind: str
+    nominal_start_s: float | None = Field(description="planned start in run time [s]")
+    nominal_s: float | None = Field(description="planned length [s] (a wait: its timeout)")
+    start_s: float | None = Field(None, description="judged: run time it started [s]")
+    end_s: float | None = Field(None, description="judged: run time it ended [s]")
+    status: str | None = Field(None, description="judged: completed, timeout, stopped, not reached")
+
+
+class AssessmentsSummary(BaseModel):
+    total: int
+    passed: int
+    failed: int = Field(description="failed assessments of severity error")
+    errors: int = Field(description="assessments that could not be judged")
+    warnings: int = Field(description="failed assessments of severity warning")
 
 
 class RunDetail(RunPublic):
     document: dict[str, Any] = Field(description="the campaign document frozen at start")
     events: list[RunEventPublic]
+    steps: list[RunStep] = Field(
+        default_factory=list,
+        description="a test run's steps (the run record's sequence.steps); empty: not a test",
+    )
+    assessments_summary: AssessmentsSummary | None = Field(
+        None, description="counts of the judged assessments; null: not judged"
+    )
 
 
 class NoteCreate(BaseModel):
