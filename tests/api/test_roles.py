@@ -58,6 +58,7 @@ ROUTES = [
     Route(
         "POST", "/api/campaigns/{campaign_id}/duplicate", "engineer", "/api/campaigns/1/duplicate"
     ),
+    Route("GET", "/api/campaigns/{campaign_id}/history", "viewer", "/api/campaigns/1/history"),
 ]
 
 

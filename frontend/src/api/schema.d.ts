@@ -540,8 +540,9 @@ export interface paths {
         };
         /**
          * Get Run
-         * @description The run's row (settings frozen at start, statistics, first trip), its events and notes,
-         *     and while it is active its live status.
+         * @description The run's row (settings frozen at start, statistics, first trip, a test's verdict), its
+         *     events and notes, a test's steps and the counts of its judged assessments, and while it is
+         *     active its live status.
          */
         get: operations["get_run_api_runs__run_id__get"];
         put?: never;
@@ -611,6 +612,90 @@ export interface paths {
          *     the run's end (its simulated time) once it ended (0 when it ended without one).
          */
         post: operations["add_note_api_runs__run_id__notes_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/report": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Report Json
+         * @description The result document of a judged test run (``hils-test-result/1``: verdict, run, timing,
+         *     events, steps, assessments, summary; docs/test-sequences.md).
+         */
+        get: operations["report_json_api_runs__run_id__report_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/report.html": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Report Html
+         * @description The report page (self-contained HTML: inline style and SVG plots, no script), inline or
+         *     with ``download=1`` as an attachment; served with a strict CSP of its own.
+         */
+        get: operations["report_html_api_runs__run_id__report_html_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/report.xml": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Report Junit
+         * @description The JUnit XML of a judged test run (one testcase per assessment), as an attachment.
+         */
+        get: operations["report_junit_api_runs__run_id__report_xml_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/{campaign_id}/history": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Campaign History
+         * @description The campaign's judged runs, newest first (at most ``limit``), each with its verdict and
+         *     its assessments' measured values, bounds and results; and every assessment id with its
+         *     latest title, unit and bound: what a trend plot of each assessment needs.
+         */
+        get: operations["campaign_history_api_campaigns__campaign_id__history_get"];
+        put?: never;
+        post?: never;
         delete?: never;
         options?: never;
         head?: never;
@@ -713,6 +798,37 @@ export interface components {
              * @default
              */
             note?: string;
+        };
+        /** AssessmentBound */
+        AssessmentBound: {
+            /** Min */
+            min?: number | null;
+            /** Max */
+            max?: number | null;
+        } & {
+            [key: string]: unknown;
+        };
+        /** AssessmentsSummary */
+        AssessmentsSummary: {
+            /** Total */
+            total: number;
+            /** Passed */
+            passed: number;
+            /**
+             * Failed
+             * @description failed assessments of severity error
+             */
+            failed: number;
+            /**
+             * Errors
+             * @description assessments that could not be judged
+             */
+            errors: number;
+            /**
+             * Warnings
+             * @description failed assessments of severity warning
+             */
+            warnings: number;
         };
         /** AuditEntryPublic */
         AuditEntryPublic: {
@@ -840,6 +956,21 @@ export interface components {
              * @description name of the copy; default '<name>-copy[-N]'
              */
             name?: string | null;
+        };
+        /** CampaignHistory */
+        CampaignHistory: {
+            /** Campaign Id */
+            campaign_id: number;
+            /**
+             * Runs
+             * @description judged runs, newest first
+             */
+            runs: components["schemas"]["HistoryRun"][];
+            /**
+             * Assessments
+             * @description every assessment id of those runs, in the newest run's order first
+             */
+            assessments: components["schemas"]["HistoryAssessmentInfo"][];
         };
         /** CampaignPublic */
         CampaignPublic: {
@@ -1143,6 +1274,73 @@ export interface components {
             run_manager: boolean;
             /** Scene */
             scene: boolean;
+        };
+        /**
+         * HistoryAssessment
+         * @description One assessment of one judged run: a point of its trend.
+         */
+        HistoryAssessment: {
+            /** Id */
+            id: string;
+            /** Title */
+            title: string;
+            /**
+             * Result
+             * @enum {string}
+             */
+            result: "pass" | "fail" | "error";
+            /** Measured */
+            measured: number | null;
+            /** Bound Min */
+            bound_min: number | null;
+            /** Bound Max */
+            bound_max: number | null;
+            /** Unit */
+            unit: string;
+        };
+        /**
+         * HistoryAssessmentInfo
+         * @description An assessment id of the campaign's history with its latest title, unit and bound (of
+         *     the newest run that has it).
+         */
+        HistoryAssessmentInfo: {
+            /** Id */
+            id: string;
+            /** Title */
+            title: string;
+            /** Unit */
+            unit: string;
+            /** Bound Min */
+            bound_min: number | null;
+            /** Bound Max */
+            bound_max: number | null;
+        };
+        /** HistoryRun */
+        HistoryRun: {
+            /** Run Id */
+            run_id: string;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
+            /**
+             * Verdict
+             * @enum {string}
+             */
+            verdict: "pass" | "fail" | "error";
+            /** Assessments */
+            assessments: components["schemas"]["HistoryAssessment"][];
         };
         /**
          * HostCheckCreate
@@ -1456,6 +1654,17 @@ export interface components {
              */
             t_s?: number | null;
         };
+        /** Percentiles */
+        Percentiles: {
+            /** P50 */
+            p50?: number | null;
+            /** P99 */
+            p99?: number | null;
+            /** Max */
+            max?: number | null;
+        } & {
+            [key: string]: unknown;
+        };
         /** RealtimeSection */
         RealtimeSection: {
             /**
@@ -1485,6 +1694,194 @@ export interface components {
              * @default 3600
              */
             host_check_max_age_s?: number;
+        };
+        /** ResultAssessment */
+        ResultAssessment: {
+            /** Id */
+            id: string;
+            /** Title */
+            title: string;
+            /** Step */
+            step: string | null;
+            /**
+             * Kind
+             * @description statistic, reference, event, energy, step
+             */
+            kind: string;
+            /**
+             * Severity
+             * @enum {string}
+             */
+            severity: "error" | "warning";
+            /** Signal */
+            signal?: string | null;
+            /** Statistic */
+            statistic?: string | null;
+            /** Unit */
+            unit: string;
+            /** Measured */
+            measured: number | null;
+            bound: components["schemas"]["AssessmentBound"];
+            /**
+             * Margin
+             * @description distance to the nearest bound in the measured value's unit, positive inside, negative outside; null when nothing was measured
+             */
+            margin: number | null;
+            /** Window S */
+            window_s?: (number | null)[] | null;
+            /**
+             * Result
+             * @enum {string}
+             */
+            result: "pass" | "fail" | "error";
+            /** Message */
+            message: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultEvent */
+        ResultEvent: {
+            /**
+             * T S
+             * @description run time [s]
+             */
+            t_s: number | null;
+            /** Kind */
+            kind: string;
+            /** Text */
+            text: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultRun */
+        ResultRun: {
+            /** Id */
+            id: string;
+            /**
+             * Hostname
+             * @default
+             */
+            hostname?: string;
+            /** Campaign */
+            campaign: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /**
+             * Status
+             * @description the run's final status
+             */
+            status: string | null;
+            /** Cause */
+            cause?: string | null;
+            /**
+             * Started At
+             * @description ISO 8601
+             */
+            started_at?: string | null;
+            /**
+             * Ended At
+             * @description ISO 8601
+             */
+            ended_at?: string | null;
+            /** Machine */
+            machine: string;
+            /**
+             * Machine Sha256
+             * @default
+             */
+            machine_sha256?: string;
+            /**
+             * Campaign Sha256
+             * @default
+             */
+            campaign_sha256?: string;
+            /**
+             * Model Version
+             * @default
+             */
+            model_version?: string;
+            /**
+             * Bench
+             * @default
+             */
+            bench?: string;
+            /**
+             * Reference Note
+             * @description set when the run is its own simulation reference (simulation mode)
+             */
+            reference_note?: string | null;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultStep */
+        ResultStep: {
+            /** Index */
+            index: number;
+            /** Name */
+            name: string;
+            /** Kind */
+            kind: string;
+            /**
+             * Start S
+             * @description run time the step started [s]
+             */
+            start_s: number | null;
+            /**
+             * End S
+             * @description run time the step ended [s]
+             */
+            end_s: number | null;
+            /**
+             * Status
+             * @description completed, timeout, stopped, not reached
+             */
+            status: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultSummary */
+        ResultSummary: {
+            /** Total */
+            total: number;
+            /** Passed */
+            passed: number;
+            /**
+             * Failed
+             * @description failed assessments of severity error
+             */
+            failed: number;
+            /**
+             * Errors
+             * @description assessments that could not be judged
+             */
+            errors: number;
+            /**
+             * Warnings
+             * @description failed assessments of severity warning
+             */
+            warnings: number;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultTiming */
+        ResultTiming: {
+            /** @description HILS: the loop's lateness [us] */
+            lateness_us?: components["schemas"]["Percentiles"] | null;
+            /** @description HILS: the step's time [us] */
+            step_time_us?: components["schemas"]["Percentiles"] | null;
+            /** Missed Periods */
+            missed_periods?: number | null;
+            /** Wall Time S */
+            wall_time_s?: number | null;
+            /** Real Time Factor */
+            real_time_factor?: number | null;
+            /** Periods */
+            periods?: number | null;
+        } & {
+            [key: string]: unknown;
         };
         /** RunDetail */
         RunDetail: {
@@ -1548,6 +1945,16 @@ export interface components {
             acknowledged_by?: string | null;
             /** Acknowledge Note */
             acknowledge_note?: string | null;
+            /**
+             * Verdict
+             * @description a test run's verdict once judged (GET /api/runs/{run_id}/report); null: not a test, or not judged yet (``live.judging`` while it is being judged)
+             */
+            verdict?: ("pass" | "fail" | "error") | null;
+            /**
+             * Verdict Message
+             * @description why judging failed (verdict error)
+             */
+            verdict_message?: string | null;
             live?: components["schemas"]["RunLive"] | null;
             /**
              * Document
@@ -1558,6 +1965,13 @@ export interface components {
             };
             /** Events */
             events: components["schemas"]["RunEventPublic"][];
+            /**
+             * Steps
+             * @description a test run's steps (the run record's sequence.steps); empty: not a test
+             */
+            steps?: components["schemas"]["RunStep"][];
+            /** @description counts of the judged assessments; null: not judged */
+            assessments_summary?: components["schemas"]["AssessmentsSummary"] | null;
         };
         /** RunEventPublic */
         RunEventPublic: {
@@ -1637,6 +2051,12 @@ export interface components {
             /** Stop Requested */
             stop_requested: boolean;
             /**
+             * Judging
+             * @description the run (of a test campaign) ended and is being judged
+             * @default false
+             */
+            judging?: boolean;
+            /**
              * Health
              * @description lateness_p99_us, step_time_p99_us, missed_periods, can_rx_rejected, ...
              */
@@ -1706,7 +2126,55 @@ export interface components {
             acknowledged_by?: string | null;
             /** Acknowledge Note */
             acknowledge_note?: string | null;
+            /**
+             * Verdict
+             * @description a test run's verdict once judged (GET /api/runs/{run_id}/report); null: not a test, or not judged yet (``live.judging`` while it is being judged)
+             */
+            verdict?: ("pass" | "fail" | "error") | null;
+            /**
+             * Verdict Message
+             * @description why judging failed (verdict error)
+             */
+            verdict_message?: string | null;
             live?: components["schemas"]["RunLive"] | null;
+        };
+        /**
+         * RunStep
+         * @description A step of a test run: its nominal place in the schedule and, once judged, where it
+         *     actually ran and how it ended.
+         */
+        RunStep: {
+            /** Index */
+            index: number;
+            /** Name */
+            name: string;
+            /** Kind */
+            kind: string;
+            /**
+             * Nominal Start S
+             * @description planned start in run time [s]
+             */
+            nominal_start_s: number | null;
+            /**
+             * Nominal S
+             * @description planned length [s] (a wait: its timeout)
+             */
+            nominal_s: number | null;
+            /**
+             * Start S
+             * @description judged: run time it started [s]
+             */
+            start_s?: number | null;
+            /**
+             * End S
+             * @description judged: run time it ended [s]
+             */
+            end_s?: number | null;
+            /**
+             * Status
+             * @description judged: completed, timeout, stopped, not reached
+             */
+            status?: string | null;
         };
         /** ScenePose */
         ScenePose: {
@@ -1876,6 +2344,40 @@ export interface components {
             status: "stopping";
             /** Message */
             message: string;
+        };
+        /**
+         * TestResultDocument
+         * @description The result of a judged test run, as ``test-result.json`` in its run directory.
+         */
+        TestResultDocument: {
+            /**
+             * Format
+             * @constant
+             */
+            format: "hils-test-result/1";
+            /**
+             * Verdict
+             * @enum {string}
+             */
+            verdict: "pass" | "fail" | "error";
+            run: components["schemas"]["ResultRun"];
+            /**
+             * Settings
+             * @description the campaign document
+             */
+            settings: {
+                [key: string]: unknown;
+            };
+            timing: components["schemas"]["ResultTiming"];
+            /** Events */
+            events: components["schemas"]["ResultEvent"][];
+            /** Steps */
+            steps: components["schemas"]["ResultStep"][];
+            /** Assessments */
+            assessments: components["schemas"]["ResultAssessment"][];
+            summary: components["schemas"]["ResultSummary"];
+        } & {
+            [key: string]: unknown;
         };
         /**
          * TokenPublic
@@ -2500,10 +3002,10 @@ export interface components {
             status?: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
             /**
              * Phase
-             * @description HILS: bench coming up, compiling, arming, running, stopping, ended (hils.app.runs.run_phase)
+             * @description HILS: bench coming up, compiling, arming, running, stopping, ended; judging: a test run ended, its verdict follows (hils.app.runs.run_phase)
              * @enum {string}
              */
-            phase?: "bench coming up" | "compiling" | "arming" | "running" | "stopping" | "ended" | "starting";
+            phase?: "bench coming up" | "compiling" | "arming" | "running" | "stopping" | "ended" | "starting" | "judging";
             /**
              * Phase Since S
              * @description server wall clock when the phase began [s since the epoch]
@@ -2557,6 +3059,11 @@ export interface components {
              * @description a stop or e-stop was asked for
              */
             stop_requested?: boolean;
+            /**
+             * Judging
+             * @description the run (of a test campaign) ended and is being judged: its verdict follows (GET /api/runs/{run_id})
+             */
+            judging?: boolean;
         };
         /**
          * LiveState
@@ -3982,6 +4489,167 @@ export interface operations {
                 };
             };
             /** @description no such run */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    report_json_api_runs__run_id__report_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description run id */
+                run_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TestResultDocument"];
+                };
+            };
+            /** @description no such run, or no report: not a test, not judged yet, judging failed */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    report_html_api_runs__run_id__report_html_get: {
+        parameters: {
+            query?: {
+                /** @description as an attachment (else inline) */
+                download?: boolean;
+            };
+            header?: never;
+            path: {
+                /** @description run id */
+                run_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/html": unknown;
+                };
+            };
+            /** @description no such run, or no report: not a test, not judged yet, judging failed */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    report_junit_api_runs__run_id__report_xml_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description run id */
+                run_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/xml": unknown;
+                };
+            };
+            /** @description no such run, or no report: not a test, not judged yet, judging failed */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    campaign_history_api_campaigns__campaign_id__history_get: {
+        parameters: {
+            query?: {
+                limit?: number;
+            };
+            header?: never;
+            path: {
+                /** @description row id */
+                campaign_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignHistory"];
+                };
+            };
+            /** @description no such campaign (or deleted) */
             404: {
                 headers: {
                     [name: string]: unknown;
