@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import json
+import time
 import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -25,10 +26,13 @@ from hils.app.core.tables import AuditLog, Run, RunAssessment, utc_now
 from hils.app.main import create_app
 from hils.app.routes.run_reports import REPORT_CSP
 from hils.app.runs import campaign_store
-from hils.app.runs.run_judging import judge_finished_run
+from hils.app.runs.active_run import ActiveRun
+from hils.app.runs.run_judging import judge_finished_run, references
+from hils.app.schemas.live import LiveRunState
+from hils.app.schemas.runs import RunLive
 from hils.realtime.campaign import check_campaign, parse_campaign
 
-from .runs_support import wait_final
+from .runs_support import use_fake_hils, wait_final, wait_live
 
 DEMO_TEST = Path(__file__).resolve().parents[2] / "models" / "campaigns" / "demo-test.toml"
 ASSESSMENTS = [
@@ -232,3 +236,94 @@ def test_judging_a_run_that_left_nothing_is_an_error(tmp_path):
     j = judge_finished_run(c, tmp_path / "no-such-run", None, lambda _rid: None)
     assert j.verdict == "error" and j.result is None
     assert j.message.startswith("judging failed: ")
+
+
+def test_the_references_of_a_console_run(tmp_path):
+    """A simulation run is its own "simulation" reference; a run id is that run's directory
+    when it has a record, left out when the run is unknown."""
+    doc = short_test_document()
+    for ref in ("simulation", "stored-run", "unknown-run"):
+        doc["assessments"].append(
+            {
+                "id": f"REQ-AG-{ref}",
+                "title": f"agrees with {ref}",
+                "step": "swing",
+                "kind": "reference",
+                "signal": "motor_speed_rad_per_s",
+                "reference": ref,
+                "max": 5.0,
+            }
+        )
+    stored = tmp_path / "stored-run"
+    stored.mkdir()
+    (stored / "run.json").write_text("{}")
+    dirs = {"stored-run": stored, "unknown-run": None}
+    run_dir = tmp_path / "this-run"
+    refs = references(parse_campaign(doc), run_dir, None, dirs.get)
+    assert refs == {"simulation": run_dir, "stored-run": stored}
+
+
+def test_a_run_being_judged_says_so():
+    """Between its end and its verdict a test run's live status has the phase "judging"."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    c = parse_campaign(short_test_document())
+    run = ActiveRun("r1", "simulation", c, Path("r1"), "u", ThreadPoolExecutor(max_workers=1))
+    try:
+        run.status = "completed"
+        assert run.live_status()["phase"] == "ended" and not run.live_status()["judging"]
+        run.judging = True
+        live = run.live_status()
+        assert live["phase"] == "judging" and live["judging"] is True
+        RunLive(**live)  # the REST schema takes it
+        LiveRunState(run_id="r1", mode="simulation", **{k: live[k] for k in LIVE_KEYS})
+    finally:
+        run.executor.shutdown()
+
+
+LIVE_KEYS = ("status", "phase", "judging", "progress", "duration_s", "time_s")
+
+
+def test_a_hils_test_run_is_judged_against_its_simulation(client, login, monkeypatch, request):
+    """A HILS run (the API tests' stand-in session) of a test with a "simulation" reference:
+    the simulation is run into <run_dir>/reference-simulation while the run shows the phase
+    "judging", then the verdict and the assessments are stored. The stand-in plays no steps:
+    every assessment is "not reached", an error, and so is the verdict."""
+    if request.node.callspec.params.get("db_url") != "sqlite":
+        pytest.skip("the judging path does not depend on the database (a run of ~10 s)")
+    use_fake_hils(monkeypatch)
+    doc = short_test_document()
+    doc["campaign"].update(name="short-hils-test", mode="hils")
+    doc["assessments"].append(
+        {
+            "id": "REQ-AG-01",
+            "title": "agrees with the simulation",
+            "step": "swing",
+            "kind": "reference",
+            "signal": "shaft_torque_Nm",
+            "reference": "simulation",
+            "max": 2.5,
+        }
+    )
+    op = login(client, "operator")
+    cid = _add_campaign(client, doc)
+    run_id = client.post(f"/api/campaigns/{cid}/runs", headers=op).json()["id"]
+    wait_live(client, run_id, op, min_time_s=0.3)
+    assert client.post(f"/api/runs/{run_id}/stop", headers=op).status_code == 200
+    phases = set()
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        body = client.get(f"/api/runs/{run_id}", headers=op).json()
+        if body["live"] is None:
+            break
+        phases.add(body["live"]["phase"])
+        time.sleep(0.1)
+    assert "judging" in phases, phases
+    assert body["status"] == "stopped" and body["verdict"] == "error", body
+    run_dir = Path(client.app.state.settings.runs_dir) / run_id
+    assert (run_dir / "reference-simulation" / "run.json").is_file()
+    report = client.get(f"/api/runs/{run_id}/report", headers=op).json()
+    agree = {a["id"]: a for a in report["assessments"]}["REQ-AG-01"]
+    assert agree["kind"] == "reference" and agree["result"] == "error"
+    assert agree["message"] == "step 'swing' was not reached"
+    assert body["assessments_summary"]["total"] == len(report["assessments"])
