@@ -38,7 +38,9 @@ If the installed viser's page does not have the shape ``viser_csp`` unpacks, the
 cannot be computed and ``VISER_CSP`` falls back to ``'unsafe-inline'`` scripts (logged once as
 a warning); a test pins the hashed form for the pinned viser version.
 
-Headers a response already carries are left as they are. ``SecurityHeaders`` wraps the whole
+Headers a response already carries are left as they are: a route may answer with a policy of
+its own (the test report page, ``REPORT_CSP`` in ``app/routes/run_reports.py``: its inline
+style and SVG, no script). ``SecurityHeaders`` wraps the whole
 application (``create_app`` puts it outside Starlette's error middleware, so even a 500 has
 them).
 """
