@@ -4,7 +4,7 @@ One row per (run, limit) raise; a repeat while the alarm is unacknowledged count
 (the partial unique index keeps at most one unacknowledged alarm per run and limit).
 
 Revision ID: 0004
-Revises: 0002 (on the ``alarms`` branch; 0003 once merged after the test-results migration)
+Revises: 0003
 Create Date: 2026-12-18
 """
 
@@ -14,7 +14,7 @@ import sqlalchemy as sa
 from alembic import op
 
 revision = "0004"
-down_revision = "0002"  # the merge re-points this to "0003"
+down_revision = "0003"
 branch_labels = None
 depends_on = None
 
