@@ -125,6 +125,29 @@ def test_stale_runs_are_recovered_at_start(app_settings, tmp_path):
     assert json.loads((run_dir / "run.json").read_text())["status"] == "aborted"
 
 
+def test_a_recovered_test_run_is_judged_at_start(app_settings, tmp_path):
+    """A server that died during a test run: at restart the run is recovered, then judged on
+    what it left (here nothing ran: every assessment is an error, the run too)."""
+    doc = load_campaign(default_models_dir() / "campaigns" / "demo-test.toml").to_dict()
+    doc["campaign"]["mode"] = "simulation"
+    doc["assessments"] = [a for a in doc["assessments"] if a["kind"] != "reference"]
+    run_dir = tmp_path / "runs" / "t1"
+    run_dir.mkdir(parents=True)
+    rec = new_record("t1", doc)
+    rec["status"] = "running"
+    write_record(run_dir, rec)
+    with TestClient(create_app(app_settings)) as c, c.app.state.session_factory() as db:
+        db.add(Run(id="t1", campaign_name="demo-test", document=doc, mode="simulation",
+                   status="running", run_dir=str(run_dir), started_at=utc_now()))  # fmt: skip
+        db.commit()
+    with TestClient(create_app(app_settings)) as c, c.app.state.session_factory() as db:
+        run = db.get(Run, "t1")
+        assert run.status == "aborted" and run.verdict == "error"
+        assert len(run.assessments) == len(doc["assessments"]) + 1  # + run:completed
+        assert {a.result for a in run.assessments} == {"error"}
+    assert json.loads((run_dir / "test-result.json").read_text())["verdict"] == "error"
+
+
 def test_frontend_is_served_with_spa_fallback(app_settings, tmp_path):
     dist = tmp_path / "dist"
     (dist / "assets").mkdir(parents=True)

@@ -64,9 +64,10 @@ class SPAStaticFiles(StaticFiles):
             return await super().get_response("index.html", scope)
 
 
-def recover_stale_runs(session_factory: Any) -> int:
+def recover_stale_runs(session_factory: Any, models_dir: Any = None) -> int:
     """Runs whose row is not final (the previous server died): finalize their directories
-    (``recover_stale_run``) and mark them as their record says (aborted). Returns how many."""
+    (``recover_stale_run``) and mark them as their record says (aborted); a recovered run of a
+    test campaign is then judged like any other (``judge_recovered``). Returns how many."""
     from hils.realtime.run_record import FINAL_STATUSES
 
     with session_factory() as db:
@@ -93,7 +94,35 @@ def recover_stale_runs(session_factory: Any) -> int:
             run.ended_at = run.ended_at or utc_now()
             audit.record(db, None, "run.recover", f"run:{run.id}", {"status": run.status})
         db.commit()
-        return len(stale)
+        tests = [(r.id, r.document, r.run_dir) for r in stale]
+    for run_id, document, run_dir in tests:
+        judge_recovered(session_factory, run_id, document, run_dir, models_dir)
+    return len(stale)
+
+
+def judge_recovered(
+    session_factory: Any, run_id: str, document: Any, run_dir: str, models_dir: Any
+) -> None:
+    """The verdict of a recovered run of a test campaign (its trace as far as it got: the steps
+    it never reached are errors), stored as the run manager stores one; other runs: nothing."""
+    from pathlib import Path
+
+    from hils.app.runs import run_results
+    from hils.app.runs.run_judging import judge_finished_run
+    from hils.realtime.campaign import CampaignError, parse_campaign
+
+    try:
+        c = parse_campaign(document)
+    except CampaignError:
+        return
+    if not c.is_test:
+        return
+    log.info("run %s: judging the recovered test run", run_id)
+    md = Path(models_dir) if models_dir else None
+    j = judge_finished_run(
+        c, Path(run_dir), md, lambda rid: run_results.run_dir_of(session_factory, rid)
+    )
+    run_results.write_verdict(session_factory, run_id, j.verdict, j.message, j.result)
 
 
 @asynccontextmanager
@@ -107,7 +136,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings.runs_dir.mkdir(parents=True, exist_ok=True)
     with session_factory() as db:
         seed(db, settings)
-    recover_stale_runs(session_factory)
+    recover_stale_runs(session_factory, settings.models_dir)
     from hils.app.runs.run_manager import RunManager
     from hils.app.scene.scene import SceneService
 
