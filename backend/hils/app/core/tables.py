@@ -180,3 +180,48 @@ class AuditLog(Base):
     action: Mapped[str] = mapped_column(String(64), index=True)
     target: Mapped[str] = mapped_column(String(TEXT_LENGTH), default="")
     detail: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+
+
+# ---------------------------------------------------------------------------- the bench queue
+QUEUE_ITEM_STATES = ("queued", "running", "done", "skipped", "cancelled", "stopped")
+QUEUE_STATES = ("running", "paused", "idle")
+
+
+class QueueItem(Base):
+    """One entry of the bench queue (``hils.app.runs.bench_queue``): a campaign run
+    ``repetitions`` times, one run after another, unattended. ``run_ids`` and ``verdicts`` are
+    parallel lists (a verdict is null until its run ended, or when the run was not judged)."""
+
+    __tablename__ = "queue_items"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    position: Mapped[int] = mapped_column(Integer, index=True)  # order among the queued items
+    campaign_id: Mapped[int | None] = mapped_column(
+        ForeignKey("campaigns.id", ondelete="SET NULL"), nullable=True, index=True
+    )
+    campaign_name: Mapped[str] = mapped_column(String(NAME_LENGTH))  # at queueing time
+    mode: Mapped[str] = mapped_column(String(16))  # hils | simulation
+    repetitions: Mapped[int] = mapped_column(Integer, default=1)  # runs of the test, >= 1
+    continue_on_trip: Mapped[bool] = mapped_column(Boolean, default=False)
+    queued_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    queued_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    state: Mapped[str] = mapped_column(String(16), index=True)  # one of QUEUE_ITEM_STATES
+    run_ids: Mapped[list[str]] = mapped_column(JSON, default=list)
+    verdicts: Mapped[list[str | None]] = mapped_column(JSON, default=list)
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    ended_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True, index=True)
+    note: Mapped[str] = mapped_column(Text, default="")
+
+
+class QueueControl(Base):
+    """The bench queue's own state (one row, id 1): running, paused or idle, and why; kept
+    across restarts (a queue running when the server stopped comes back paused)."""
+
+    __tablename__ = "queue_control"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    state: Mapped[str] = mapped_column(String(16))  # one of QUEUE_STATES
+    reason: Mapped[str] = mapped_column(Text, default="")
+    changed_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    changed_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    pass_started_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)

@@ -18,9 +18,11 @@ viewer one message per tick, encoded once per distinct subscription:
   a peak that falls between two strided rows still shows (as an envelope or a tick in a
   statistics panel). ``time_s`` is always included. Non-finite values are null.
 - ``{"type": "state", "server_time_s", "run_id", "state": {...}, "health": {...}, "alarms":
-  [...], "latch": {...} | null}``: when it changed, and once a second as a heartbeat (also when
-  no rows come, so a viewer always has the server's clock: ``server_time_s``); ``latch`` is the
-  server's trip latch (``trip_latch.latched``), the same for every viewer. ``state`` is the run
+  [...], "latch": {...} | null, "queue": {...} | null}``: when it changed, and once a second
+  as a heartbeat (also when no rows come, so a viewer always has the server's clock:
+  ``server_time_s``); ``latch`` is the server's trip latch (``trip_latch.latched``), the same
+  for every viewer; ``queue`` the bench queue's state and progress
+  (``bench_queue.BenchQueue.publish``). ``state`` is the run
   manager's ``ActiveRun.live_status`` (``status``, ``phase``, ``phase_since_s``, ``progress``...).
 - ``{"type": "run", "run_id", "mode", "columns", "row_rate_hz", "duration_s", "cycle_duration_s",
   "phases": [{"name", "start_s", "end_s"}]}``: a run started (also sent on connect, in
@@ -68,6 +70,7 @@ from hils.app.schemas.live import (
     LiveHealth,
     LiveHello,
     LiveLatch,
+    LiveQueue,
     LiveResync,
     LiveRunEnded,
     LiveRunInfo,
@@ -177,6 +180,7 @@ class LiveHub:
             "health": LiveHealth(),
             "alarms": [],
             "latch": None,
+            "queue": None,
         }
         self.seq = 0
         self.rows_seen = 0  # rows of the current run pushed so far (the stride's phase)
@@ -286,6 +290,14 @@ class LiveHub:
         valid = None if latch is None else LiveLatch.model_validate(latch)
         with self._lock:
             self.state["latch"] = valid
+            self._state_changed = True
+
+    def set_queue(self, queue: dict[str, Any] | None) -> None:
+        """The bench queue's state (``bench_queue.BenchQueue.publish``), sent with every state
+        message."""
+        valid = None if queue is None else LiveQueue.model_validate(queue)
+        with self._lock:
+            self.state["queue"] = valid
             self._state_changed = True
 
     # ------------------------------------------------------------------ viewer side

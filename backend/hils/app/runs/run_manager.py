@@ -51,6 +51,7 @@ from hils.app.core.tables import Run, User
 from hils.app.runs import run_store, trip_latch
 from hils.app.runs.active_run import ActiveRun
 from hils.app.runs.bench_manager import BenchManager
+from hils.app.runs.bench_queue import BenchQueue
 from hils.app.runs.live import LiveHub
 from hils.app.runs.run_health import RunHealth
 from hils.app.runs.run_phase import CyclePlan
@@ -86,12 +87,14 @@ class RunManager:
         self.missed_periods_total = 0  # of finished HILS runs
         self._lock = threading.Lock()
         self._stopping = False
+        self.queue = BenchQueue(self)  # unattended runs, one after another (bench_queue.py)
 
     # ------------------------------------------------------------------ lifetime
     async def start(self) -> None:
         self.loop = asyncio.get_running_loop()
         self.hub.start()
         await asyncio.to_thread(self.refresh_latch)
+        await self.queue.start()
 
     def host_check_busy(self) -> bool:
         """A host check (``routes/host.py``) is running its probe on the worker's CPU."""
@@ -114,6 +117,7 @@ class RunManager:
 
     async def stop(self) -> None:
         self._stopping = True
+        await self.queue.stop()  # starts nothing more; its state stays in the database
         runs = list(self.active.values())
         for r in runs:
             self._request_stop(r)
@@ -255,6 +259,7 @@ class RunManager:
                 self._finish(run)
                 if run.mode == "hils":
                     await self._after_hils_run()
+                self.queue.run_ended(run.run_id)  # the bench queue may go on
 
     async def _after_hils_run(self) -> None:
         """The bench is not needed any more (stop it), and the latch may have changed."""

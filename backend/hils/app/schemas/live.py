@@ -196,6 +196,32 @@ class LiveLatch(LiveModel):
     runs: list[str] = Field(description="their ids, newest first")
 
 
+class LiveQueueCounts(LiveModel):
+    """Items of the bench queue's current pass by state."""
+
+    queued: int
+    running: int
+    done: int
+    stopped: int = Field(description="stopped by a trip or a failed run, or skipped")
+
+
+class LiveQueue(LiveModel):
+    """The bench queue (``hils.app.runs.bench_queue``), the same for every viewer."""
+
+    state: Literal["running", "paused", "idle"]
+    reason: str = Field(description="why it is paused or idle (empty: running)")
+    changed_at: str | None = Field(description="when the state last changed (ISO 8601)")
+    item_id: int | None = Field(description="the running item (null: none)")
+    item_index: int | None = Field(description="its place in the pass, from 1")
+    items_total: int = Field(description="items of the pass, cancelled ones not counted")
+    repetition: int | None = Field(description="the running repetition, from 1")
+    repetitions: int | None = Field(description="repetitions of the running item")
+    campaign_name: str | None
+    run_id: str | None = Field(description="the item's current (or last) run")
+    text: str = Field(description='"item i of n, repetition k of m" (empty: none running)')
+    counts: LiveQueueCounts
+
+
 # ---------------------------------------------------------------------------- server messages
 class _StatePayload(LiveModel):
     type: str = Field(description="the message's kind")  # a Literal in every message
@@ -207,6 +233,7 @@ class _StatePayload(LiveModel):
     health: LiveHealth
     alarms: list[LiveAlarm]
     latch: LiveLatch | None = Field(description="the trip latch (null: nothing latched)")
+    queue: LiveQueue | None = Field(None, description="the bench queue (null: not known yet)")
 
 
 class _HelloPayload(_StatePayload):
