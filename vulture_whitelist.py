@@ -171,3 +171,7 @@ digging_forces  # unused function (backend/hils/physics/elements/linkage_envelop
 triangle_margins  # unused function (backend/hils/physics/elements/linkage_params.py:336)
 published  # unused variable (backend/hils/physics/model/machine.py:119)
 _.published  # unused attribute (backend/hils/physics/model/machine.py:273)
+queued_at  # unused variable (backend/hils/app/core/tables.py, backend/hils/app/schemas/queue.py)
+item_index  # unused variable (backend/hils/app/schemas/live.py, backend/hils/app/schemas/queue.py)
+items_total  # unused variable (backend/hils/app/schemas/live.py, backend/hils/app/schemas/queue.py)
+repetition  # unused variable (backend/hils/app/schemas/live.py, backend/hils/app/schemas/queue.py)

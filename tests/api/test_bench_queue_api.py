@@ -129,7 +129,7 @@ def test_two_simulation_items_run_one_after_another(client, login):
     items = {i["id"]: i for i in q["items"]}
     assert [items[first["id"]]["state"], items[second["id"]]["state"]] == ["done", "done"]
     run_ids = [items[first["id"]]["run_ids"][0], items[second["id"]]["run_ids"][0]]
-    assert all(len(items[i]["verdicts"]) == 1 for i in items)
+    assert all(len(items[i]["verdicts"]) == len(items[i]["run_ids"]) == 1 for i in items)
     assert q["progress"]["counts"] == {"queued": 0, "running": 0, "done": 2, "stopped": 0}
     assert client.app.state.run_manager.hub.state["queue"].state == "idle"
 

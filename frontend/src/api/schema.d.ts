@@ -701,6 +701,148 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/queue": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Queue
+         * @description The queue's state (running, paused with its reason, idle), the items of the current pass
+         *     with their runs and verdicts, and the progress ("item i of n, repetition k of m").
+         */
+        get: operations["get_queue_api_queue_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/items": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Add Item
+         * @description Queue a campaign (a test) to run ``repetitions`` times, after the items queued before.
+         */
+        post: operations["add_item_api_queue_items_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/items/{item_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        post?: never;
+        /**
+         * Cancel Item
+         * @description Cancel a queued item (a running item's run is stopped with POST /api/runs/{id}/stop).
+         */
+        delete: operations["cancel_item_api_queue_items__item_id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/items/{item_id}/move": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Move Item
+         * @description Put a queued item at ``position`` among the queued items (1: next).
+         */
+        post: operations["move_item_api_queue_items__item_id__move_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/start": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Start Queue
+         * @description Run the queue: its items one after another, each re-checking its permissives.
+         */
+        post: operations["start_queue_api_queue_start_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/pause": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Pause Queue
+         * @description Pause: the current run goes on to its end, nothing more is started.
+         */
+        post: operations["pause_queue_api_queue_pause_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/summary": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Summary
+         * @description The morning summary: every queue run since ``since`` with its campaign, mode, status,
+         *     cause, verdict and times, and how many runs had each verdict and status.
+         */
+        get: operations["summary_api_queue_summary_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -1358,6 +1500,23 @@ export interface components {
              */
             rule: string;
         };
+        /**
+         * LiveQueueCounts
+         * @description Items of the bench queue's current pass by state.
+         */
+        LiveQueueCounts: {
+            /** Queued */
+            queued: number;
+            /** Running */
+            running: number;
+            /** Done */
+            done: number;
+            /**
+             * Stopped
+             * @description stopped by a trip or a failed run, or skipped
+             */
+            stopped: number;
+        };
         /** LoginRequest */
         LoginRequest: {
             /**
@@ -1455,6 +1614,243 @@ export interface components {
              * @description run time [s] it refers to; unset: the live run's current time, 0 (the run's start) while it has no sample yet, the run's end time once it ended
              */
             t_s?: number | null;
+        };
+        /** QueueItemCreate */
+        QueueItemCreate: {
+            /**
+             * Campaign Id
+             * @description the campaign (a test) to run
+             */
+            campaign_id: number;
+            /**
+             * Repetitions
+             * @description runs of it, one by one
+             * @default 1
+             */
+            repetitions?: number;
+            /**
+             * Continue On Trip
+             * @description after a trip, acknowledge it automatically (user bench-queue, recorded) and go on; false: a trip pauses the queue for an operator
+             * @default false
+             */
+            continue_on_trip?: boolean;
+            /**
+             * Mode
+             * @description run it in this mode (null: the campaign's)
+             */
+            mode?: ("hils" | "simulation") | null;
+        };
+        /** QueueItemMove */
+        QueueItemMove: {
+            /**
+             * Position
+             * @description its new place among the queued items (1: next)
+             */
+            position: number;
+        };
+        /** QueueItemPublic */
+        QueueItemPublic: {
+            /** Id */
+            id: number;
+            /**
+             * Position
+             * @description order among the queued items (smaller: sooner)
+             */
+            position: number;
+            /**
+             * Campaign Id
+             * @description null once the campaign is deleted
+             */
+            campaign_id: number | null;
+            /**
+             * Campaign Name
+             * @description the campaign's name when it was queued
+             */
+            campaign_name: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /** Repetitions */
+            repetitions: number;
+            /** Continue On Trip */
+            continue_on_trip: boolean;
+            /** Queued By */
+            queued_by: string | null;
+            /**
+             * Queued At
+             * Format: date-time
+             */
+            queued_at: string;
+            /**
+             * State
+             * @enum {string}
+             */
+            state: "queued" | "running" | "done" | "skipped" | "cancelled" | "stopped";
+            /**
+             * Run Ids
+             * @description its runs so far, in order
+             */
+            run_ids: string[];
+            /**
+             * Verdicts
+             * @description the verdict of each ended run (pass, fail, error; null: not judged)
+             */
+            verdicts: (string | null)[];
+            /** Started At */
+            started_at: string | null;
+            /** Ended At */
+            ended_at: string | null;
+            /**
+             * Note
+             * @description why it was refused, stopped, skipped or cancelled
+             */
+            note: string;
+        };
+        /** QueueProgress */
+        QueueProgress: {
+            /**
+             * Item Id
+             * @description the running item (null: none)
+             */
+            item_id: number | null;
+            /**
+             * Item Index
+             * @description its place in the pass, from 1
+             */
+            item_index: number | null;
+            /**
+             * Items Total
+             * @description items of the pass, cancelled ones not counted
+             */
+            items_total: number;
+            /** Repetition */
+            repetition: number | null;
+            /** Repetitions */
+            repetitions: number | null;
+            /** Campaign Name */
+            campaign_name: string | null;
+            /**
+             * Run Id
+             * @description the running item's current (or last) run
+             */
+            run_id: string | null;
+            /**
+             * Text
+             * @description "item i of n, repetition k of m" (empty: none running)
+             */
+            text: string;
+            counts: components["schemas"]["LiveQueueCounts"];
+        };
+        /** QueuePublic */
+        QueuePublic: {
+            /**
+             * State
+             * @description running, paused (reason says why) or idle
+             * @enum {string}
+             */
+            state: "running" | "paused" | "idle";
+            /** Reason */
+            reason: string;
+            /**
+             * Changed By
+             * @description who changed the state (null: the queue itself)
+             */
+            changed_by: string | null;
+            /**
+             * Changed At
+             * Format: date-time
+             */
+            changed_at: string;
+            /**
+             * Pass Started At
+             * @description when the queue was last started from idle (the pass's items finished since)
+             */
+            pass_started_at: string | null;
+            /**
+             * Items
+             * @description the pass: finished items, the running one, the queued ones in order
+             */
+            items: components["schemas"]["QueueItemPublic"][];
+            progress: components["schemas"]["QueueProgress"];
+        };
+        /** QueueSummary */
+        QueueSummary: {
+            /**
+             * Since
+             * Format: date-time
+             */
+            since: string;
+            /**
+             * Until
+             * Format: date-time
+             */
+            until: string;
+            /**
+             * Runs
+             * @description every queue run since ``since``, oldest first
+             */
+            runs: components["schemas"]["QueueSummaryRun"][];
+            /**
+             * Verdicts
+             * @description runs per verdict ("none": not judged)
+             */
+            verdicts: {
+                [key: string]: number;
+            };
+            /**
+             * Statuses
+             * @description runs per final status
+             */
+            statuses: {
+                [key: string]: number;
+            };
+        };
+        /** QueueSummaryRun */
+        QueueSummaryRun: {
+            /** Run Id */
+            run_id: string;
+            /** Item Id */
+            item_id: number;
+            /**
+             * Repetition
+             * @description from 1
+             */
+            repetition: number;
+            /** Campaign Name */
+            campaign_name: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
+            /** Cause */
+            cause: string;
+            /**
+             * Verdict
+             * @description pass, fail, error; null: not judged (yet)
+             */
+            verdict: string | null;
+            /**
+             * Acknowledged By
+             * @description who acknowledged its trip (bench-queue: auto)
+             */
+            acknowledged_by: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Started At */
+            started_at: string | null;
+            /** Ended At */
+            ended_at: string | null;
         };
         /** RealtimeSection */
         RealtimeSection: {
@@ -2253,6 +2649,11 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /**
+             * @description the bench queue (null: not known yet)
+             * @default null
+             */
+            queue?: components["schemas"]["LiveQueue"] | null;
             /** @description the streaming run (null: none) */
             run: components["schemas"]["LiveRunInfo"] | null;
             /**
@@ -2326,6 +2727,65 @@ export interface components {
             runs: string[];
         };
         /**
+         * LiveQueue
+         * @description The bench queue (``hils.app.runs.bench_queue``), the same for every viewer.
+         */
+        LiveQueue: {
+            /**
+             * State
+             * @enum {string}
+             */
+            state: "running" | "paused" | "idle";
+            /**
+             * Reason
+             * @description why it is paused or idle (empty: running)
+             */
+            reason: string;
+            /**
+             * Changed At
+             * @description when the state last changed (ISO 8601)
+             */
+            changed_at: string | null;
+            /**
+             * Item Id
+             * @description the running item (null: none)
+             */
+            item_id: number | null;
+            /**
+             * Item Index
+             * @description its place in the pass, from 1
+             */
+            item_index: number | null;
+            /**
+             * Items Total
+             * @description items of the pass, cancelled ones not counted
+             */
+            items_total: number;
+            /**
+             * Repetition
+             * @description the running repetition, from 1
+             */
+            repetition: number | null;
+            /**
+             * Repetitions
+             * @description repetitions of the running item
+             */
+            repetitions: number | null;
+            /** Campaign Name */
+            campaign_name: string | null;
+            /**
+             * Run Id
+             * @description the item's current (or last) run
+             */
+            run_id: string | null;
+            /**
+             * Text
+             * @description "item i of n, repetition k of m" (empty: none running)
+             */
+            text: string;
+            counts: components["schemas"]["LiveQueueCounts"];
+        };
+        /**
          * LiveResync
          * @description A hello after this viewer's queue overflowed: what it had not read was dropped.
          */
@@ -2351,6 +2811,11 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /**
+             * @description the bench queue (null: not known yet)
+             * @default null
+             */
+            queue?: components["schemas"]["LiveQueue"] | null;
             /** @description the streaming run (null: none) */
             run: components["schemas"]["LiveRunInfo"] | null;
             /**
@@ -2584,6 +3049,11 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /**
+             * @description the bench queue (null: not known yet)
+             * @default null
+             */
+            queue?: components["schemas"]["LiveQueue"] | null;
         };
         /**
          * LiveSubscribe
@@ -4144,6 +4614,235 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+            /** @description Unprocessable Entity */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    get_queue_api_queue_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueuePublic"];
+                };
+            };
+        };
+    };
+    add_item_api_queue_items_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["QueueItemCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueueItemPublic"];
+                };
+            };
+            /** @description no such campaign */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Unprocessable Entity */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    cancel_item_api_queue_items__item_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                item_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueueItemPublic"];
+                };
+            };
+            /** @description no such queue item */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the item is not queued (or nothing is queued) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    move_item_api_queue_items__item_id__move_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                item_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["QueueItemMove"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueueItemPublic"];
+                };
+            };
+            /** @description no such queue item */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the item is not queued (or nothing is queued) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Unprocessable Entity */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    start_queue_api_queue_start_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueuePublic"];
+                };
+            };
+            /** @description the item is not queued (or nothing is queued) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    pause_queue_api_queue_pause_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueuePublic"];
+                };
+            };
+        };
+    };
+    summary_api_queue_summary_get: {
+        parameters: {
+            query?: {
+                /** @description runs created at or after (ISO 8601; default 24 h ago) */
+                since?: string | null;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueueSummary"];
+                };
             };
             /** @description Unprocessable Entity */
             422: {

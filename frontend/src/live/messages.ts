@@ -23,6 +23,8 @@ export type BenchFault = Schemas["LiveBenchFault"];
 export type LiveTrip = Schemas["LiveTrip"];
 /** `latch`: the server's trip latch (hils.app.runs.trip_latch.latched), the same for every viewer. */
 export type LiveLatch = Schemas["LiveLatch"];
+/** `queue`: the bench queue (hils.app.runs.bench_queue), its state and progress, for every viewer. */
+export type LiveQueue = Schemas["LiveQueue"];
 
 /** The first message of a connection, or the same after this viewer was too slow (`resync`). */
 export type HelloMessage = Schemas["LiveHello"] | Schemas["LiveResync"];

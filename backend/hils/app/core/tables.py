@@ -183,10 +183,6 @@ class AuditLog(Base):
 
 
 # ---------------------------------------------------------------------------- the bench queue
-QUEUE_ITEM_STATES = ("queued", "running", "done", "skipped", "cancelled", "stopped")
-QUEUE_STATES = ("running", "paused", "idle")
-
-
 class QueueItem(Base):
     """One entry of the bench queue (``hils.app.runs.bench_queue``): a campaign run
     ``repetitions`` times, one run after another, unattended. ``run_ids`` and ``verdicts`` are
@@ -205,7 +201,9 @@ class QueueItem(Base):
     continue_on_trip: Mapped[bool] = mapped_column(Boolean, default=False)
     queued_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
     queued_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
-    state: Mapped[str] = mapped_column(String(16), index=True)  # one of QUEUE_ITEM_STATES
+    state: Mapped[str] = mapped_column(
+        String(16), index=True
+    )  # queued running done skipped cancelled stopped
     run_ids: Mapped[list[str]] = mapped_column(JSON, default=list)
     verdicts: Mapped[list[str | None]] = mapped_column(JSON, default=list)
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
@@ -220,7 +218,7 @@ class QueueControl(Base):
     __tablename__ = "queue_control"
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    state: Mapped[str] = mapped_column(String(16))  # one of QUEUE_STATES
+    state: Mapped[str] = mapped_column(String(16))  # running paused idle
     reason: Mapped[str] = mapped_column(Text, default="")
     changed_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
     changed_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)

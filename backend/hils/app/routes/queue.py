@@ -18,7 +18,8 @@ from hils.app.core.db import SessionDep
 from hils.app.core.deps import IdPath, OperatorUser, ViewerUser, query_time_utc
 from hils.app.core.errors import FieldError, ResponsesDoc
 from hils.app.core.tables import QueueItem, Run
-from hils.app.runs.bench_queue import BenchQueue, QueueError, run_verdict
+from hils.app.runs.bench_queue import BenchQueue, QueueError
+from hils.app.runs.queue_store import run_verdict
 
 from ..schemas.queue import (
     QueueItemCreate,

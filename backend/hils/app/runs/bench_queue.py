@@ -35,11 +35,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import dataclasses
-import json
 import logging
 import threading
-from datetime import datetime
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pydantic import ValidationError
@@ -49,6 +46,17 @@ from sqlalchemy.orm import Session
 from hils.app.core import audit
 from hils.app.core.tables import QueueControl, QueueItem, Run, RunEvent, User, utc_now
 from hils.app.runs import campaign_store, trip_latch
+from hils.app.runs.queue_store import (
+    control_row,
+    iso,
+    pass_items,
+    progress,
+    queued_items,
+    refusal_text,
+    run_verdict,
+    running_item,
+    trip_cause,
+)
 from hils.realtime.run_record import FINAL_STATUSES
 
 if TYPE_CHECKING:
@@ -59,104 +67,12 @@ log = logging.getLogger("hils.app.runs.queue")
 TICK_S = 0.5  # the queue looks again at least this often
 QUEUE_USER = "bench-queue"  # who acknowledges a trip in an automatic recovery
 TRIP_STATUSES = trip_latch.LATCHING_STATUSES
-ACTIVE_ITEM_STATES = ("queued", "running")
-RESULT_FILE = "test-result.json"  # hils.assessment.reports' JSON result (its verdict)
-MAX_FINISHED_LISTED = 200
 RESTART_REASON = "the server restarted while the queue was running: press start to go on"
 ROLE_FOR_MODE = {"hils": "operator", "simulation": "engineer"}
 
 
 class QueueError(ValueError):
     """A queue command that cannot be done now (answered 409 with the reason)."""
-
-
-def run_verdict(row: Run) -> str | None:
-    """The verdict of a judged test run: the row's (once the schema has it), else the run
-    directory's test-result.json; None for a run that was not judged."""
-    v = getattr(row, "verdict", None)
-    if isinstance(v, str) and v:
-        return v
-    try:
-        data = json.loads((Path(row.run_dir) / RESULT_FILE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    v = data.get("verdict") if isinstance(data, dict) else None
-    return v if isinstance(v, str) and v else None
-
-
-def trip_cause(row: Run) -> str:
-    return str((row.first_trip or {}).get("cause") or row.cause or row.status)
-
-
-def control_row(db: Session) -> QueueControl:
-    row = db.get(QueueControl, 1)
-    if row is None:
-        row = QueueControl(id=1, state="idle", reason="", changed_at=utc_now())
-        db.add(row)
-        db.flush()
-    return row
-
-
-def queued_items(db: Session) -> list[QueueItem]:
-    """Items waiting (state queued), in queue order."""
-    q = select(QueueItem).where(QueueItem.state == "queued")
-    return list(db.scalars(q.order_by(QueueItem.position, QueueItem.id)))
-
-
-def running_item(db: Session) -> QueueItem | None:
-    q = select(QueueItem).where(QueueItem.state == "running").order_by(QueueItem.id)
-    return db.scalars(q.limit(1)).first()
-
-
-def pass_items(db: Session, control: QueueControl) -> list[QueueItem]:
-    """The items of the current pass: finished since the queue was started from idle, then the
-    running one, then the queued ones in order."""
-    finished: list[QueueItem] = []
-    if control.pass_started_at is not None:
-        q = (
-            select(QueueItem)
-            .where(
-                QueueItem.state.not_in(ACTIVE_ITEM_STATES),
-                QueueItem.ended_at >= control.pass_started_at,
-            )
-            .order_by(QueueItem.ended_at, QueueItem.id)
-            .limit(MAX_FINISHED_LISTED)
-        )
-        finished = list(db.scalars(q))
-    running = running_item(db)
-    return [*finished, *([running] if running else []), *queued_items(db)]
-
-
-def progress(items: list[QueueItem]) -> dict[str, Any]:
-    """Where the pass is: item i of n (cancelled items not counted), repetition k of m."""
-    counted = [i for i in items if i.state != "cancelled"]
-    counts = {s: sum(i.state == s for i in items) for s in ("queued", "running", "done")}
-    counts["stopped"] = sum(i.state in ("stopped", "skipped") for i in items)
-    current = next((i for i in counted if i.state == "running"), None)
-    out: dict[str, Any] = {
-        "item_id": None,
-        "item_index": None,
-        "items_total": len(counted),
-        "repetition": None,
-        "repetitions": None,
-        "campaign_name": None,
-        "run_id": None,
-        "text": "",
-        "counts": counts,
-    }
-    if current is not None:
-        index = counted.index(current) + 1
-        k = max(1, len(current.run_ids))
-        out.update(
-            item_id=current.id,
-            item_index=index,
-            repetition=k,
-            repetitions=current.repetitions,
-            campaign_name=current.campaign_name,
-            run_id=current.run_ids[-1] if current.run_ids else None,
-            text=f"item {index} of {len(counted)}, repetition {k} of {current.repetitions}",
-        )
-    return out
 
 
 class BenchQueue:
@@ -191,9 +107,13 @@ class BenchQueue:
             with contextlib.suppress(RuntimeError):
                 self._loop.call_soon_threadsafe(self._wake.set)
 
-    def run_ended(self, run_id: str) -> None:
-        """The run manager's hook: a run ended (the queue's or any other)."""
-        self.wake()
+    async def run_ended(self, run_id: str) -> None:
+        """The run manager's hook: a run ended (the queue's or any other): settle it."""
+        try:
+            await asyncio.to_thread(self.settle_run, run_id)
+        except Exception:  # the run's record is written; the queue's step tries again
+            log.exception("bench queue: settling run %s failed", run_id)
+            self.wake()
 
     async def _run(self) -> None:
         assert self._wake is not None
@@ -331,8 +251,8 @@ class BenchQueue:
                 self.publish(db)
                 return
             item = running_item(db)
-            if item is not None and item.run_ids and not self._final(db, item.run_ids[-1]):
-                return  # its run is going
+            if item is not None and len(item.verdicts) < len(item.run_ids):
+                return  # its run is going (or ending: settled once the run manager let it go)
             if item is None:
                 pending = queued_items(db)
                 if not pending:
@@ -363,6 +283,11 @@ class BenchQueue:
         from hils.app.routes.campaigns import validate_campaign_document
         from hils.app.runs.run_manager import RunConflict
 
+        if len(item.run_ids) >= item.repetitions:  # every repetition ran (not expected here)
+            item.state, item.ended_at = "done", item.ended_at or utc_now()
+            db.commit()
+            self.wake()
+            return
         row = campaign_store.get_live(db, item.campaign_id) if item.campaign_id else None
         if row is None:
             item.state, item.ended_at = "skipped", utc_now()
@@ -502,15 +427,3 @@ class BenchQueue:
             self.manager.hub.set_queue(live)
         except ValidationError:
             log.exception("bench queue: live state not sent")
-
-
-def iso(t: datetime | None) -> str | None:
-    return t.isoformat() if t is not None else None
-
-
-def refusal_text(exc: Exception) -> str:
-    detail = getattr(exc, "detail", None)
-    if callable(detail):
-        items = detail()
-        return "; ".join(f"{i['field']}: {i['msg']}" for i in items)
-    return str(exc)

@@ -259,7 +259,7 @@ class RunManager:
                 self._finish(run)
                 if run.mode == "hils":
                     await self._after_hils_run()
-                self.queue.run_ended(run.run_id)  # the bench queue may go on
+                await self.queue.run_ended(run.run_id)  # the bench queue settles it, goes on
 
     async def _after_hils_run(self) -> None:
         """The bench is not needed any more (stop it), and the latch may have changed."""
