@@ -26,6 +26,8 @@ export type LiveLatch = Schemas["LiveLatch"];
 /** `alarm_latch`: alarms latched until an operator acknowledges them (hils.app.runs.alarm_latch.summary). */
 export type LiveAlarmLatch = Schemas["LiveAlarmLatch"];
 export type LiveLatchedAlarm = Schemas["LiveLatchedAlarm"];
+/** `queue`: the bench queue (hils.app.runs.bench_queue), its state and progress, for every viewer. */
+export type LiveQueue = Schemas["LiveQueue"];
 
 /** The first message of a connection, or the same after this viewer was too slow (`resync`). */
 export type HelloMessage = Schemas["LiveHello"] | Schemas["LiveResync"];

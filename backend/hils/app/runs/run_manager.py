@@ -58,6 +58,7 @@ from hils.app.core.tables import Run, User
 from hils.app.runs import alarm_latch, run_results, run_store, trip_latch
 from hils.app.runs.active_run import ActiveRun
 from hils.app.runs.bench_manager import BenchManager
+from hils.app.runs.bench_queue import BenchQueue
 from hils.app.runs.live import LiveHub
 from hils.app.runs.run_health import RunHealth
 from hils.app.runs.run_judging import judge_finished_run
@@ -94,6 +95,7 @@ class RunManager:
         self.missed_periods_total = 0  # of finished HILS runs
         self._lock = threading.Lock()
         self._stopping = False
+        self.queue = BenchQueue(self)  # unattended runs, one after another (bench_queue.py)
 
     # ------------------------------------------------------------------ lifetime
     async def start(self) -> None:
@@ -101,6 +103,7 @@ class RunManager:
         self.hub.start()
         await asyncio.to_thread(self.refresh_latch)
         await asyncio.to_thread(self.refresh_alarms)
+        await self.queue.start()
 
     def host_check_busy(self) -> bool:
         """A host check (``routes/host.py``) is running its probe on the worker's CPU."""
@@ -151,6 +154,7 @@ class RunManager:
 
     async def stop(self) -> None:
         self._stopping = True
+        await self.queue.stop()  # starts nothing more; its state stays in the database
         runs = list(self.active.values())
         for r in runs:
             self._request_stop(r)
@@ -296,6 +300,7 @@ class RunManager:
                 self._finish(run)
                 if run.mode == "hils":
                     await self._after_hils_run()
+                await self.queue.run_ended(run.run_id)  # the bench queue settles it, goes on
 
     async def _judge(self, run: ActiveRun) -> None:
         """Judge a finished test run in its executor thread (``run_judging``: a HILS run's
