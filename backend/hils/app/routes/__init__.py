@@ -19,8 +19,8 @@ from .host import router as host_router
 from .live import router as live_router
 from .machines import router as machines_router
 from .metrics import router as metrics_router
-from .run_reports import router as run_reports_router
 from .queue import router as queue_router
+from .run_reports import router as run_reports_router
 from .run_traces import router as run_traces_router
 from .runs import router as runs_router
 from .scene import router as scene_router
