@@ -5,6 +5,8 @@
  */
 import type { JSX } from "preact";
 import { useEffect, useMemo } from "preact/hooks";
+import { AlarmStrip } from "./alarms/AlarmStrip";
+import { AlarmsPage } from "./alarms/AlarmsPage";
 import { ConnectionBanner } from "./components/Banner";
 import { EStop } from "./components/EStop";
 import { HealthStrip } from "./components/HealthStrip";
@@ -19,6 +21,9 @@ import { RunPage } from "./pages/RunPage";
 import { RunsPage } from "./pages/Runs";
 import { AuditPage } from "./pages/Audit";
 import { UsersPage } from "./pages/Users";
+import { QueuePage } from "./queue/QueuePage";
+import { QueueSummaryPage } from "./queue/QueueSummaryPage";
+import { CampaignHistoryPage } from "./results/CampaignHistoryPage";
 import { match, navigate, onLinkClick, useRoute } from "./router";
 import type { Session } from "./session";
 import type { Role } from "./api/types";
@@ -83,6 +88,12 @@ const ROUTES: RouteEntry[] = [
     what: "Campaigns",
     page: ({ session }, p) => <CampaignEditorPage session={session} id={Number(p.id)} />,
   },
+  {
+    path: "/campaigns/:id/history",
+    min: "viewer",
+    what: "Campaign history",
+    page: ({ session }, p) => <CampaignHistoryPage session={session} id={Number(p.id)} />,
+  },
   { path: "/runs", min: "viewer", what: "Runs", nav: "Runs", page: ({ session }) => <RunsPage session={session} /> },
   { path: "/compare", min: "viewer", what: "Comparing runs", nav: "Compare", page: ({ session }) => <ComparePage session={session} /> },
   {
@@ -91,6 +102,14 @@ const ROUTES: RouteEntry[] = [
     what: "Runs",
     page: ({ session, store }, p) => <RunPage session={session} runId={p.id!} store={store} />,
   },
+  { path: "/queue", min: "viewer", what: "The bench queue", nav: "Queue", page: ({ session, store }) => <QueuePage session={session} store={store} /> },
+  {
+    path: "/queue/summary",
+    min: "viewer",
+    what: "The bench queue",
+    page: ({ session, store }) => <QueueSummaryPage session={session} store={store} />,
+  },
+  { path: "/alarms", min: "viewer", what: "Alarms", nav: "Alarms", page: ({ session, store }) => <AlarmsPage session={session} store={store} /> },
   { path: "/users", min: "admin", what: "User administration", nav: "Users", page: ({ session }) => <UsersPage session={session} /> },
   { path: "/audit", min: "admin", what: "The audit log", nav: "Audit", page: ({ session }) => <AuditPage session={session} /> },
 ];
@@ -180,6 +199,7 @@ export function App({ session }: { session: Session }) {
         {session.can("operator") ? <EStop api={session.api} /> : null}
       </header>
       <HealthStrip store={store} canAck={session.can("operator")} />
+      <AlarmStrip store={store} api={session.api} canAck={session.can("operator")} />
       <ConnectionBanner session={session} store={store} />
       <Page path={route.path} session={session} store={store} />
     </div>

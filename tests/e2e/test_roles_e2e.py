@@ -8,10 +8,10 @@ import pytest
 from .support import shot
 
 NAV = {
-    "viewer": ["Monitor", "Campaigns", "Runs", "Compare"],
-    "engineer": ["Monitor", "Campaigns", "Runs", "Compare"],
-    "operator": ["Console", "Monitor", "Campaigns", "Runs", "Compare"],
-    "admin": ["Console", "Monitor", "Campaigns", "Runs", "Compare", "Users", "Audit"],
+    "viewer": ["Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
+    "engineer": ["Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
+    "operator": ["Console", "Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
+    "admin": ["Console", "Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms", "Users", "Audit"],
 }
 HOME = {"viewer": "/monitor", "engineer": "/campaigns", "operator": "/console", "admin": "/console"}
 

@@ -19,9 +19,11 @@ import type {
   BatchMessage,
   HelloMessage,
   LiveAlarm,
+  LiveAlarmLatch,
   LiveHealth,
   LiveLatch,
   LiveMessage,
+  LiveQueue,
   LiveRunInfo,
   LiveRunState,
 } from "./messages";
@@ -112,6 +114,8 @@ export class LiveStore extends Observable {
   droppedResyncs = 0;
   latched: LatchedTrip | null = null; // the server's latch
   ackError = "";
+  alarmLatch: LiveAlarmLatch = { active: 0, latest: [] }; // the server's alarm latch
+  queue: LiveQueue | null = null; // the bench queue (null: not told yet)
   notes: LiveNote[] = [];
   limits: Record<string, unknown> | null = null; // the active run's campaign limits
   private socket: LiveSocket | null = null;
@@ -274,6 +278,7 @@ export class LiveStore extends Observable {
         this.changed();
         break;
       case "state":
+        this.applyLatches(msg);
         this.applyState(msg.state, msg.health, msg.alarms, msg.latch);
         break;
       case "batch":
@@ -310,7 +315,14 @@ export class LiveStore extends Observable {
       this.lastRunId = this.run.run_id;
       this.run = null;
     }
+    this.applyLatches(msg);
     this.applyState(msg.state, msg.health, msg.alarms, msg.latch);
+  }
+
+  /** The alarm latch and the bench queue (the same for every viewer; absent: unchanged). */
+  private applyLatches(msg: { alarm_latch?: LiveAlarmLatch; queue?: LiveQueue | null }): void {
+    if (msg.alarm_latch) this.alarmLatch = msg.alarm_latch;
+    if (msg.queue !== undefined) this.queue = msg.queue;
   }
 
   private startRun(run: LiveRunInfo): void {

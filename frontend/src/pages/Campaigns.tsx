@@ -100,6 +100,9 @@ export function CampaignsPage({ session }: { session: Session }) {
                     <a href={`/campaigns/${c.id}`} onClick={onLinkClick}>
                       {canEdit ? "Edit" : "View"}
                     </a>
+                    <a href={`/campaigns/${c.id}/history`} onClick={onLinkClick} data-testid={`history-${c.name}`}>
+                      History
+                    </a>
                     {canEdit ? (
                       <button type="button" class="small" onClick={() => duplicate(c)}>
                         Duplicate

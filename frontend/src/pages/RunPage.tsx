@@ -16,6 +16,7 @@ import { TimeCursor } from "../plots/cursor";
 import { StaticPlot } from "../plots/StaticPlot";
 import { alignedFor, specsByUnit } from "../plots/tracePlots";
 import { navigate, onLinkClick } from "../router";
+import { TestResult } from "../results/TestResult";
 import { runTimes } from "../runTimes";
 import type { Session } from "../session";
 
@@ -151,6 +152,7 @@ export function RunPage({ session, runId }: Props) {
         </p>
       ) : null}
       {run.cause ? <p class="info">Cause: {run.cause}</p> : null}
+      <TestResult api={api} run={run} />
       <ErrorText error={error} />
       <div class="run-actions">
         <span>Export the whole trace:</span>

@@ -7,6 +7,7 @@ import { seconds } from "../runTimes";
 import type { Session } from "../session";
 import { RUN_STATUSES, type RunStatus } from "../api/runStatus";
 import { CompareButton } from "../components/CompareButton";
+import { VerdictBadge } from "../results/TestResult";
 
 const STATUSES = RUN_STATUSES;
 type Status = RunStatus;
@@ -144,6 +145,7 @@ export function RunsPage({ session }: { session: Session }) {
               <th scope="col">Campaign</th>
               <th scope="col">Mode</th>
               <th scope="col">Status</th>
+              <th scope="col" title="a test run's verdict once judged">Verdict</th>
               <th scope="col">By</th>
               <th scope="col">Started</th>
               <th scope="col" title="plant time the run reached" data-testid="col-simulated">
@@ -176,6 +178,9 @@ export function RunsPage({ session }: { session: Session }) {
                 <td class={`status ${r.status}`}>
                   {r.status}
                   {r.cause ? <div class="sub">{r.cause}</div> : null}
+                </td>
+                <td data-testid="run-verdict-cell">
+                  {r.verdict || r.live?.judging ? <VerdictBadge verdict={r.verdict} judging={r.live?.judging === true} small /> : "–"}
                 </td>
                 <td>{r.created_by ?? "–"}</td>
                 <td>{r.started_at ? new Date(r.started_at).toLocaleString() : "–"}</td>
