@@ -832,6 +832,27 @@ export interface components {
             limits?: {
                 [key: string]: unknown;
             };
+            /**
+             * Sequence
+             * @description [sequence]: settable, the machine keys set_parameter steps may write
+             */
+            sequence?: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Steps
+             * @description [[steps]] of a test, played in order (kinds: realtime.sequence_steps)
+             */
+            steps?: {
+                [key: string]: unknown;
+            }[] | null;
+            /**
+             * Assessments
+             * @description [[assessments]] judged once a test run ends (realtime.assessment_spec)
+             */
+            assessments?: {
+                [key: string]: unknown;
+            }[] | null;
         };
         /** CampaignDuplicate */
         CampaignDuplicate: {

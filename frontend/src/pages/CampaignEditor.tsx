@@ -12,18 +12,21 @@ import { CyclePicker } from "../components/CyclePicker";
 import { ErrorText } from "../components/ErrorText";
 import { Field } from "../components/Field";
 import { MachineOverrides } from "../components/MachineOverrides";
+import { SequenceEditor } from "../components/SequenceEditor";
 import { checkBounds, type FieldBoundPublic, formBounds, visibleErrors } from "../forms/bounds";
 import { ALL_FIELDS, LIMIT_FIELDS, MAIN_FIELDS, buildDocument, extraLimits, newDocument, type Values, valuesOf } from "../forms/campaignForm";
+import { type SequenceModel, buildSequence, flatSequence, sequenceFieldNames, sequenceOf } from "../forms/sequenceForm";
 import "../forms/campaignForm.css";
 import { navigate, onLinkClick } from "../router";
 import type { Session } from "../session";
 
 const CYCLE_FIELD = MAIN_FIELDS.find((f) => f.path === "campaign.cycle")!;
 
-/** The form's values and overrides as one map of dotted fields (to tell what changed). */
-const flat = (values: Values, overrides: Values): Values => ({
+/** The form's values, overrides and sequence as one map of dotted fields (to tell what changed). */
+const flat = (values: Values, overrides: Values, seq: SequenceModel): Values => ({
   ...values,
   ...Object.fromEntries(Object.entries(overrides).map(([k, v]) => [`machine_overrides.${k}`, v])),
+  ...flatSequence(seq),
 });
 
 interface Props {
@@ -38,6 +41,7 @@ export function CampaignEditorPage({ session, id }: Props) {
   const [values, setValues] = useState<Values | null>(null);
   const [overrides, setOverrides] = useState<Values>({});
   const [extra, setExtra] = useState<Record<string, unknown>>({});
+  const [seq, setSeq] = useState<SequenceModel>({ settable: [], steps: [], assessments: [] });
   const [machines, setMachines] = useState<MachineSummary[]>([]);
   const [cycles, setCycles] = useState<CycleSummary[]>([]);
   const [benches, setBenches] = useState<BenchPublic[]>([]);
@@ -58,8 +62,10 @@ export function CampaignEditorPage({ session, id }: Props) {
     const o = Object.fromEntries(Object.entries(doc.machine_overrides ?? {}).map(([k, x]) => [k, String(x)]));
     setValues(v);
     setOverrides(o);
+    const s = sequenceOf(doc as unknown as Record<string, unknown>);
     setExtra(extraLimits(doc));
-    setSent(flat(v, o));
+    setSeq(s);
+    setSent(flat(v, o, s));
   };
 
   useEffect(() => {
@@ -111,8 +117,12 @@ export function CampaignEditorPage({ session, id }: Props) {
   }, [machineName]);
 
   const knownFields = useMemo(
-    () => [...ALL_FIELDS.map((f) => f.path), ...(machine?.parameters ?? []).filter((p) => p.in_file).map((p) => `machine_overrides.${p.key}`)],
-    [machine],
+    () => [
+      ...ALL_FIELDS.map((f) => f.path),
+      ...(machine?.parameters ?? []).filter((p) => p.in_file).map((p) => `machine_overrides.${p.key}`),
+      ...sequenceFieldNames(seq),
+    ],
+    [machine, seq],
   );
 
   const mode = values?.["campaign.mode"] ?? "simulation";
@@ -126,8 +136,11 @@ export function CampaignEditorPage({ session, id }: Props) {
   if (!values) return <main class="page"><p>Loading…</p></main>;
 
   const hils = mode === "hils";
+  const isTest = seq.steps.length > 0 || seq.assessments.length > 0;
+  const limitValues = Object.fromEntries(LIMIT_FIELDS.map((f) => [f.path, values[f.path] ?? ""]));
+  const limitDefaults = Object.fromEntries(LIMIT_FIELDS.map((f) => [f.path, bounds[f.path]?.default]));
   const browserErrors = checkBounds(values, overrides, bounds, machine?.parameters ?? []);
-  const placed = placeFieldErrors(visibleErrors(serverErrors, browserErrors, flat(values, overrides), sent), knownFields);
+  const placed = placeFieldErrors(visibleErrors(serverErrors, browserErrors, flat(values, overrides, seq), sent), knownFields);
   const fieldErrors = placed.fields;
   const general = [...clientGeneral, ...placed.general];
   const set = (path: string, v: string) => {
@@ -145,22 +158,24 @@ export function CampaignEditorPage({ session, id }: Props) {
     setError(null);
     setSaved("");
     const built = buildDocument(values, overrides, extra);
-    setSent(flat(values, overrides));
-    if (!built.doc) {
+    const builtSeq = buildSequence(seq);
+    setSent(flat(values, overrides, seq));
+    if (!built.doc || Object.keys(builtSeq.errors).length) {
       // text that is not a number cannot be sent: its messages, with the browser's range checks
-      setServerErrors({ ...checkBounds(values, overrides, bounds, machine?.parameters ?? []), ...built.errors });
+      setServerErrors({ ...checkBounds(values, overrides, bounds, machine?.parameters ?? []), ...built.errors, ...builtSeq.errors });
       setClientGeneral([]);
       focusFirstError();
       return;
     }
     // a value out of its declared range is still sent: the server reports it together with
     // every other mistake (the rules between fields included), all at once
+    const body: CampaignDocument = { ...built.doc, ...builtSeq.parts };
     setBusy(true);
     try {
       const out =
         id === null
-          ? await api.post("/api/campaigns", { body: built.doc })
-          : await api.put("/api/campaigns/{campaign_id}", { path: { campaign_id: id }, body: built.doc });
+          ? await api.post("/api/campaigns", { body })
+          : await api.put("/api/campaigns/{campaign_id}", { path: { campaign_id: id }, body });
       setServerErrors({});
       setClientGeneral([]);
       setRow(out);
@@ -194,7 +209,7 @@ export function CampaignEditorPage({ session, id }: Props) {
   const justSaved = new URLSearchParams(window.location.search).get("saved") === "1" && !saved && !Object.keys(fieldErrors).length;
   const fields = (list: typeof MAIN_FIELDS) =>
     list
-      .filter((f) => (hils || !f.hilsOnly) && f.path !== CYCLE_FIELD.path)
+      .filter((f) => (hils || !f.hilsOnly || (isTest && f.path.startsWith("limits."))) && f.path !== CYCLE_FIELD.path)
       .map((f) => (
         <Field
           key={f.path}
@@ -235,11 +250,14 @@ export function CampaignEditorPage({ session, id }: Props) {
                 {fields(MAIN_FIELDS.filter((f) => f.path.startsWith("bench.") || f.path.startsWith("realtime.")))}
               </fieldset>
             ) : null}
-            {hils ? (
-              <fieldset class="limits">
+            {hils || isTest ? (
+              <fieldset class="limits" data-testid="limits">
                 <legend>Safety limits (empty: the supervisor's default on {benchName})</legend>
                 <p class="hint limit-note">
                   Defaults and bounds come from the bench file: a campaign can only tighten them.
+                  {isTest
+                    ? " The one limit spec: the supervisor trips on these levels, the plots draw them, and an assessment with a limit bound is judged against them."
+                    : ""}
                 </p>
                 <div class="limit-grid">{fields(LIMIT_FIELDS)}</div>
               </fieldset>
@@ -254,6 +272,20 @@ export function CampaignEditorPage({ session, id }: Props) {
               error={fieldErrors[CYCLE_FIELD.path]}
               disabled={!canEdit || busy}
               onChange={set}
+            />
+            <SequenceEditor
+              model={seq}
+              onChange={(m) => {
+                setSeq(m);
+                setSaved("");
+              }}
+              errors={fieldErrors}
+              disabled={!canEdit || busy}
+              cycles={cycles.map((c) => c.name)}
+              parameters={(machine?.parameters ?? []).map((p) => p.key)}
+              limitValues={limitValues}
+              limitDefaults={limitDefaults}
+              campaignCycle={values[CYCLE_FIELD.path] ?? ""}
             />
             <MachineOverrides
               machine={machine}

@@ -1,7 +1,8 @@
 """Campaigns: the document (``hils.realtime.campaign``) as the API body, and the stored row.
 
 The body of POST/PUT is the campaign document itself (sections ``campaign``,
-``machine_overrides``, ``solver``, ``bench``, ``realtime``, ``limits``). Types are checked here
+``machine_overrides``, ``solver``, ``bench``, ``realtime``, ``limits``, and for a test
+``sequence``, ``steps``, ``assessments``). Types are checked here
 (strictly: no string-to-number coercion); ranges, names and the model files are checked by
 ``parse_campaign`` + ``check_campaign``, whose defaults apply to fields left out.
 
@@ -111,6 +112,17 @@ class CampaignDocument(BaseModel):
     limits: dict[str, Any] = Field(
         default_factory=dict,
         description=f"safety limits (hils.realtime.safety_config); at most {MAX_LIMIT_KEYS} keys",
+    )
+    # a test (docs/test-sequences.md): checked by parse_campaign (realtime.sequence_steps,
+    # realtime.assessment_spec), which names each invalid field steps[i].key, assessments[i].key
+    sequence: dict[str, Any] | None = Field(
+        None, description="[sequence]: settable, the machine keys set_parameter steps may write"
+    )
+    steps: list[dict[str, Any]] | None = Field(
+        None, description="[[steps]] of a test, played in order (kinds: realtime.sequence_steps)"
+    )
+    assessments: list[dict[str, Any]] | None = Field(
+        None, description="[[assessments]] judged once a test run ends (realtime.assessment_spec)"
     )
 
     @model_validator(mode="before")
