@@ -30,6 +30,7 @@ import { type ConsoleStatus, deriveStatus } from "./liveStatus";
 import { RingBuffer } from "./ring";
 import { type LinkInfo, LiveSocket, liveUrl } from "./socket";
 import { FINAL_STATUSES } from "../api/runStatus";
+import { type StepInfo, stepTableOf } from "../plots/stepBands";
 
 /** Signals the console plots and its health strip read (time first). */
 export const LIVE_SIGNALS = [
@@ -47,6 +48,8 @@ export const LIVE_SIGNALS = [
   "arm_head_pressure_Pa",
   "swing_angle_rad",
   "run_state",
+  "step_index", // a test's step being played (0-based, -1: none): the progress and the bands
+  "step_time_s", // since that step began [s]
 ] as const;
 
 export const RING_SECONDS = 60;
@@ -114,6 +117,7 @@ export class LiveStore extends Observable {
   ackError = "";
   notes: LiveNote[] = [];
   limits: Record<string, unknown> | null = null; // the active run's campaign limits
+  steps: StepInfo[] = []; // the active test run's step table (empty: not a test)
   private socket: LiveSocket | null = null;
   private notesTimer: ReturnType<typeof setInterval> | null = null;
   private readonly dataListeners = new Set<() => void>();
@@ -215,6 +219,15 @@ export class LiveStore extends Observable {
     this.socket = null;
     if (this.notesTimer) clearInterval(this.notesTimer);
     this.notesTimer = null;
+  }
+
+  /** The newest value of a live column (null: none, or not finite). */
+  newest(name: string): number | null {
+    const ci = this.names.indexOf(name);
+    const n = this.ring.length;
+    if (ci < 0 || n === 0) return null;
+    const v = this.ring.column(ci, n - 1, n)[0];
+    return v !== undefined && Number.isFinite(v) ? v : null;
   }
 
   /** The trip of the active run as it happens (before the server latches it at the end). */
@@ -323,6 +336,7 @@ export class LiveStore extends Observable {
       this.newestPushS = null;
       this.notes = [];
       this.limits = null;
+      this.steps = [];
       this.bump();
       void this.loadRun(run.run_id);
       // notes written by others (another operator's console) show up within a few seconds
@@ -347,12 +361,15 @@ export class LiveStore extends Observable {
       const limits = (detail.document as { limits?: Record<string, unknown> }).limits;
       const limitsChanged = this.limits === null && limits !== undefined;
       if (limitsChanged) this.limits = limits ?? null;
+      const steps = stepTableOf(detail, this.run?.cycle_duration_s ?? null);
+      const stepsChanged = steps.length !== this.steps.length || steps.some((x, i) => x.nominal_s !== this.steps[i]?.nominal_s);
+      if (stepsChanged) this.steps = steps;
       const seen = new Set(this.notes.map((n) => `${n.t_s}|${n.text}`));
       const fresh = detail.events.filter((e) => e.kind === "note" && e.t_s != null && !seen.has(`${e.t_s}|${e.text}`));
       if (fresh.length) {
         this.notes = [...this.notes, ...fresh.map((e) => ({ t_s: e.t_s!, text: e.text, user: e.user, kind: e.kind }))];
       }
-      if (fresh.length || limitsChanged) {
+      if (fresh.length || limitsChanged || stepsChanged) {
         this.changed();
         this.bump();
       }

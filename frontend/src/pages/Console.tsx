@@ -9,6 +9,7 @@ import { useEffect, useMemo, useState } from "preact/hooks";
 import type { ApiClient } from "../api/client";
 import type { BenchPublic, CampaignPublic, HealthPublic } from "../api/types";
 import { Readouts, WallClock } from "../components/Readouts";
+import { StepProgress } from "../components/StepProgress";
 import { ErrorText } from "../components/ErrorText";
 import { NoteBox } from "../components/NoteBox";
 import { Permissives, permissivesOf } from "../components/Permissives";
@@ -215,6 +216,7 @@ export function ConsolePage({ session, store, readOnly }: Props) {
       </aside>
       <main class="plots-area" aria-label="Live plots">
         <Readouts store={store} />
+        <StepProgress store={store} />
         <div class="toolbar">
           <button
             type="button"

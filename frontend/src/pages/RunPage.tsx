@@ -15,6 +15,8 @@ import type { Marker } from "../plots/chart";
 import { TimeCursor } from "../plots/cursor";
 import { StaticPlot } from "../plots/StaticPlot";
 import { alignedFor, specsByUnit } from "../plots/tracePlots";
+import { limitLinesFor } from "../plots/specs";
+import { stepBands, stepTableOf } from "../plots/stepBands";
 import { navigate, onLinkClick } from "../router";
 import { runTimes } from "../runTimes";
 import type { Session } from "../session";
@@ -85,21 +87,23 @@ export function RunPage({ session, runId }: Props) {
       .catch(() => {});
   }, [run?.status, signals]);
 
-  // the trace window
+  // the trace window (with the test's step_index, for the step bands)
+  const hasSteps = (signals?.signals ?? []).some((x) => x.name === "step_index");
+  const withSteps = hasSteps && !chosen.includes("step_index") ? [...chosen, "step_index"] : chosen;
   useEffect(() => {
     if (!chosen.length) return;
     let stop = false;
     api
       .get("/api/runs/{run_id}/trace", {
         path: { run_id: runId },
-        query: { signals: chosen.join(","), t0: window_?.[0] ?? null, t1: window_?.[1] ?? null, max_points: 1600 },
+        query: { signals: withSteps.join(","), t0: window_?.[0] ?? null, t1: window_?.[1] ?? null, max_points: 1600 },
       })
       .then((t) => !stop && setTrace(t))
       .catch((e) => !stop && setError(e));
     return () => {
       stop = true;
     };
-  }, [chosen.join(","), window_?.[0], window_?.[1], final]);
+  }, [withSteps.join(","), window_?.[0], window_?.[1], final]);
 
   const units = useMemo(() => Object.fromEntries((signals?.signals ?? []).map((s) => [s.name, s.unit])), [signals]);
   const specs = useMemo(() => specsByUnit(chosen.map((n) => ({ name: n, unit: units[n] ?? "" })), "run"), [chosen.join(","), units]);
@@ -109,6 +113,16 @@ export function RunPage({ session, runId }: Props) {
         .filter((e) => e.t_s != null && (e.kind === "note" || e.kind === "trip" || e.kind === "warning"))
         .map((e) => ({ t: e.t_s!, label: e.kind === "note" ? `note: ${e.text}` : e.text, kind: e.kind })),
     [run?.events],
+  );
+  const steps = useMemo(() => stepTableOf(run), [run?.id, run?.document]);
+  const bands = useMemo(
+    () => (trace?.signals.step_index ? stepBands(trace.time_s, trace.signals.step_index, steps) : []),
+    [trace, steps],
+  );
+  const limits = (run?.document as { limits?: Record<string, unknown> } | undefined)?.limits ?? null;
+  const limitsBySpec = useMemo(
+    () => Object.fromEntries(specs.map((sp) => [sp.id, limitLinesFor(sp.series.map((x) => x.key), limits)])),
+    [specs, limits],
   );
   const time = trace?.time_s ?? [];
   const finite = time.filter((v): v is number => v !== null);
@@ -218,6 +232,8 @@ export function RunPage({ session, runId }: Props) {
                   xRange={xRange}
                   cursor={cursor}
                   markers={markers}
+                  steps={bands}
+                  limits={limitsBySpec[spec.id]}
                   onZoom={(a, b) => setWindow([a, b])}
                   height={170}
                 />

@@ -13,6 +13,7 @@ import type { LiveStore } from "../live/store";
 import { type Marker, TimeChart } from "./chart";
 import type { TimeCursor, TimeViewSync } from "./cursor";
 import { CONSOLE_PLOTS, limitLines } from "./specs";
+import { stepBands } from "./stepBands";
 import { useObservable } from "../observable";
 import { themeStore } from "../theme";
 import { WARN_S } from "../live/liveStatus";
@@ -72,9 +73,11 @@ export function LivePlots({ store, cursor, view, height: fixedHeight }: Props) {
     });
     chartsRef.current = charts;
     const cols = charts.map((c) => c.spec.series.map((s) => store.names.indexOf(s.key)));
+    const stepCol = store.names.indexOf("step_index");
     let dirty = true;
     let limitsFor: unknown = undefined;
     let notesLen = -1;
+    let stepsFor = store.steps;
     let frame = 0;
     let drawnAt = 0;
     const draw = () => {
@@ -103,8 +106,11 @@ export function LivePlots({ store, cursor, view, height: fixedHeight }: Props) {
         const markers: Marker[] = store.notes.map((n) => ({ t: n.t_s, label: n.text, kind: n.kind }));
         for (const c of charts) c.setMarkers(markers);
       }
+      // a test's steps: bands from the window's step_index, once per draw for every plot
+      const bands = stepCol >= 0 ? stepBands(time, ring.column(stepCol, start, end), store.steps) : [];
       let points = 0;
       charts.forEach((c, k) => {
+        c.setSteps(bands, false); // drawn by setData below
         const ys = cols[k]!.map((ci, s) => {
           const col = ci >= 0 ? ring.column(ci, start, end) : new Float64Array(time.length).fill(NaN);
           const scale = c.spec.series[s]!.scale;
@@ -128,7 +134,10 @@ export function LivePlots({ store, cursor, view, height: fixedHeight }: Props) {
     const offData = store.onData(schedule);
     const offView = view.listen(schedule);
     const offStore = store.subscribe(() => {
-      if (limitsFor !== store.limits || notesLen !== store.notes.length) schedule();
+      if (limitsFor !== store.limits || notesLen !== store.notes.length || stepsFor !== store.steps) {
+        stepsFor = store.steps;
+        schedule();
+      }
     });
     const ro = new ResizeObserver(() => {
       for (const c of charts) c.setSize(widthOf(c.el), height);

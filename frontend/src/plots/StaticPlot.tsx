@@ -1,6 +1,7 @@
 /** A plot of given (already decimated) data: cycle previews, recorded runs, comparisons. */
 import { useEffect, useRef } from "preact/hooks";
 import { type LimitLine, type Marker, type PlotSpec, TimeChart } from "./chart";
+import type { StepBand } from "./stepBands";
 import type { TimeCursor } from "./cursor";
 
 interface Props {
@@ -11,11 +12,12 @@ interface Props {
   markers?: Marker[];
   limits?: LimitLine[];
   gaps?: Array<[number, number]>;
+  steps?: StepBand[];
   onZoom?: (t0: number, t1: number) => void;
   height?: number;
 }
 
-export function StaticPlot({ spec, data, xRange, cursor, markers, limits, gaps, onZoom, height = 180 }: Props) {
+export function StaticPlot({ spec, data, xRange, cursor, markers, limits, gaps, steps, onZoom, height = 180 }: Props) {
   const box = useRef<HTMLDivElement>(null);
   const wrap = useRef<HTMLElement>(null);
   const chart = useRef<TimeChart | null>(null);
@@ -50,6 +52,9 @@ export function StaticPlot({ spec, data, xRange, cursor, markers, limits, gaps, 
   useEffect(() => {
     chart.current?.setLimits(limits ?? []);
   }, [limits, spec, cursor, height]);
+  useEffect(() => {
+    chart.current?.setSteps(steps ?? []);
+  }, [steps, spec, cursor, height]);
 
   return (
     <figure class="plot" ref={wrap} data-plot={spec.id}>

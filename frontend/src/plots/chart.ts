@@ -11,6 +11,7 @@
  */
 import uPlot from "uplot";
 import type { TimeCursor, TimeViewSync } from "./cursor";
+import { type StepBand, stepBandsPlugin } from "./stepBands";
 import { niceTicks, tickLabels } from "./ticks";
 
 const LEGEND_HZ = 5;
@@ -45,6 +46,7 @@ export interface LimitLine {
   value: number; // in the plot's units
   level: "warn" | "trip" | "rating";
   label: string;
+  align?: "left" | "right" | "center"; // where the label goes (default: warn left, trip right)
 }
 
 export interface Marker {
@@ -82,6 +84,7 @@ export class TimeChart {
   private limits: LimitLine[] = [];
   private gaps: Array<[number, number]> = [];
   private markers: Marker[] = [];
+  private steps: StepBand[] = [];
   private legendAt = -Infinity;
   yTicks: number[] = []; // the y-axis ticks of the last draw
   private readonly ink: string;
@@ -108,6 +111,7 @@ export class TimeChart {
       width: opts.width,
       height: opts.height,
       pxAlign: 0,
+      plugins: [stepBandsPlugin(() => self.steps, axisInk)],
       legend: { show: true, live: true },
       cursor: {
         drag: { x: true, y: false, setScale: false },
@@ -212,6 +216,13 @@ export class TimeChart {
     this.plot.redraw(false, false);
   }
 
+  /** The test steps as bands on the time axis (computed by the caller once per data version). */
+  setSteps(steps: StepBand[], redraw = true): void {
+    if (steps === this.steps || (steps.length === 0 && this.steps.length === 0)) return;
+    this.steps = steps;
+    if (redraw) this.plot.redraw(false, false);
+  }
+
   setMarkers(markers: Marker[]): void {
     this.markers = markers;
     this.plot.redraw(false, false);
@@ -262,7 +273,9 @@ export class TimeChart {
       ctx.fillStyle = LIMIT_COLORS[lim.level];
       // labels toward zero (inside the band), so a line near the edge keeps its label
       const ty = lim.value > 0 ? y + 11 * dpr : y - 3 * dpr;
-      const tx = lim.level === "trip" ? left + width - ctx.measureText(lim.label).width - 4 * dpr : left + 4 * dpr;
+      const align = lim.align ?? (lim.level === "trip" ? "right" : "left");
+      const w = ctx.measureText(lim.label).width;
+      const tx = align === "right" ? left + width - w - 4 * dpr : align === "center" ? left + (width - w) / 2 : left + 4 * dpr;
       ctx.fillText(lim.label, tx, ty);
     }
     ctx.setLineDash([]);

@@ -72,23 +72,54 @@ function level(limits: Record<string, unknown> | null, name: keyof typeof DEFAUL
   return v ?? d;
 }
 
-function pair(value: number, lv: LimitLine["level"], label: string): LimitLine[] {
+function pair(value: number, lv: LimitLine["level"], label: string, align?: LimitLine["align"]): LimitLine[] {
+  const a = align ? { align } : {};
   return [
-    { value, level: lv, label: `${label} +${value}` },
-    { value: -value, level: lv, label: `${label} −${value}` },
+    { value, level: lv, label: `${label} +${value}`, ...a },
+    { value: -value, level: lv, label: `${label} −${value}`, ...a },
   ];
 }
 
-/** Limit lines per plot id for a campaign's `[limits]` (missing keys: the defaults). */
+type LimitName = keyof typeof DEFAULT_LIMITS;
+
+/** ±warn and ±trip of one limit (labels: `<prefix>warn +620`). */
+function levels(limits: Record<string, unknown> | null, name: LimitName, prefix = "", align?: LimitLine["align"]): LimitLine[] {
+  const unit = name === "motor_speed" ? "rad_per_s" : "Nm";
+  return [
+    ...pair(level(limits, name, `warn_${unit}`), "warn", `${prefix}warn`, align),
+    ...pair(level(limits, name, `trip_${unit}`), "trip", `${prefix}trip`, align),
+  ];
+}
+
+/** Limit lines per plot id for a campaign's `[limits]` (missing keys: the defaults). The torque
+ * plot shows the shaft torque's levels and, where they differ, the torque command's. */
 export function limitLines(limits: Record<string, unknown> | null): Record<string, LimitLine[]> {
   return {
-    speed: [
-      ...pair(level(limits, "motor_speed", "warn_rad_per_s"), "warn", "warn"),
-      ...pair(level(limits, "motor_speed", "trip_rad_per_s"), "trip", "trip"),
-    ],
-    torque: [
-      ...pair(level(limits, "shaft_torque", "warn_Nm"), "warn", "warn"),
-      ...pair(level(limits, "shaft_torque", "trip_Nm"), "trip", "trip"),
-    ],
+    speed: levels(limits, "motor_speed"),
+    torque: [...levels(limits, "shaft_torque"), ...commandLevels(limits)],
   };
+}
+
+function commandLevels(limits: Record<string, unknown> | null): LimitLine[] {
+  const shaft = new Set(levels(limits, "shaft_torque").map((l) => l.value));
+  return levels(limits, "torque_command", "cmd ", "center").filter((l) => !shaft.has(l.value));
+}
+
+/** Which limit a recorded signal is held to (the supervisor's conditions). */
+const SIGNAL_LIMIT: Record<string, LimitName> = {
+  motor_speed_rad_per_s: "motor_speed",
+  speed_measured_rad_per_s: "motor_speed",
+  shaft_torque_Nm: "shaft_torque",
+  torque_measured_Nm: "shaft_torque",
+  torque_command_Nm: "torque_command",
+};
+
+/** Limit lines for a plot of recorded signals (a run's page): the levels of the limits its
+ * signals are held to, from the run's campaign `[limits]` (the one limit spec). */
+export function limitLinesFor(keys: readonly string[], limits: Record<string, unknown> | null): LimitLine[] {
+  const names = new Set(keys.map((k) => SIGNAL_LIMIT[k]).filter((n): n is LimitName => n !== undefined));
+  if (names.has("torque_command") && names.has("shaft_torque")) {
+    return [...levels(limits, "shaft_torque"), ...commandLevels(limits), ...(names.has("motor_speed") ? levels(limits, "motor_speed") : [])];
+  }
+  return [...names].flatMap((n) => levels(limits, n));
 }
