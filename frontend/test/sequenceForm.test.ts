@@ -1,4 +1,3 @@
-import { readFileSync } from "node:fs";
 import { describe, expect, it } from "vitest";
 import { placeFieldErrors } from "../src/api/errors";
 import {
@@ -13,12 +12,10 @@ import {
   sequenceFieldNames,
   sequenceOf,
 } from "../src/forms/sequenceForm";
+import demoJson from "./fixtures/demo-test.json";
 
 // models/campaigns/demo-test.toml as JSON, and as the server stores it (test/fixtures/demo-test.json)
-const demo = JSON.parse(readFileSync(new URL("./fixtures/demo-test.json", import.meta.url), "utf8")) as {
-  toml: Record<string, unknown>;
-  stored: Record<string, unknown>;
-};
+const demo = demoJson as unknown as { toml: Record<string, unknown>; stored: Record<string, unknown> };
 const pick = (d: Record<string, unknown>) => ({ sequence: d.sequence, steps: d.steps, assessments: d.assessments });
 
 describe("sequence editor: document <-> form model", () => {
