@@ -52,7 +52,9 @@ def test_sequence_editor_steps_assessment_errors_and_reload(page_as, server):
     card = page.get_by_test_id("assessment-0")
     card.wait_for()
     assert _field(page, "assessments[0].step").input_value() == hold_name
-    page.get_by_test_id(f"assess-group-{hold_name}").locator('[data-testid="assessment-0"]').wait_for()
+    page.get_by_test_id(f"assess-group-{hold_name}").locator(
+        '[data-testid="assessment-0"]'
+    ).wait_for()
 
     page.get_by_test_id("save-campaign").click()
     err = _error_at(page, "steps[1].timeout_s")
@@ -147,7 +149,9 @@ def _step_feed(console, run_id):
             self.t_s = 14.0  # near the end of the digging cycle: the next steps come soon
             hub = self.console.hub
             publish = hub.publish_run
-            hub.publish_run = lambda rid, mode, _cols, *a, **k: publish(rid, mode, self.columns, *a, **k)
+            hub.publish_run = lambda rid, mode, _cols, *a, **k: publish(
+                rid, mode, self.columns, *a, **k
+            )
             try:
                 return super().start()
             finally:
@@ -179,7 +183,9 @@ def test_live_step_progress_and_step_bands(browser, live_console):
         feed = _step_feed(live_console, f"seq-{time.monotonic_ns() % 10**8}")
         text = page.get_by_test_id("step-progress-text")
         text.filter(has_text="step 1 of 5: dig (cycle)").wait_for()
-        assert re.search(r"— 1\d\.\d / 16\.0 s, about \d+\.\d s left", text.inner_text()), text.inner_text()
+        assert re.search(r"— 1\d\.\d / 16\.0 s, about \d+\.\d s left", text.inner_text()), (
+            text.inner_text()
+        )
         # the wait step comes after 16 s of plant time (the feed plays in real time)
         text.filter(has_text="step 2 of 5: settle (wait)").wait_for(timeout=15_000)
         assert "/ 3.0 s" in text.inner_text()
@@ -190,3 +196,86 @@ def test_live_step_progress_and_step_bands(browser, live_console):
         ctx.close()
         if feed is not None:
             feed.stop()
+
+
+def _finished_test_run(console, run_id):
+    """A finished run of the demo test in the console's database, its trace with the worker's
+    step_index (the steps' actual starts as in ``_step_feed``) and torques near the limits."""
+    import tomllib
+    from datetime import UTC, datetime, timedelta
+
+    from hils.app.core.tables import Run
+    from hils.app.runs.run_store import apply_final_record
+    from hils.realtime.campaign import parse_campaign
+    from hils.traces import write_trace
+
+    starts = np.array([0.0, 16.0, 17.2, 17.2, 22.7])
+    t = np.arange(0.0, 23.2, 0.002)
+    k = np.searchsorted(starts, t, side="right") - 1
+    w = 2 * np.pi / 16.0
+    speed = np.where(
+        t < 16, 130 * np.sin(w * t), np.where(t < 17.2, 0.0, 120 * np.sin(np.pi * (t - 17.2) / 5.5))
+    )
+    torque = 560 * np.cos(w * t) * (t < 16) + 300 * (t >= 17.2)
+    trace = {
+        "time_s": t,
+        "speed_request_rad_per_s": speed,
+        "speed_measured_rad_per_s": speed * 0.98,
+        "torque_command_Nm": torque,
+        "torque_measured_Nm": torque * 0.95,
+        "boom_stroke_m": 0.8 + 0.3 * np.sin(w * t),
+        "step_index": k.astype(float),
+        "step_time_s": t - starts[k],
+    }
+    run_dir = console.data_dir / "data" / "runs" / run_id
+    write_trace(run_dir / "trace.parquet", trace)
+    campaign = parse_campaign(tomllib.loads((ROOT / "models/campaigns/demo-test.toml").read_text()))
+    ended = datetime.now(UTC)
+    record = {
+        "status": "stopped",
+        "cause": "sequence complete",
+        "statistics": {"plant_time_s": float(t[-1]), "periods": len(t), "missed_periods": 0},
+        "events": [],
+        "started_at": (ended - timedelta(seconds=float(t[-1]))).isoformat(),
+        "ended_at": ended.isoformat(),
+    }
+    with console.app.state.session_factory() as db:
+        row = Run(
+            id=run_id,
+            campaign_name=campaign.name,
+            document=campaign.to_dict(),
+            mode="hils",
+            status="created",
+            cause="",
+            run_dir=str(run_dir),
+        )
+        db.add(row)
+        apply_final_record(db, row, record)
+        db.commit()
+
+
+def test_finished_test_run_plots_show_steps_and_limits(browser, live_console):
+    run_id = f"seq-done-{time.monotonic_ns() % 10**8}"
+    _finished_test_run(live_console, run_id)
+    ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+    try:
+        page = ctx.new_page()
+        page.set_default_timeout(30_000)
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.add_init_script("localStorage.setItem('hils.3d', 'off')")
+        user, password = live_console.add_user("viewer")
+        login(page, live_console.base, user, password)
+        page.goto(f"{live_console.base}/runs/{run_id}")
+        plots = page.locator(".run-plots figure.plot")
+        try:
+            plots.first.locator("canvas").wait_for()
+        finally:
+            shot(page, "sequence-run-plots")
+        page.wait_for_timeout(800)
+        ids = [plots.nth(i).get_attribute("data-plot") for i in range(plots.count())]
+        assert ids == ["run-rad/s", "run-N m", "run-m"], ids  # step_index is fetched, not plotted
+        shot(page, "sequence-run-plots")
+        assert not errors, errors
+    finally:
+        ctx.close()

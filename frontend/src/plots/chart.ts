@@ -123,7 +123,7 @@ export class TimeChart {
         x: { time: false, auto: false, range: () => self.xRange },
         y: yRange
           ? { auto: false, range: () => yRange }
-          : { auto: true, range: (_u, lo, hi) => padRange(lo, hi) },
+          : { auto: true, range: (_u, lo, hi) => padRange(...self.withLimits(lo, hi)) },
       },
       axes: [
         { size: 26, stroke: axisInk, font, grid, ticks: { size: 4, stroke: grid.stroke }, splits: splits(60, false), values: labels },
@@ -211,9 +211,17 @@ export class TimeChart {
     }
   }
 
+  /** An automatic y range widened to the limit lines (a recorded plot shows its margin). */
+  private withLimits(lo: number | null, hi: number | null): [number | null, number | null] {
+    if (!this.limits.length || lo === null || hi === null) return [lo, hi];
+    const v = this.limits.map((l) => l.value);
+    return [Math.min(lo, ...v), Math.max(hi, ...v)];
+  }
+
   setLimits(limits: LimitLine[]): void {
     this.limits = limits;
-    this.plot.redraw(false, false);
+    if (this.spec.yRange === null) this.plot.setData(this.plot.data, true); // the range follows them
+    else this.plot.redraw(false, false);
   }
 
   /** The test steps as bands on the time axis (computed by the caller once per data version). */

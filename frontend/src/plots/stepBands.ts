@@ -197,12 +197,12 @@ export function stepBandsPlugin(bands: () => readonly StepBand[], ink: string): 
           const { top, height } = u.bbox;
           const ctx = u.ctx;
           ctx.save();
-          for (const b of list) {
+          list.forEach((b, i) => {
             const x = visible(u, b);
-            if (!x) continue;
-            ctx.fillStyle = BAND_FILLS[b.index % 2]!;
+            if (!x) return;
+            ctx.fillStyle = BAND_FILLS[i % 2]!; // alternating by position: a step of no time leaves no twin
             ctx.fillRect(x[0], top, x[1] - x[0], height);
-          }
+          });
           ctx.restore();
         },
       ],
