@@ -68,6 +68,11 @@ def limit_fields(
                 spec.persistence_s, 0.0, MAX_REACTION_S, False,
                 f"between 0 and {MAX_REACTION_S:g} s",
             ),
+            LimitField(
+                f"{base}.hysteresis_{sfx}", d.unit,
+                f"{d.description}: a raised warning clears this far below its level",
+                spec.hysteresis, 0.0, None, False, ">= 0 and below the warning level",
+            ),
         ]  # fmt: skip
     ramp_min = cfg.torque_limit_Nm / bounds.stop_torque_off_time_s
     slew_min = cfg.speed_limit_rad_per_s / bounds.stop_disable_time_s

@@ -15,6 +15,10 @@ multiple of dt_s rounds up (2.5 ms at 1 ms: step 3); persistence 0 trips at the 
 Warn and trip have one timer each, both with the limit's persistence: the warn timer runs while
 NOT (|value| <= warn), the trip timer while NOT (|value| <= trip), so a NaN value counts as
 exceeded and the warning is raised at the latest at the trip update. Counters saturate at n.
+
+Hysteresis (``LimitSpec.hysteresis``, the limit spec's ``hysteresis_<unit>``): once raised, a
+warning stays while NOT (|value| <= warn - hysteresis), so a value hovering at the warning
+level does not raise and clear it every few periods (each raise is an alarm on the console).
 """
 
 from __future__ import annotations
@@ -108,6 +112,7 @@ class LimitTimers:
         self.specs = tuple(specs)
         self.steps = [persistence_steps(s.persistence_s, dt_s) for s in self.specs]
         self._warn_levels = [s.warn for s in self.specs]
+        self._clear_levels = [s.warn - s.hysteresis for s in self.specs]
         self._trip_levels = [s.trip for s in self.specs]
         self._warn_counts = [0] * len(self.specs)
         self._trip_counts = [0] * len(self.specs)
@@ -121,7 +126,8 @@ class LimitTimers:
     def check(self, i: int, value: float, active: bool) -> int:
         """Advance the timers of limit i with ``value`` (already absolute); ``active`` False
         counts as a false condition. Returns WARNING_RAISED | AT_TRIP bits or WARNING_CLEARED."""
-        if active and not value <= self._warn_levels[i]:
+        level = self._clear_levels[i] if self._warning_on[i] else self._warn_levels[i]
+        if active and not value <= level:
             code = 0
             steps = self.steps[i]
             n = self._warn_counts[i]
@@ -160,7 +166,7 @@ class LimitTimers:
 
     def cleared_text(self, i: int) -> str:
         s = self.specs[i]
-        return f"{s.name}: back at or below {s.warn:g} {s.unit}"
+        return f"{s.name}: back at or below {s.warn - s.hysteresis:g} {s.unit}"
 
     def trip_text(self, i: int, value: float) -> str:
         s = self.specs[i]

@@ -86,6 +86,8 @@ class LimitSpec:
         trip: trip level [unit], > warn.
         persistence_s: time the condition must hold before warning/tripping [s].
         description: what is measured, for the UI and the run record.
+        hysteresis: a raised warning clears only once |value| <= warn - hysteresis [unit]
+            (0: at warn; >= 0 and below warn); a trip latches whatever it is.
     """
 
     name: str
@@ -94,6 +96,7 @@ class LimitSpec:
     trip: float
     persistence_s: float
     description: str
+    hysteresis: float = 0.0
 
     @property
     def warn_key(self) -> str:
@@ -102,6 +105,10 @@ class LimitSpec:
     @property
     def trip_key(self) -> str:
         return f"trip_{UNIT_KEY_SUFFIX[self.unit]}"
+
+    @property
+    def hysteresis_key(self) -> str:
+        return f"hysteresis_{UNIT_KEY_SUFFIX[self.unit]}"
 
 
 @dataclass(frozen=True)
@@ -286,6 +293,8 @@ class SafetyConfig:
                 spec.trip_key: spec.trip,
                 "persistence_s": spec.persistence_s,
             }
+            if spec.hysteresis:
+                table[spec.name][spec.hysteresis_key] = spec.hysteresis
         for key in _SCALAR_KEYS:
             table[key] = getattr(self, key)
         return {
@@ -348,7 +357,7 @@ def _gather(
             report(ConfigError(path, f"must be a table (got {sub!r})"))
             sub = {}
         sfx = UNIT_KEY_SUFFIX[d.unit]
-        keys = (f"warn_{sfx}", f"trip_{sfx}", "persistence_s")
+        keys = (f"warn_{sfx}", f"trip_{sfx}", "persistence_s", f"hysteresis_{sfx}")
         for key in sub:
             if key not in keys:
                 report(ConfigError(f"{path}.{key}", f"unknown key (known: {', '.join(keys)})"))
@@ -359,6 +368,7 @@ def _gather(
             pick(sub, keys[1], d.trip, f"{path}.{keys[1]}"),
             pick(sub, keys[2], d.persistence_s, f"{path}.{keys[2]}"),
             d.description,
+            pick(sub, keys[3], 0.0, f"{path}.{keys[3]}") if keys[3] in sub else 0.0,
         )
     defaults = {
         "torque_slew_Nm_per_s": DEFAULT_TORQUE_SLEW_NM_PER_S,
@@ -450,6 +460,12 @@ def _validate(c: SafetyConfig, report: Callable[[ConfigError], None] = _raise) -
             fail(
                 f"{path}.persistence_s",
                 f"must be in [0, {MAX_REACTION_S:g}] s (got {persistence:g})",
+            )
+        hyst = getattr(spec, "hysteresis", 0.0)
+        if not (isinstance(hyst, int | float) and 0.0 <= hyst < warn):
+            fail(
+                f"{path}.{spec.hysteresis_key}",
+                f"must be >= 0 and below {spec.warn_key} {warn:g} (got {hyst!r})",
             )
     for key in _SCALAR_KEYS[:3]:
         positive(getattr(c, key), f"limits.{key}")
