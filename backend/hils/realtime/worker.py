@@ -7,7 +7,11 @@ Per period (1 ms by default), in this order::
                  counted and skipped, never caught up
     receive      the frames left on the bus, without blocking
     commands     the supervisor's requests (start, stop, estop) from the pipe, without blocking
-    plant        RUNNING only: one step with the measured speed -> load torque request
+    sequence     RUNNING only: a step that began or ended acts (its faults on or off, its
+                 parameter writes, its events: ``sequence_actions``); a feedback_loss fault
+                 holds the readings and ages the feedback, a speed_offset adds to the speed
+    plant        RUNNING only: one step of the compiled schedule (``test_sequence``) with the
+                 measured speed -> load torque request; a wait that timed out stops the run
     safety       limits, watchdog, state machine, clamp + slew (``SafetySupervisor.update``)
     send         HilsInverterCmd + HilsDynoCmd every period, HilsHeartbeat when due
     telemetry    one row into the shared-memory ring (worker columns + plant signals)
@@ -336,6 +340,7 @@ class HilsLoop(WorkerReports):
                     speed, torque_meas = self._loss_speed, self._loss_torque
                     age = self._loss_age_s + (t1 - self._loss_since_ns) / NS_PER_S
                 speed += actions.speed_offset_rad_per_s
+                step_idx, step_start = player.step_index, player.step_start_s  # this row's
                 torque_req = plant.step(speed)
                 speed_req = plant.speed_target()
                 if player.stop_requested:
@@ -349,6 +354,7 @@ class HilsLoop(WorkerReports):
             else:
                 torque_req = 0.0
                 speed_req = 0.0
+                step_idx, step_start = player.step_index, player.step_start_s
             t2 = time.monotonic_ns()
             if link.inverter_fault or link.dyno_fault:
                 self._fault_details()
@@ -398,8 +404,8 @@ class HilsLoop(WorkerReports):
             row[i_txe] = link.tx_errors
             row[i_warn] = safety.warning_mask
             row[i_bench] = link.bench_state
-            row[i_sidx] = player.step_index
-            row[i_stime] = plant.time_s - player.step_start_s
+            row[i_sidx] = step_idx
+            row[i_stime] = plant.time_s - step_start
             row[:n_p] = plant.signals
             ring.write(row)
             if self.recording:

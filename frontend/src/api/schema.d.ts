@@ -355,6 +355,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/campaigns/{campaign_id}/campaign.toml": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Campaign Toml
+         * @description The campaign document as a TOML file (what ``hils run`` and ``hils test`` read): the
+         *     same test runs headless or in CI from what the console stores.
+         */
+        get: operations["campaign_toml_api_campaigns__campaign_id__campaign_toml_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/campaigns/{campaign_id}/duplicate": {
         parameters: {
             query?: never;
@@ -540,8 +561,9 @@ export interface paths {
         };
         /**
          * Get Run
-         * @description The run's row (settings frozen at start, statistics, first trip), its events and notes,
-         *     and while it is active its live status.
+         * @description The run's row (settings frozen at start, statistics, first trip, a test's verdict), its
+         *     events and notes, a test's steps and the counts of its judged assessments, and while it is
+         *     active its live status.
          */
         get: operations["get_run_api_runs__run_id__get"];
         put?: never;
@@ -617,6 +639,90 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/runs/{run_id}/report": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Report Json
+         * @description The result document of a judged test run (``hils-test-result/1``: verdict, run, timing,
+         *     events, steps, assessments, summary; docs/test-sequences.md).
+         */
+        get: operations["report_json_api_runs__run_id__report_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/report.html": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Report Html
+         * @description The report page (self-contained HTML: inline style and SVG plots, no script), inline or
+         *     with ``download=1`` as an attachment; served with a strict CSP of its own.
+         */
+        get: operations["report_html_api_runs__run_id__report_html_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/report.xml": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Report Junit
+         * @description The JUnit XML of a judged test run (one testcase per assessment), as an attachment.
+         */
+        get: operations["report_junit_api_runs__run_id__report_xml_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/{campaign_id}/history": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Campaign History
+         * @description The campaign's judged runs, newest first (at most ``limit``), each with its verdict and
+         *     its assessments' measured values, bounds and results; and every assessment id with its
+         *     latest title, unit and bound: what a trend plot of each assessment needs.
+         */
+        get: operations["campaign_history_api_campaigns__campaign_id__history_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/trips/latched": {
         parameters: {
             query?: never;
@@ -651,6 +757,67 @@ export interface paths {
          * @description Acknowledge the run's trip (operator): clears its latch, names who and when.
          */
         post: operations["acknowledge_api_runs__run_id__acknowledge_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/alarms": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Alarms
+         * @description Alarms, newest raise first (default: the active ones, at most 50).
+         */
+        get: operations["list_alarms_api_alarms_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/alarms/acknowledge": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Acknowledge All
+         * @description Acknowledge every active alarm, or those of ``run_id`` (operator); none active: an empty
+         *     list, nothing recorded.
+         */
+        post: operations["acknowledge_all_api_alarms_acknowledge_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/alarms/{alarm_id}/acknowledge": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Acknowledge
+         * @description Acknowledge one alarm (operator): it leaves the latch, named, timed and audited.
+         */
+        post: operations["acknowledge_api_alarms__alarm_id__acknowledge_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -701,6 +868,148 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/queue": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Queue
+         * @description The queue's state (running, paused with its reason, idle), the items of the current pass
+         *     with their runs and verdicts, and the progress ("item i of n, repetition k of m").
+         */
+        get: operations["get_queue_api_queue_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/items": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Add Item
+         * @description Queue a campaign (a test) to run ``repetitions`` times, after the items queued before.
+         */
+        post: operations["add_item_api_queue_items_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/items/{item_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        post?: never;
+        /**
+         * Cancel Item
+         * @description Cancel a queued item (a running item's run is stopped with POST /api/runs/{id}/stop).
+         */
+        delete: operations["cancel_item_api_queue_items__item_id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/items/{item_id}/move": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Move Item
+         * @description Put a queued item at ``position`` among the queued items (1: next).
+         */
+        post: operations["move_item_api_queue_items__item_id__move_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/start": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Start Queue
+         * @description Run the queue: its items one after another, each re-checking its permissives.
+         */
+        post: operations["start_queue_api_queue_start_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/pause": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Pause Queue
+         * @description Pause: the current run goes on to its end, nothing more is started.
+         */
+        post: operations["pause_queue_api_queue_pause_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/queue/summary": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Summary
+         * @description The morning summary: every queue run since ``since`` with its campaign, mode, status,
+         *     cause, verdict and times, and how many runs had each verdict and status.
+         */
+        get: operations["summary_api_queue_summary_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -713,6 +1022,135 @@ export interface components {
              * @default
              */
             note?: string;
+        };
+        /**
+         * AlarmAcknowledge
+         * @description Body of POST /api/alarms/{alarm_id}/acknowledge.
+         */
+        AlarmAcknowledge: {
+            /**
+             * Note
+             * @description what was found and done (optional)
+             * @default
+             */
+            note?: string;
+        };
+        /**
+         * AlarmAcknowledgeAll
+         * @description Body of POST /api/alarms/acknowledge: every active alarm, or those of one run.
+         */
+        AlarmAcknowledgeAll: {
+            /**
+             * Run Id
+             * @description only this run's alarms (null: every run's)
+             */
+            run_id?: string | null;
+            /**
+             * Note
+             * @description what was found and done (optional)
+             * @default
+             */
+            note?: string;
+        };
+        /**
+         * AlarmPublic
+         * @description A warning of a HILS run, latched until an operator acknowledges it.
+         */
+        AlarmPublic: {
+            /** Id */
+            id: number;
+            /** Run Id */
+            run_id: string;
+            /**
+             * Limit Name
+             * @description the limit (hils.realtime.safety_config.LIMIT_NAMES)
+             */
+            limit_name: string;
+            /**
+             * Level
+             * @constant
+             */
+            level: "warning";
+            /**
+             * Text
+             * @description the newest raise's text, as the worker wrote it
+             */
+            text: string;
+            /**
+             * T S
+             * @description plant time of the newest raise [s]
+             */
+            t_s: number | null;
+            /**
+             * Count
+             * @description raises folded into this alarm while unacknowledged
+             */
+            count: number;
+            /**
+             * Raised At
+             * Format: date-time
+             * @description first raise (server wall clock)
+             */
+            raised_at: string;
+            /**
+             * Last Raised At
+             * Format: date-time
+             * @description newest raise (server wall clock)
+             */
+            last_raised_at: string;
+            /**
+             * Cleared At
+             * @description when the worker said the limit was back (null: still active, or the run ended before)
+             */
+            cleared_at: string | null;
+            /**
+             * Acknowledged At
+             * @description null: latched
+             */
+            acknowledged_at: string | null;
+            /** Acknowledged By */
+            acknowledged_by: string | null;
+            /** Note */
+            note: string | null;
+        };
+        /** AlarmsAcknowledged */
+        AlarmsAcknowledged: {
+            /**
+             * Acknowledged
+             * @description the alarms acknowledged now
+             */
+            acknowledged: components["schemas"]["AlarmPublic"][];
+        };
+        /** AssessmentBound */
+        AssessmentBound: {
+            /** Min */
+            min?: number | null;
+            /** Max */
+            max?: number | null;
+        } & {
+            [key: string]: unknown;
+        };
+        /** AssessmentsSummary */
+        AssessmentsSummary: {
+            /** Total */
+            total: number;
+            /** Passed */
+            passed: number;
+            /**
+             * Failed
+             * @description failed assessments of severity error
+             */
+            failed: number;
+            /**
+             * Errors
+             * @description assessments that could not be judged
+             */
+            errors: number;
+            /**
+             * Warnings
+             * @description failed assessments of severity warning
+             */
+            warnings: number;
         };
         /** AuditEntryPublic */
         AuditEntryPublic: {
@@ -834,21 +1272,21 @@ export interface components {
             };
             /**
              * Sequence
-             * @description [sequence]: settable, the machine keys set_parameter steps may write
+             * @description {settable: [machine keys a set_parameter step may write]}
              */
             sequence?: {
                 [key: string]: unknown;
             } | null;
             /**
              * Steps
-             * @description [[steps]] of a test, played in order (kinds: realtime.sequence_steps)
+             * @description the test sequence: tables with a kind (cycle, hold, speed_profile, wait, fault, set_parameter) and its keys; none: the cycle is played
              */
             steps?: {
                 [key: string]: unknown;
             }[] | null;
             /**
              * Assessments
-             * @description [[assessments]] judged once a test run ends (realtime.assessment_spec)
+             * @description requirements judged after the run: tables with an id, a kind (statistic, reference, event, energy), a step and a bound
              */
             assessments?: {
                 [key: string]: unknown;
@@ -861,6 +1299,21 @@ export interface components {
              * @description name of the copy; default '<name>-copy[-N]'
              */
             name?: string | null;
+        };
+        /** CampaignHistory */
+        CampaignHistory: {
+            /** Campaign Id */
+            campaign_id: number;
+            /**
+             * Runs
+             * @description judged runs, newest first
+             */
+            runs: components["schemas"]["HistoryRun"][];
+            /**
+             * Assessments
+             * @description every assessment id of those runs, in the newest run's order first
+             */
+            assessments: components["schemas"]["HistoryAssessmentInfo"][];
         };
         /** CampaignPublic */
         CampaignPublic: {
@@ -1166,6 +1619,73 @@ export interface components {
             scene: boolean;
         };
         /**
+         * HistoryAssessment
+         * @description One assessment of one judged run: a point of its trend.
+         */
+        HistoryAssessment: {
+            /** Id */
+            id: string;
+            /** Title */
+            title: string;
+            /**
+             * Result
+             * @enum {string}
+             */
+            result: "pass" | "fail" | "error";
+            /** Measured */
+            measured: number | null;
+            /** Bound Min */
+            bound_min: number | null;
+            /** Bound Max */
+            bound_max: number | null;
+            /** Unit */
+            unit: string;
+        };
+        /**
+         * HistoryAssessmentInfo
+         * @description An assessment id of the campaign's history with its latest title, unit and bound (of
+         *     the newest run that has it).
+         */
+        HistoryAssessmentInfo: {
+            /** Id */
+            id: string;
+            /** Title */
+            title: string;
+            /** Unit */
+            unit: string;
+            /** Bound Min */
+            bound_min: number | null;
+            /** Bound Max */
+            bound_max: number | null;
+        };
+        /** HistoryRun */
+        HistoryRun: {
+            /** Run Id */
+            run_id: string;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
+            /**
+             * Verdict
+             * @enum {string}
+             */
+            verdict: "pass" | "fail" | "error";
+            /** Assessments */
+            assessments: components["schemas"]["HistoryAssessment"][];
+        };
+        /**
          * HostCheckCreate
          * @description Start a check. ``cpu``/``fifo_priority`` unset: the bench file's ``[realtime]``
          *     ``worker_cpu`` / ``worker_fifo_priority``.
@@ -1379,6 +1899,23 @@ export interface components {
              */
             rule: string;
         };
+        /**
+         * LiveQueueCounts
+         * @description Items of the bench queue's current pass by state.
+         */
+        LiveQueueCounts: {
+            /** Queued */
+            queued: number;
+            /** Running */
+            running: number;
+            /** Done */
+            done: number;
+            /**
+             * Stopped
+             * @description stopped by a trip or a failed run, or skipped
+             */
+            stopped: number;
+        };
         /** LoginRequest */
         LoginRequest: {
             /**
@@ -1477,6 +2014,254 @@ export interface components {
              */
             t_s?: number | null;
         };
+        /** Percentiles */
+        Percentiles: {
+            /** P50 */
+            p50?: number | null;
+            /** P99 */
+            p99?: number | null;
+            /** Max */
+            max?: number | null;
+        } & {
+            [key: string]: unknown;
+        };
+        /** QueueItemCreate */
+        QueueItemCreate: {
+            /**
+             * Campaign Id
+             * @description the campaign (a test) to run
+             */
+            campaign_id: number;
+            /**
+             * Repetitions
+             * @description runs of it, one by one
+             * @default 1
+             */
+            repetitions?: number;
+            /**
+             * Continue On Trip
+             * @description after a trip, acknowledge it automatically (user bench-queue, recorded) and go on; false: a trip pauses the queue for an operator
+             * @default false
+             */
+            continue_on_trip?: boolean;
+            /**
+             * Mode
+             * @description run it in this mode (null: the campaign's)
+             */
+            mode?: ("hils" | "simulation") | null;
+        };
+        /** QueueItemMove */
+        QueueItemMove: {
+            /**
+             * Position
+             * @description its new place among the queued items (1: next)
+             */
+            position: number;
+        };
+        /** QueueItemPublic */
+        QueueItemPublic: {
+            /** Id */
+            id: number;
+            /**
+             * Position
+             * @description order among the queued items (smaller: sooner)
+             */
+            position: number;
+            /**
+             * Campaign Id
+             * @description null once the campaign is deleted
+             */
+            campaign_id: number | null;
+            /**
+             * Campaign Name
+             * @description the campaign's name when it was queued
+             */
+            campaign_name: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /** Repetitions */
+            repetitions: number;
+            /** Continue On Trip */
+            continue_on_trip: boolean;
+            /** Queued By */
+            queued_by: string | null;
+            /**
+             * Queued At
+             * Format: date-time
+             */
+            queued_at: string;
+            /**
+             * State
+             * @enum {string}
+             */
+            state: "queued" | "running" | "done" | "skipped" | "cancelled" | "stopped";
+            /**
+             * Run Ids
+             * @description its runs so far, in order
+             */
+            run_ids: string[];
+            /**
+             * Verdicts
+             * @description the verdict of each ended run (pass, fail, error; null: not judged)
+             */
+            verdicts: (string | null)[];
+            /** Started At */
+            started_at: string | null;
+            /** Ended At */
+            ended_at: string | null;
+            /**
+             * Note
+             * @description why it was refused, stopped, skipped or cancelled
+             */
+            note: string;
+        };
+        /** QueueProgress */
+        QueueProgress: {
+            /**
+             * Item Id
+             * @description the running item (null: none)
+             */
+            item_id: number | null;
+            /**
+             * Item Index
+             * @description its place in the pass, from 1
+             */
+            item_index: number | null;
+            /**
+             * Items Total
+             * @description items of the pass, cancelled ones not counted
+             */
+            items_total: number;
+            /** Repetition */
+            repetition: number | null;
+            /** Repetitions */
+            repetitions: number | null;
+            /** Campaign Name */
+            campaign_name: string | null;
+            /**
+             * Run Id
+             * @description the running item's current (or last) run
+             */
+            run_id: string | null;
+            /**
+             * Text
+             * @description "item i of n, repetition k of m" (empty: none running)
+             */
+            text: string;
+            counts: components["schemas"]["LiveQueueCounts"];
+        };
+        /** QueuePublic */
+        QueuePublic: {
+            /**
+             * State
+             * @description running, paused (reason says why) or idle
+             * @enum {string}
+             */
+            state: "running" | "paused" | "idle";
+            /** Reason */
+            reason: string;
+            /**
+             * Changed By
+             * @description who changed the state (null: the queue itself)
+             */
+            changed_by: string | null;
+            /**
+             * Changed At
+             * Format: date-time
+             */
+            changed_at: string;
+            /**
+             * Pass Started At
+             * @description when the queue was last started from idle (the pass's items finished since)
+             */
+            pass_started_at: string | null;
+            /**
+             * Items
+             * @description the pass: finished items, the running one, the queued ones in order
+             */
+            items: components["schemas"]["QueueItemPublic"][];
+            progress: components["schemas"]["QueueProgress"];
+        };
+        /** QueueSummary */
+        QueueSummary: {
+            /**
+             * Since
+             * Format: date-time
+             */
+            since: string;
+            /**
+             * Until
+             * Format: date-time
+             */
+            until: string;
+            /**
+             * Runs
+             * @description every queue run since ``since``, oldest first
+             */
+            runs: components["schemas"]["QueueSummaryRun"][];
+            /**
+             * Verdicts
+             * @description runs per verdict ("none": not judged)
+             */
+            verdicts: {
+                [key: string]: number;
+            };
+            /**
+             * Statuses
+             * @description runs per final status
+             */
+            statuses: {
+                [key: string]: number;
+            };
+        };
+        /** QueueSummaryRun */
+        QueueSummaryRun: {
+            /** Run Id */
+            run_id: string;
+            /** Item Id */
+            item_id: number;
+            /**
+             * Repetition
+             * @description from 1
+             */
+            repetition: number;
+            /** Campaign Name */
+            campaign_name: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
+            /** Cause */
+            cause: string;
+            /**
+             * Verdict
+             * @description pass, fail, error; null: not judged (yet)
+             */
+            verdict: string | null;
+            /**
+             * Acknowledged By
+             * @description who acknowledged its trip (bench-queue: auto)
+             */
+            acknowledged_by: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Started At */
+            started_at: string | null;
+            /** Ended At */
+            ended_at: string | null;
+        };
         /** RealtimeSection */
         RealtimeSection: {
             /**
@@ -1506,6 +2291,194 @@ export interface components {
              * @default 3600
              */
             host_check_max_age_s?: number;
+        };
+        /** ResultAssessment */
+        ResultAssessment: {
+            /** Id */
+            id: string;
+            /** Title */
+            title: string;
+            /** Step */
+            step: string | null;
+            /**
+             * Kind
+             * @description statistic, reference, event, energy, step
+             */
+            kind: string;
+            /**
+             * Severity
+             * @enum {string}
+             */
+            severity: "error" | "warning";
+            /** Signal */
+            signal?: string | null;
+            /** Statistic */
+            statistic?: string | null;
+            /** Unit */
+            unit: string;
+            /** Measured */
+            measured: number | null;
+            bound: components["schemas"]["AssessmentBound"];
+            /**
+             * Margin
+             * @description distance to the nearest bound in the measured value's unit, positive inside, negative outside; null when nothing was measured
+             */
+            margin: number | null;
+            /** Window S */
+            window_s?: (number | null)[] | null;
+            /**
+             * Result
+             * @enum {string}
+             */
+            result: "pass" | "fail" | "error";
+            /** Message */
+            message: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultEvent */
+        ResultEvent: {
+            /**
+             * T S
+             * @description run time [s]
+             */
+            t_s: number | null;
+            /** Kind */
+            kind: string;
+            /** Text */
+            text: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultRun */
+        ResultRun: {
+            /** Id */
+            id: string;
+            /**
+             * Hostname
+             * @default
+             */
+            hostname?: string;
+            /** Campaign */
+            campaign: string;
+            /**
+             * Mode
+             * @enum {string}
+             */
+            mode: "hils" | "simulation";
+            /**
+             * Status
+             * @description the run's final status
+             */
+            status: string | null;
+            /** Cause */
+            cause?: string | null;
+            /**
+             * Started At
+             * @description ISO 8601
+             */
+            started_at?: string | null;
+            /**
+             * Ended At
+             * @description ISO 8601
+             */
+            ended_at?: string | null;
+            /** Machine */
+            machine: string;
+            /**
+             * Machine Sha256
+             * @default
+             */
+            machine_sha256?: string;
+            /**
+             * Campaign Sha256
+             * @default
+             */
+            campaign_sha256?: string;
+            /**
+             * Model Version
+             * @default
+             */
+            model_version?: string;
+            /**
+             * Bench
+             * @default
+             */
+            bench?: string;
+            /**
+             * Reference Note
+             * @description set when the run is its own simulation reference (simulation mode)
+             */
+            reference_note?: string | null;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultStep */
+        ResultStep: {
+            /** Index */
+            index: number;
+            /** Name */
+            name: string;
+            /** Kind */
+            kind: string;
+            /**
+             * Start S
+             * @description run time the step started [s]
+             */
+            start_s: number | null;
+            /**
+             * End S
+             * @description run time the step ended [s]
+             */
+            end_s: number | null;
+            /**
+             * Status
+             * @description completed, timeout, stopped, not reached
+             */
+            status: string;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultSummary */
+        ResultSummary: {
+            /** Total */
+            total: number;
+            /** Passed */
+            passed: number;
+            /**
+             * Failed
+             * @description failed assessments of severity error
+             */
+            failed: number;
+            /**
+             * Errors
+             * @description assessments that could not be judged
+             */
+            errors: number;
+            /**
+             * Warnings
+             * @description failed assessments of severity warning
+             */
+            warnings: number;
+        } & {
+            [key: string]: unknown;
+        };
+        /** ResultTiming */
+        ResultTiming: {
+            /** @description HILS: the loop's lateness [us] */
+            lateness_us?: components["schemas"]["Percentiles"] | null;
+            /** @description HILS: the step's time [us] */
+            step_time_us?: components["schemas"]["Percentiles"] | null;
+            /** Missed Periods */
+            missed_periods?: number | null;
+            /** Wall Time S */
+            wall_time_s?: number | null;
+            /** Real Time Factor */
+            real_time_factor?: number | null;
+            /** Periods */
+            periods?: number | null;
+        } & {
+            [key: string]: unknown;
         };
         /** RunDetail */
         RunDetail: {
@@ -1569,6 +2542,16 @@ export interface components {
             acknowledged_by?: string | null;
             /** Acknowledge Note */
             acknowledge_note?: string | null;
+            /**
+             * Verdict
+             * @description a test run's verdict once judged (GET /api/runs/{run_id}/report); null: not a test, or not judged yet (``live.judging`` while it is being judged)
+             */
+            verdict?: ("pass" | "fail" | "error") | null;
+            /**
+             * Verdict Message
+             * @description why judging failed (verdict error)
+             */
+            verdict_message?: string | null;
             live?: components["schemas"]["RunLive"] | null;
             /**
              * Document
@@ -1579,6 +2562,13 @@ export interface components {
             };
             /** Events */
             events: components["schemas"]["RunEventPublic"][];
+            /**
+             * Steps
+             * @description a test run's steps (the run record's sequence.steps); empty: not a test
+             */
+            steps?: components["schemas"]["RunStep"][];
+            /** @description counts of the judged assessments; null: not judged */
+            assessments_summary?: components["schemas"]["AssessmentsSummary"] | null;
         };
         /** RunEventPublic */
         RunEventPublic: {
@@ -1658,6 +2648,12 @@ export interface components {
             /** Stop Requested */
             stop_requested: boolean;
             /**
+             * Judging
+             * @description the run (of a test campaign) ended and is being judged
+             * @default false
+             */
+            judging?: boolean;
+            /**
              * Health
              * @description lateness_p99_us, step_time_p99_us, missed_periods, can_rx_rejected, ...
              */
@@ -1727,7 +2723,55 @@ export interface components {
             acknowledged_by?: string | null;
             /** Acknowledge Note */
             acknowledge_note?: string | null;
+            /**
+             * Verdict
+             * @description a test run's verdict once judged (GET /api/runs/{run_id}/report); null: not a test, or not judged yet (``live.judging`` while it is being judged)
+             */
+            verdict?: ("pass" | "fail" | "error") | null;
+            /**
+             * Verdict Message
+             * @description why judging failed (verdict error)
+             */
+            verdict_message?: string | null;
             live?: components["schemas"]["RunLive"] | null;
+        };
+        /**
+         * RunStep
+         * @description A step of a test run: its nominal place in the schedule and, once judged, where it
+         *     actually ran and how it ended.
+         */
+        RunStep: {
+            /** Index */
+            index: number;
+            /** Name */
+            name: string;
+            /** Kind */
+            kind: string;
+            /**
+             * Nominal Start S
+             * @description planned start in run time [s]
+             */
+            nominal_start_s: number | null;
+            /**
+             * Nominal S
+             * @description planned length [s] (a wait: its timeout)
+             */
+            nominal_s: number | null;
+            /**
+             * Start S
+             * @description judged: run time it started [s]
+             */
+            start_s?: number | null;
+            /**
+             * End S
+             * @description judged: run time it ended [s]
+             */
+            end_s?: number | null;
+            /**
+             * Status
+             * @description judged: completed, timeout, stopped, not reached
+             */
+            status?: string | null;
         };
         /** ScenePose */
         ScenePose: {
@@ -1899,6 +2943,40 @@ export interface components {
             message: string;
         };
         /**
+         * TestResultDocument
+         * @description The result of a judged test run, as ``test-result.json`` in its run directory.
+         */
+        TestResultDocument: {
+            /**
+             * Format
+             * @constant
+             */
+            format: "hils-test-result/1";
+            /**
+             * Verdict
+             * @enum {string}
+             */
+            verdict: "pass" | "fail" | "error";
+            run: components["schemas"]["ResultRun"];
+            /**
+             * Settings
+             * @description the campaign document
+             */
+            settings: {
+                [key: string]: unknown;
+            };
+            timing: components["schemas"]["ResultTiming"];
+            /** Events */
+            events: components["schemas"]["ResultEvent"][];
+            /** Steps */
+            steps: components["schemas"]["ResultStep"][];
+            /** Assessments */
+            assessments: components["schemas"]["ResultAssessment"][];
+            summary: components["schemas"]["ResultSummary"];
+        } & {
+            [key: string]: unknown;
+        };
+        /**
          * TokenPublic
          * @description The bearer token (also set as the HttpOnly cookie ``hils_token``).
          */
@@ -2068,6 +3146,24 @@ export interface components {
              * @description what the console shows
              */
             text: string;
+        };
+        /**
+         * LiveAlarmLatch
+         * @description The server's alarm latch (``hils.app.runs.alarm_latch.summary``): alarms not yet
+         *     acknowledged by an operator, the same for every viewer.
+         */
+        LiveAlarmLatch: {
+            /**
+             * Active
+             * @description alarms waiting for an acknowledgement
+             * @default 0
+             */
+            active?: number;
+            /**
+             * Latest
+             * @description the newest of them (at most 5), newest first
+             */
+            latest?: components["schemas"]["LiveLatchedAlarm"][];
         };
         /**
          * LiveBatch
@@ -2274,6 +3370,13 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /** @description alarms latched until acknowledged (alarms: what is at warning level now) */
+            alarm_latch: components["schemas"]["LiveAlarmLatch"];
+            /**
+             * @description the bench queue (null: not known yet)
+             * @default null
+             */
+            queue?: components["schemas"]["LiveQueue"] | null;
             /** @description the streaming run (null: none) */
             run: components["schemas"]["LiveRunInfo"] | null;
             /**
@@ -2347,6 +3450,103 @@ export interface components {
             runs: string[];
         };
         /**
+         * LiveLatchedAlarm
+         * @description An alarm latched on the server (``hils.app.runs.alarm_latch.describe``).
+         */
+        LiveLatchedAlarm: {
+            /**
+             * Id
+             * @description the alarm's id (POST /api/alarms/{id}/acknowledge)
+             */
+            id: number;
+            /** Run Id */
+            run_id: string;
+            /**
+             * Limit Name
+             * @description the limit (hils.realtime.safety_config.LIMIT_NAMES)
+             */
+            limit_name: string;
+            /**
+             * Text
+             * @description the newest raise's text
+             */
+            text: string;
+            /**
+             * T S
+             * @description plant time of the newest raise [s]
+             */
+            t_s: number | null;
+            /**
+             * Count
+             * @description raises folded into this alarm while unacknowledged
+             */
+            count: number;
+            /**
+             * Cleared
+             * @description the worker said the limit is back (still latched)
+             */
+            cleared: boolean;
+        };
+        /**
+         * LiveQueue
+         * @description The bench queue (``hils.app.runs.bench_queue``), the same for every viewer.
+         */
+        LiveQueue: {
+            /**
+             * State
+             * @enum {string}
+             */
+            state: "running" | "paused" | "idle";
+            /**
+             * Reason
+             * @description why it is paused or idle (empty: running)
+             */
+            reason: string;
+            /**
+             * Changed At
+             * @description when the state last changed (ISO 8601)
+             */
+            changed_at: string | null;
+            /**
+             * Item Id
+             * @description the running item (null: none)
+             */
+            item_id: number | null;
+            /**
+             * Item Index
+             * @description its place in the pass, from 1
+             */
+            item_index: number | null;
+            /**
+             * Items Total
+             * @description items of the pass, cancelled ones not counted
+             */
+            items_total: number;
+            /**
+             * Repetition
+             * @description the running repetition, from 1
+             */
+            repetition: number | null;
+            /**
+             * Repetitions
+             * @description repetitions of the running item
+             */
+            repetitions: number | null;
+            /** Campaign Name */
+            campaign_name: string | null;
+            /**
+             * Run Id
+             * @description the item's current (or last) run
+             */
+            run_id: string | null;
+            /**
+             * Text
+             * @description "item i of n, repetition k of m" (empty: none running)
+             */
+            text: string;
+            counts: components["schemas"]["LiveQueueCounts"];
+        };
+        /**
          * LiveResync
          * @description A hello after this viewer's queue overflowed: what it had not read was dropped.
          */
@@ -2372,6 +3572,13 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /** @description alarms latched until acknowledged (alarms: what is at warning level now) */
+            alarm_latch: components["schemas"]["LiveAlarmLatch"];
+            /**
+             * @description the bench queue (null: not known yet)
+             * @default null
+             */
+            queue?: components["schemas"]["LiveQueue"] | null;
             /** @description the streaming run (null: none) */
             run: components["schemas"]["LiveRunInfo"] | null;
             /**
@@ -2521,10 +3728,10 @@ export interface components {
             status?: "created" | "starting" | "running" | "completed" | "stopped" | "faulted" | "aborted" | "failed";
             /**
              * Phase
-             * @description HILS: bench coming up, compiling, arming, running, stopping, ended (hils.app.runs.run_phase)
+             * @description HILS: bench coming up, compiling, arming, running, stopping, ended; judging: a test run ended, its verdict follows (hils.app.runs.run_phase)
              * @enum {string}
              */
-            phase?: "bench coming up" | "compiling" | "arming" | "running" | "stopping" | "ended" | "starting";
+            phase?: "bench coming up" | "compiling" | "arming" | "running" | "stopping" | "ended" | "starting" | "judging";
             /**
              * Phase Since S
              * @description server wall clock when the phase began [s since the epoch]
@@ -2578,6 +3785,11 @@ export interface components {
              * @description a stop or e-stop was asked for
              */
             stop_requested?: boolean;
+            /**
+             * Judging
+             * @description the run (of a test campaign) ended and is being judged: its verdict follows (GET /api/runs/{run_id})
+             */
+            judging?: boolean;
         };
         /**
          * LiveState
@@ -2605,6 +3817,13 @@ export interface components {
             alarms: components["schemas"]["LiveAlarm"][];
             /** @description the trip latch (null: nothing latched) */
             latch: components["schemas"]["LiveLatch"] | null;
+            /** @description alarms latched until acknowledged (alarms: what is at warning level now) */
+            alarm_latch: components["schemas"]["LiveAlarmLatch"];
+            /**
+             * @description the bench queue (null: not known yet)
+             * @default null
+             */
+            queue?: components["schemas"]["LiveQueue"] | null;
         };
         /**
          * LiveSubscribe
@@ -3491,6 +4710,45 @@ export interface operations {
             };
         };
     };
+    campaign_toml_api_campaigns__campaign_id__campaign_toml_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                campaign_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/toml": unknown;
+                };
+            };
+            /** @description no such campaign (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     duplicate_campaign_api_campaigns__campaign_id__duplicate_post: {
         parameters: {
             query?: never;
@@ -4020,6 +5278,167 @@ export interface operations {
             };
         };
     };
+    report_json_api_runs__run_id__report_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description run id */
+                run_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TestResultDocument"];
+                };
+            };
+            /** @description no such run, or no report: not a test, not judged yet, judging failed */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    report_html_api_runs__run_id__report_html_get: {
+        parameters: {
+            query?: {
+                /** @description as an attachment (else inline) */
+                download?: boolean;
+            };
+            header?: never;
+            path: {
+                /** @description run id */
+                run_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/html": unknown;
+                };
+            };
+            /** @description no such run, or no report: not a test, not judged yet, judging failed */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    report_junit_api_runs__run_id__report_xml_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description run id */
+                run_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/xml": unknown;
+                };
+            };
+            /** @description no such run, or no report: not a test, not judged yet, judging failed */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    campaign_history_api_campaigns__campaign_id__history_get: {
+        parameters: {
+            query?: {
+                limit?: number;
+            };
+            header?: never;
+            path: {
+                /** @description row id */
+                campaign_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignHistory"];
+                };
+            };
+            /** @description no such campaign (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     latched_api_trips_latched_get: {
         parameters: {
             query?: never;
@@ -4073,6 +5492,122 @@ export interface operations {
                 content?: never;
             };
             /** @description nothing to clear */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    list_alarms_api_alarms_get: {
+        parameters: {
+            query?: {
+                /** @description active: not acknowledged yet; all: acknowledged too */
+                state?: "active" | "all";
+                /** @description only this run's */
+                run_id?: string | null;
+                limit?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AlarmPublic"][];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    acknowledge_all_api_alarms_acknowledge_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["AlarmAcknowledgeAll"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AlarmsAcknowledged"];
+                };
+            };
+            /** @description a bad run id or note */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    acknowledge_api_alarms__alarm_id__acknowledge_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description alarm id */
+                alarm_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["AlarmAcknowledge"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AlarmPublic"];
+                };
+            };
+            /** @description no such alarm */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description already acknowledged */
             409: {
                 headers: {
                     [name: string]: unknown;
@@ -4165,6 +5700,235 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+            /** @description Unprocessable Entity */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    get_queue_api_queue_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueuePublic"];
+                };
+            };
+        };
+    };
+    add_item_api_queue_items_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["QueueItemCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueueItemPublic"];
+                };
+            };
+            /** @description no such campaign */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Unprocessable Entity */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    cancel_item_api_queue_items__item_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                item_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueueItemPublic"];
+                };
+            };
+            /** @description no such queue item */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the item is not queued (or nothing is queued) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    move_item_api_queue_items__item_id__move_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                item_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["QueueItemMove"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueueItemPublic"];
+                };
+            };
+            /** @description no such queue item */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the item is not queued (or nothing is queued) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Unprocessable Entity */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    start_queue_api_queue_start_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueuePublic"];
+                };
+            };
+            /** @description the item is not queued (or nothing is queued) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    pause_queue_api_queue_pause_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueuePublic"];
+                };
+            };
+        };
+    };
+    summary_api_queue_summary_get: {
+        parameters: {
+            query?: {
+                /** @description runs created at or after (ISO 8601; default 24 h ago) */
+                since?: string | null;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["QueueSummary"];
+                };
             };
             /** @description Unprocessable Entity */
             422: {

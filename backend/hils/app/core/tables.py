@@ -147,9 +147,16 @@ class Run(Base):
     acknowledged_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
     acknowledged_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
     acknowledge_note: Mapped[str | None] = mapped_column(Text, nullable=True)
+    # a test's verdict (``hils.app.runs.run_judging``): pass, fail, error; null: not a test or
+    # not judged yet; ``verdict_message`` says why judging failed (verdict "error")
+    verdict: Mapped[str | None] = mapped_column(String(16), nullable=True)
+    verdict_message: Mapped[str | None] = mapped_column(Text, nullable=True)
 
     events: Mapped[list[RunEvent]] = relationship(
         back_populates="run", order_by="RunEvent.id", cascade="all, delete-orphan"
+    )
+    assessments: Mapped[list[RunAssessment]] = relationship(
+        back_populates="run", order_by="RunAssessment.position", cascade="all, delete-orphan"
     )
 
 
@@ -169,6 +176,32 @@ class RunEvent(Base):
     run: Mapped[Run] = relationship(back_populates="events")
 
 
+class RunAssessment(Base):
+    """One judged assessment of a test run (the result document's ``assessments[position]``);
+    ``bound_min``/``bound_max`` null where the bound has no such side, ``measured`` and
+    ``margin`` null where nothing was measured."""
+
+    __tablename__ = "run_assessments"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    position: Mapped[int] = mapped_column(Integer)
+    assessment_id: Mapped[str] = mapped_column(String(TEXT_LENGTH), index=True)
+    title: Mapped[str] = mapped_column(Text)
+    step: Mapped[str | None] = mapped_column(String(TEXT_LENGTH), nullable=True)
+    kind: Mapped[str] = mapped_column(String(32))
+    severity: Mapped[str] = mapped_column(String(16))
+    result: Mapped[str] = mapped_column(String(16))
+    measured: Mapped[float | None] = mapped_column(Float, nullable=True)
+    bound_min: Mapped[float | None] = mapped_column(Float, nullable=True)
+    bound_max: Mapped[float | None] = mapped_column(Float, nullable=True)
+    margin: Mapped[float | None] = mapped_column(Float, nullable=True)
+    unit: Mapped[str] = mapped_column(String(32))
+    message: Mapped[str] = mapped_column(Text)
+
+    run: Mapped[Run] = relationship(back_populates="assessments")
+
+
 class AuditLog(Base):
     """Who did what, when: one row per state-changing action (``hils.app.core.audit.record``)."""
 
@@ -180,3 +213,80 @@ class AuditLog(Base):
     action: Mapped[str] = mapped_column(String(64), index=True)
     target: Mapped[str] = mapped_column(String(TEXT_LENGTH), default="")
     detail: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+
+
+# ---------------------------------------------------------------------------- alarms (issue 15)
+class Alarm(Base):
+    """A warning of a HILS run latched on the console (``hils.app.runs.alarm_latch``): raised
+    by a worker event of kind "warning", ``cleared_at`` set by its "warning_cleared", latched
+    until an operator acknowledges it. At most one unacknowledged alarm per (run, limit): a
+    repeat counts (``count``) and updates ``text``/``t_s``/``last_raised_at``."""
+
+    __tablename__ = "alarms"
+    __table_args__ = (
+        Index(
+            "uq_alarms_run_limit_open",
+            "run_id",
+            "limit_name",
+            unique=True,
+            sqlite_where=sql_text("acknowledged_at IS NULL"),
+            postgresql_where=sql_text("acknowledged_at IS NULL"),
+        ),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[str] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), index=True)
+    limit_name: Mapped[str] = mapped_column(String(NAME_LENGTH))
+    level: Mapped[str] = mapped_column(String(16), default="warning")
+    text: Mapped[str] = mapped_column(Text)  # the newest raise's text
+    t_s: Mapped[float | None] = mapped_column(Float, nullable=True)  # plant time of the newest
+    count: Mapped[int] = mapped_column(Integer, default=1)  # raises folded into this alarm
+    raised_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now, index=True)
+    last_raised_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    cleared_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    acknowledged_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    acknowledged_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    note: Mapped[str | None] = mapped_column(Text, nullable=True)
+
+
+# ---------------------------------------------------------------------------- the bench queue
+class QueueItem(Base):
+    """One entry of the bench queue (``hils.app.runs.bench_queue``): a campaign run
+    ``repetitions`` times, one run after another, unattended. ``run_ids`` and ``verdicts`` are
+    parallel lists (a verdict is null until its run ended, or when the run was not judged)."""
+
+    __tablename__ = "queue_items"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    position: Mapped[int] = mapped_column(Integer, index=True)  # order among the queued items
+    campaign_id: Mapped[int | None] = mapped_column(
+        ForeignKey("campaigns.id", ondelete="SET NULL"), nullable=True, index=True
+    )
+    campaign_name: Mapped[str] = mapped_column(String(NAME_LENGTH))  # at queueing time
+    mode: Mapped[str] = mapped_column(String(16))  # hils | simulation
+    repetitions: Mapped[int] = mapped_column(Integer, default=1)  # runs of the test, >= 1
+    continue_on_trip: Mapped[bool] = mapped_column(Boolean, default=False)
+    queued_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    queued_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    state: Mapped[str] = mapped_column(
+        String(16), index=True
+    )  # queued running done skipped cancelled stopped
+    run_ids: Mapped[list[str]] = mapped_column(JSON, default=list)
+    verdicts: Mapped[list[str | None]] = mapped_column(JSON, default=list)
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    ended_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True, index=True)
+    note: Mapped[str] = mapped_column(Text, default="")
+
+
+class QueueControl(Base):
+    """The bench queue's own state (one row, id 1): running, paused or idle, and why; kept
+    across restarts (a queue running when the server stopped comes back paused)."""
+
+    __tablename__ = "queue_control"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    state: Mapped[str] = mapped_column(String(16))  # running paused idle
+    reason: Mapped[str] = mapped_column(Text, default="")
+    changed_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    changed_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    pass_started_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)

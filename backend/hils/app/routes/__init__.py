@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from .alarms import router as alarms_router
 from .audit import router as audit_router
 from .auth import router as auth_router
 from .bench_control import router as bench_control_router
@@ -18,6 +19,8 @@ from .host import router as host_router
 from .live import router as live_router
 from .machines import router as machines_router
 from .metrics import router as metrics_router
+from .queue import router as queue_router
+from .run_reports import router as run_reports_router
 from .run_traces import router as run_traces_router
 from .runs import router as runs_router
 from .scene import router as scene_router
@@ -37,8 +40,11 @@ ROUTERS: list[APIRouter] = [
     scene_router,
     run_traces_router,  # before runs_router: /api/runs/compare is not a run id
     runs_router,
+    run_reports_router,
     trips_router,
+    alarms_router,
     live_router,
     metrics_router,
     host_router,
+    queue_router,
 ]

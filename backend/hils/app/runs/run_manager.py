@@ -19,7 +19,9 @@ Per run::
                died or a campaign needs another bench/machine) -> RunSession.start() -> every
                POLL_S: poll() -> rows to the LiveHub and the 3D scene, health/alarms, status
                changes into the row -> at the end the final record into the row (status, cause,
-               times, statistics, first_trip) and its events into run_events
+               times, statistics, first_trip) and its events into run_events -> a test
+               campaign's run is judged (``run_judging``; phase "judging"), its verdict and
+               assessments into the row and run_assessments (``run_results``)
 
 Shutdown stops every run safely: stop (torque ramps to zero), wait ``SHUTDOWN_STOP_S``, then
 e-stop, wait ``SHUTDOWN_ESTOP_S``, then the worker is killed (the bench's watchdog disables the
@@ -27,8 +29,13 @@ drives when the commands stop); then the virtual bench is stopped.
 
 Trip latch (``trip_latch``): a HILS start is refused while a tripped run is unacknowledged; the
 latch is pushed to every viewer with the live state (``refresh_latch`` after each HILS run and
-each acknowledgement). The virtual bench lives only as long as a HILS run needs it: started for
-the run, stopped when it ends (no bench process listens between runs).
+each acknowledgement). Alarm latch (``alarm_latch``): every new "warning"/"warning_cleared"
+event of a HILS run becomes (or updates) an alarm row after the poll that brought it
+(``_take_alarms``, through ``alarm_latch.take_events``), and the alarms latched until an
+operator acknowledges them are pushed to every viewer (``refresh_alarms`` after a change and
+each acknowledgement); they do not block starts. The virtual bench lives only as long as a
+HILS run needs it: started for the run, stopped when it ends (no bench process listens between
+runs).
 """
 
 from __future__ import annotations
@@ -48,11 +55,13 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from hils.app.core.settings import Settings
 from hils.app.core.tables import Run, User
-from hils.app.runs import run_store, trip_latch
+from hils.app.runs import alarm_latch, run_results, run_store, trip_latch
 from hils.app.runs.active_run import ActiveRun
 from hils.app.runs.bench_manager import BenchManager
+from hils.app.runs.bench_queue import BenchQueue
 from hils.app.runs.live import LiveHub
 from hils.app.runs.run_health import RunHealth
+from hils.app.runs.run_judging import judge_finished_run
 from hils.app.runs.run_phase import CyclePlan
 from hils.realtime.campaign import Campaign
 from hils.realtime.run_record import FINAL_STATUSES
@@ -86,12 +95,15 @@ class RunManager:
         self.missed_periods_total = 0  # of finished HILS runs
         self._lock = threading.Lock()
         self._stopping = False
+        self.queue = BenchQueue(self)  # unattended runs, one after another (bench_queue.py)
 
     # ------------------------------------------------------------------ lifetime
     async def start(self) -> None:
         self.loop = asyncio.get_running_loop()
         self.hub.start()
         await asyncio.to_thread(self.refresh_latch)
+        await asyncio.to_thread(self.refresh_alarms)
+        await self.queue.start()
 
     def host_check_busy(self) -> bool:
         """A host check (``routes/host.py``) is running its probe on the worker's CPU."""
@@ -112,8 +124,37 @@ class RunManager:
             self.hub.set_latch({**latch, "first_trip": None, "trips": [], "bench_faults": {}})
         return latch
 
+    def refresh_alarms(self) -> dict[str, Any]:
+        """Read the alarm latch from the database and push it to every viewer."""
+        with self.session_factory() as db:
+            alarms = alarm_latch.summary(db)
+        self.hub.set_alarm_latch(alarms)
+        return alarms
+
+    def record_alarms(self, run_id: str, events: list[Any]) -> int:
+        """Worker events of a HILS run into alarms (``alarm_latch.take_events``) and, when any
+        changed, the alarm latch to every viewer; returns the events taken."""
+        with self.session_factory() as db:
+            n = alarm_latch.take_events(db, run_id, events)
+        if n:
+            self.refresh_alarms()
+        return n
+
+    async def _take_alarms(self, run: ActiveRun) -> None:
+        """The run's events not seen yet that raise or clear an alarm (HILS runs)."""
+        if run.mode != "hils" or run.session is None:
+            return
+        events = run.session.record.get("events") or []
+        new, run.events_seen = events[run.events_seen :], len(events)
+        if any(len(e) >= 3 and e[1] in alarm_latch.EVENT_KINDS for e in new):
+            try:
+                await asyncio.to_thread(self.record_alarms, run.run_id, list(new))
+            except Exception:  # an alarm not recorded must not stop the run
+                log.exception("run %s: alarms not recorded", run.run_id)
+
     async def stop(self) -> None:
         self._stopping = True
+        await self.queue.stop()  # starts nothing more; its state stays in the database
         runs = list(self.active.values())
         for r in runs:
             self._request_stop(r)
@@ -233,6 +274,7 @@ class RunManager:
                 if not run.session.done:  # the last poll finalizes the trace: not counted
                     run.poll_time_max_s = max(run.poll_time_max_s, time.perf_counter() - t0)
                 status = self._after_poll(run, rows)
+                await self._take_alarms(run)
                 if status is not None:  # starting -> running: into the row (awaited, in order)
                     started = run.session.record.get("started_at")
                     await self._db(run_store.write_status, run.run_id, status, started)
@@ -244,6 +286,7 @@ class RunManager:
                 await self._db(run_store.write_end, run.run_id, "failed", cause)
         finally:
             try:
+                await self._take_alarms(run)  # the last poll's events (the alarms stay latched)
                 if run.session is not None and run.session.done:
                     await self._db(
                         run_store.write_final,
@@ -251,10 +294,45 @@ class RunManager:
                         run.session.record,
                         run.poll_time_max_s,
                     )
+                if run.campaign.is_test:
+                    await self._judge(run)
             finally:
                 self._finish(run)
                 if run.mode == "hils":
                     await self._after_hils_run()
+                await self.queue.run_ended(run.run_id)  # the bench queue settles it, goes on
+
+    async def _judge(self, run: ActiveRun) -> None:
+        """Judge a finished test run in its executor thread (``run_judging``: a HILS run's
+        simulation reference first) and store the verdict and assessments; viewers see the
+        phase "judging" meanwhile. Nothing here may lose the run: failures are logged."""
+        run.judging = True
+        if run.session is not None:  # the final status, as the row has it now
+            run.status = run.session.record.get("status", run.status)
+        if run.mode == "hils":
+            self._push_state(run)
+        models_dir = Path(self.settings.models_dir) if self.settings.models_dir else None
+        try:
+            loop = asyncio.get_running_loop()
+            judgement = await loop.run_in_executor(
+                run.executor,
+                judge_finished_run,
+                run.campaign,
+                run.run_dir,
+                models_dir,
+                lambda rid: run_results.run_dir_of(self.session_factory, rid),
+            )
+            await self._db(
+                run_results.write_verdict,
+                run.run_id,
+                judgement.verdict,
+                judgement.message,
+                judgement.result,
+            )
+        except Exception:
+            log.exception("run %s: its verdict could not be stored", run.run_id)
+        finally:
+            run.judging = False
 
     async def _after_hils_run(self) -> None:
         """The bench is not needed any more (stop it), and the latch may have changed."""

@@ -7,9 +7,10 @@ with ``LiveSubscribe``, and the OpenAPI document carries them all in ``component
 (``frontend/src/live/messages.ts``) are generated from them like the REST types.
 
 Server to client: ``LiveHello`` (on connect), ``LiveResync`` (this viewer was too slow),
-``LiveRunMessage`` (a run started), ``LiveState`` (state, health, alarms, latch: on change and
-once a second), ``LiveBatch`` (telemetry rows, ``batch_hz`` times a second), ``LiveRunEnded``
-and ``LiveError`` (a client message was not understood). Client to server: ``LiveSubscribe``.
+``LiveRunMessage`` (a run started), ``LiveState`` (state, health, alarms, trip latch, alarm
+latch: on change and once a second), ``LiveBatch`` (telemetry rows, ``batch_hz`` times a
+second), ``LiveRunEnded`` and ``LiveError`` (a client message was not understood). Client to
+server: ``LiveSubscribe``.
 
 A field that is sometimes absent (no run yet, a run that ended: ``LiveRunState`` has only a few
 of its fields) is optional, without null, unless null is one of its values: the hub serializes
@@ -85,8 +86,8 @@ class LiveRunState(LiveModel):
     status: RunStatus | Absent = Field(None, description="the run's status (a final one: ended)")
     phase: RunPhase | Absent = Field(
         None,
-        description="HILS: bench coming up, compiling, arming, running, stopping, ended "
-        "(hils.app.runs.run_phase)",
+        description="HILS: bench coming up, compiling, arming, running, stopping, ended; "
+        "judging: a test run ended, its verdict follows (hils.app.runs.run_phase)",
     )
     phase_since_s: float | Absent = Field(
         None, description="server wall clock when the phase began [s since the epoch]"
@@ -114,6 +115,11 @@ class LiveRunState(LiveModel):
         None, description="telemetry rows the recorder could not read in time (lost)"
     )
     stop_requested: bool | Absent = Field(None, description="a stop or e-stop was asked for")
+    judging: bool | Absent = Field(
+        None,
+        description="the run (of a test campaign) ended and is being judged: its verdict "
+        "follows (GET /api/runs/{run_id})",
+    )
 
 
 class LiveHealth(LiveModel):
@@ -196,6 +202,54 @@ class LiveLatch(LiveModel):
     runs: list[str] = Field(description="their ids, newest first")
 
 
+class LiveLatchedAlarm(LiveModel):
+    """An alarm latched on the server (``hils.app.runs.alarm_latch.describe``)."""
+
+    id: int = Field(description="the alarm's id (POST /api/alarms/{id}/acknowledge)")
+    run_id: str
+    limit_name: str = Field(description="the limit (hils.realtime.safety_config.LIMIT_NAMES)")
+    text: str = Field(description="the newest raise's text")
+    t_s: float | None = Field(description="plant time of the newest raise [s]")
+    count: int = Field(description="raises folded into this alarm while unacknowledged")
+    cleared: bool = Field(description="the worker said the limit is back (still latched)")
+
+
+class LiveAlarmLatch(LiveModel):
+    """The server's alarm latch (``hils.app.runs.alarm_latch.summary``): alarms not yet
+    acknowledged by an operator, the same for every viewer."""
+
+    active: int = Field(0, description="alarms waiting for an acknowledgement")
+    latest: list[LiveLatchedAlarm] = Field(
+        default_factory=list, description="the newest of them (at most 5), newest first"
+    )
+
+
+class LiveQueueCounts(LiveModel):
+    """Items of the bench queue's current pass by state."""
+
+    queued: int
+    running: int
+    done: int
+    stopped: int = Field(description="stopped by a trip or a failed run, or skipped")
+
+
+class LiveQueue(LiveModel):
+    """The bench queue (``hils.app.runs.bench_queue``), the same for every viewer."""
+
+    state: Literal["running", "paused", "idle"]
+    reason: str = Field(description="why it is paused or idle (empty: running)")
+    changed_at: str | None = Field(description="when the state last changed (ISO 8601)")
+    item_id: int | None = Field(description="the running item (null: none)")
+    item_index: int | None = Field(description="its place in the pass, from 1")
+    items_total: int = Field(description="items of the pass, cancelled ones not counted")
+    repetition: int | None = Field(description="the running repetition, from 1")
+    repetitions: int | None = Field(description="repetitions of the running item")
+    campaign_name: str | None
+    run_id: str | None = Field(description="the item's current (or last) run")
+    text: str = Field(description='"item i of n, repetition k of m" (empty: none running)')
+    counts: LiveQueueCounts
+
+
 # ---------------------------------------------------------------------------- server messages
 class _StatePayload(LiveModel):
     type: str = Field(description="the message's kind")  # a Literal in every message
@@ -207,6 +261,10 @@ class _StatePayload(LiveModel):
     health: LiveHealth
     alarms: list[LiveAlarm]
     latch: LiveLatch | None = Field(description="the trip latch (null: nothing latched)")
+    alarm_latch: LiveAlarmLatch = Field(
+        description="alarms latched until acknowledged (alarms: what is at warning level now)"
+    )
+    queue: LiveQueue | None = Field(None, description="the bench queue (null: not known yet)")
 
 
 class _HelloPayload(_StatePayload):
