@@ -40,6 +40,7 @@ const LEVEL = (name: string, unit: string, suffix: string, what: string): FieldS
   { path: `limits.${name}.warn_${suffix}`, label: `${what}: warning`, kind: "float", unit, optional: true, hilsOnly: true },
   { path: `limits.${name}.trip_${suffix}`, label: `${what}: trip`, kind: "float", unit, optional: true, hilsOnly: true },
   { path: `limits.${name}.persistence_s`, label: `${what}: persistence`, kind: "float", unit: "s", optional: true, hilsOnly: true },
+  { path: `limits.${name}.hysteresis_${suffix}`, label: `${what}: hysteresis`, kind: "float", unit, optional: true, hilsOnly: true, hint: "a warning clears this far below its level" },
 ];
 
 /** hils.realtime.safety_config's [limits] keys; empty inputs take the supervisor's defaults. */
