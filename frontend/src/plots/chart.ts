@@ -11,6 +11,7 @@
  */
 import uPlot from "uplot";
 import type { TimeCursor, TimeViewSync } from "./cursor";
+import { type StepBand, stepBandsPlugin } from "./stepBands";
 import { niceTicks, tickLabels } from "./ticks";
 
 const LEGEND_HZ = 5;
@@ -45,6 +46,7 @@ export interface LimitLine {
   value: number; // in the plot's units
   level: "warn" | "trip" | "rating";
   label: string;
+  align?: "left" | "right" | "center"; // where the label goes (default: warn left, trip right)
 }
 
 export interface Marker {
@@ -82,6 +84,7 @@ export class TimeChart {
   private limits: LimitLine[] = [];
   private gaps: Array<[number, number]> = [];
   private markers: Marker[] = [];
+  private steps: StepBand[] = [];
   private legendAt = -Infinity;
   yTicks: number[] = []; // the y-axis ticks of the last draw
   private readonly ink: string;
@@ -108,6 +111,7 @@ export class TimeChart {
       width: opts.width,
       height: opts.height,
       pxAlign: 0,
+      plugins: [stepBandsPlugin(() => self.steps, axisInk)],
       legend: { show: true, live: true },
       cursor: {
         drag: { x: true, y: false, setScale: false },
@@ -119,7 +123,7 @@ export class TimeChart {
         x: { time: false, auto: false, range: () => self.xRange },
         y: yRange
           ? { auto: false, range: () => yRange }
-          : { auto: true, range: (_u, lo, hi) => padRange(lo, hi) },
+          : { auto: true, range: (_u, lo, hi) => padRange(...self.withLimits(lo, hi)) },
       },
       axes: [
         { size: 26, stroke: axisInk, font, grid, ticks: { size: 4, stroke: grid.stroke }, splits: splits(60, false), values: labels },
@@ -207,9 +211,24 @@ export class TimeChart {
     }
   }
 
+  /** An automatic y range widened to the limit lines (a recorded plot shows its margin). */
+  private withLimits(lo: number | null, hi: number | null): [number | null, number | null] {
+    if (!this.limits.length || lo === null || hi === null) return [lo, hi];
+    const v = this.limits.map((l) => l.value);
+    return [Math.min(lo, ...v), Math.max(hi, ...v)];
+  }
+
   setLimits(limits: LimitLine[]): void {
     this.limits = limits;
-    this.plot.redraw(false, false);
+    if (this.spec.yRange === null) this.plot.setData(this.plot.data, true); // the range follows them
+    else this.plot.redraw(false, false);
+  }
+
+  /** The test steps as bands on the time axis (computed by the caller once per data version). */
+  setSteps(steps: StepBand[], redraw = true): void {
+    if (steps === this.steps || (steps.length === 0 && this.steps.length === 0)) return;
+    this.steps = steps;
+    if (redraw) this.plot.redraw(false, false);
   }
 
   setMarkers(markers: Marker[]): void {
@@ -262,7 +281,9 @@ export class TimeChart {
       ctx.fillStyle = LIMIT_COLORS[lim.level];
       // labels toward zero (inside the band), so a line near the edge keeps its label
       const ty = lim.value > 0 ? y + 11 * dpr : y - 3 * dpr;
-      const tx = lim.level === "trip" ? left + width - ctx.measureText(lim.label).width - 4 * dpr : left + 4 * dpr;
+      const align = lim.align ?? (lim.level === "trip" ? "right" : "left");
+      const w = ctx.measureText(lim.label).width;
+      const tx = align === "right" ? left + width - w - 4 * dpr : align === "center" ? left + (width - w) / 2 : left + 4 * dpr;
       ctx.fillText(lim.label, tx, ty);
     }
     ctx.setLineDash([]);
