@@ -25,10 +25,10 @@ describe("verdict and result words", () => {
     expect(verdictText(undefined)).toBe("not judged");
   });
   it("colours a failed warning apart from a failure", () => {
-    expect(resultClass("fail", "warning")).toBe("warn");
-    expect(resultClass("fail", "error")).toBe("fail");
-    expect(resultClass("error", "warning")).toBe("error");
-    expect(resultClass(null)).toBe("none");
+    expect(resultClass("fail", "warning")).toBe("r-warn");
+    expect(resultClass("fail", "error")).toBe("r-fail");
+    expect(resultClass("error", "warning")).toBe("r-error");
+    expect(resultClass(null)).toBe("r-none");
   });
   it("counts the assessments", () => {
     expect(summaryText({ total: 6, passed: 4, failed: 1, errors: 1, warnings: 1 })).toBe(
@@ -56,7 +56,9 @@ describe("numbers and bounds", () => {
     expect(boundText(null, null, "x")).toBe("–");
   });
   it("draws an |x| bound on both signs", () => {
-    expect(boundLines({ bound: { max: 700 }, statistic: "max_abs" }).map((l) => l.value)).toEqual([700, -700]);
+    const abs = boundLines({ bound: { max: 700 }, statistic: "max_abs" });
+    expect(abs.map((l) => l.value)).toEqual([700, -700]);
+    expect(abs.map((l) => l.label)).toEqual(["|x| max 700", "|x| max 700"]);
     expect(boundLines({ bound: { min: 50, max: 70 }, statistic: "max" }).map((l) => l.value)).toEqual([70, 50]);
   });
   it("takes the window from the assessment, else its step", () => {
@@ -72,8 +74,8 @@ describe("numbers and bounds", () => {
   });
   it("ranges over the data and the lines", () => {
     const [lo, hi] = rangeWith([1, 2, null, 3], [5]);
-    expect(lo).toBeCloseTo(0.68, 12);
-    expect(hi).toBeCloseTo(5.32, 12);
+    expect(lo).toBeCloseTo(0.4, 12);
+    expect(hi).toBeCloseTo(5.6, 12);
     expect(rangeWith([], [])).toEqual([0, 1]);
     expect(rangeWith([2, 2], [])[0]).toBeCloseTo(1.8, 12);
   });

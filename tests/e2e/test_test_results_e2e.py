@@ -123,6 +123,10 @@ def test_judged_run_history_queue_and_alarms(page_as: Any, server: ConsoleServer
     assert "rad/s" in measured and 50 <= float(measured.split()[0]) <= 70
     page.get_by_test_id("test-result").scroll_into_view_if_needed()
     page.screenshot(path=str(shot(page, "test-results-run")), full_page=True)
+    page.get_by_test_id("theme-toggle").click()  # the lab screen's dark theme
+    page.locator('[data-testid="assessment-plot"] canvas').nth(1).wait_for()
+    page.get_by_test_id("test-result").screenshot(path=str(shot(page, "test-results-run-dark")))
+    page.get_by_test_id("theme-toggle").click()
 
     # the HTML report in a new tab, the downloads named
     with page.expect_popup() as pop:
@@ -182,6 +186,15 @@ def test_judged_run_history_queue_and_alarms(page_as: Any, server: ConsoleServer
     counts = opage.get_by_test_id("summary-counts")
     assert counts.locator('[data-verdict="fail"] b').inner_text() == "2"
     shot(opage, "test-results-summary")
+    # the history now has the three judged runs, reached from the campaign page
+    opage.goto(f"{server.base}/campaigns/{cid}")
+    opage.get_by_test_id("campaign-history").click()
+    opage.locator('[data-testid="history-runs"] tbody tr').nth(2).wait_for()
+    assert opage.get_by_test_id("trend").count() == 2
+    opage.locator('[data-testid="trend"] .u-over').nth(0).hover()  # the middle run of three
+    hover = opage.get_by_test_id("trend-hover").nth(0)
+    assert hover.inner_text().startswith("#2 run "), hover.inner_text()
+    shot(opage, "test-results-history-3")
 
     # alarms: three latched, one acknowledged through the API (which pushes the latch)
     record_alarms(server, run_id)

@@ -58,7 +58,7 @@ export function AlarmStrip({ store, api, canAck }: { store: LiveStore; api: ApiC
         All alarms
       </a>
       {canAck ? (
-        <span class="actions">
+        <div class="actions">
           <input
             type="text"
             value={note}
@@ -70,7 +70,7 @@ export function AlarmStrip({ store, api, canAck }: { store: LiveStore; api: ApiC
           <button type="button" class="small" disabled={busy} onClick={() => void ack()} data-testid="ack-alarms">
             Acknowledge {active === 1 ? "" : "all"}
           </button>
-        </span>
+        </div>
       ) : (
         <span class="sub">an operator acknowledges them</span>
       )}

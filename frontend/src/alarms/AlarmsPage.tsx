@@ -100,7 +100,7 @@ export function AlarmsPage({ session, store }: { session: Session; store: LiveSt
                   {a.text}
                   {a.t_s != null ? <div class="sub">t = {a.t_s.toFixed(3)} s</div> : null}
                 </td>
-                <td>
+                <td class="nowrap">
                   <a href={`/runs/${encodeURIComponent(a.run_id)}`} onClick={onLinkClick}>
                     {a.run_id}
                   </a>
@@ -115,15 +115,18 @@ export function AlarmsPage({ session, store }: { session: Session; store: LiveSt
                 <td data-testid="acked">
                   {a.acknowledged_at ? (
                     <>
-                      {when(a.acknowledged_at)} by {a.acknowledged_by ?? "–"}
-                      {a.note ? <div class="sub">{a.note}</div> : null}
+                      by {a.acknowledged_by ?? "–"}
+                      <div class="sub">
+                        {when(a.acknowledged_at)}
+                        {a.note ? ` · ${a.note}` : ""}
+                      </div>
                     </>
                   ) : canAck ? (
                     <button type="button" class="small" onClick={() => void ack(a.id)}>
                       Acknowledge
                     </button>
                   ) : (
-                    <span class="result warn">latched</span>
+                    <span class="result r-warn">latched</span>
                   )}
                 </td>
               </tr>

@@ -230,6 +230,11 @@ export function CampaignEditorPage({ session, id }: Props) {
         <a href="/campaigns" onClick={onLinkClick}>
           All campaigns
         </a>
+        {id !== null ? (
+          <a href={`/campaigns/${id}/history`} onClick={onLinkClick} data-testid="campaign-history">
+            History
+          </a>
+        ) : null}
         {id !== null && canEdit ? (
           <button type="button" class="small" onClick={duplicate}>
             Duplicate

@@ -88,8 +88,13 @@ export function QueuePage({ session, store }: { session: Session; store: LiveSto
         <div class="queue-state" data-testid="queue-state" data-state={queue.state}>
           <span class={`state ${queue.state}`}>{queue.state}</span>
           <span>
-            {queue.reason || (queue.state === "running" ? "runs the queued items one after another" : "")}
-            {queue.changed_by ? ` · by ${queue.changed_by}` : ""} · since {when(queue.changed_at)}
+            {[
+              queue.reason || (queue.state === "running" ? "runs the queued items one after another" : "nothing running"),
+              queue.changed_by ? `by ${queue.changed_by}` : "",
+              `since ${when(queue.changed_at)}`,
+            ]
+              .filter(Boolean)
+              .join(" · ")}
           </span>
           {p?.text ? (
             <span data-testid="queue-progress">
@@ -110,7 +115,7 @@ export function QueuePage({ session, store }: { session: Session; store: LiveSto
           </span>
           <span class="spacer" />
           {canOperate ? (
-            <span class="actions">
+            <div class="actions">
               <button
                 type="button"
                 class="primary"
@@ -123,7 +128,7 @@ export function QueuePage({ session, store }: { session: Session; store: LiveSto
               <button type="button" disabled={queue.state !== "running"} onClick={() => void act(() => api.post("/api/queue/pause"))} data-testid="queue-pause">
                 Pause
               </button>
-            </span>
+            </div>
           ) : (
             <span class="sub">read-only: an operator runs the queue</span>
           )}
@@ -260,7 +265,8 @@ function AddItem({ session, onAdded }: { session: Session; onAdded: () => void }
       .get("/api/campaigns", { query: { limit: 500 } })
       .then((c) => {
         setCampaigns(c);
-        if (c.length && !campaignId) setCampaignId(String(c[0]!.id));
+        const first = c[0];
+        if (first && !campaignId) setCampaignId(String(first.id));
       })
       .catch(setError);
   }, []);

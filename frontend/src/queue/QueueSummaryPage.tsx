@@ -107,12 +107,12 @@ export function QueueSummaryPage({ session, store }: { session: Session; store: 
               <tbody>
                 {summary.runs.map((r) => (
                   <tr key={r.run_id} data-run={r.run_id}>
-                    <td>
+                    <td class="nowrap">
                       <a href={`/runs/${encodeURIComponent(r.run_id)}`} onClick={onLinkClick}>
                         {r.run_id}
                       </a>
                     </td>
-                    <td>{r.campaign_name}</td>
+                    <td class="nowrap">{r.campaign_name}</td>
                     <td>
                       {r.item_id} · {r.repetition}
                     </td>
@@ -123,7 +123,7 @@ export function QueueSummaryPage({ session, store }: { session: Session; store: 
                       <VerdictBadge verdict={r.verdict} small />
                     </td>
                     <td>{r.acknowledged_by ?? "–"}</td>
-                    <td>{when(r.started_at)}</td>
+                    <td class="nowrap">{when(r.started_at)}</td>
                     <td class="num">{duration(r.started_at, r.ended_at)}</td>
                   </tr>
                 ))}

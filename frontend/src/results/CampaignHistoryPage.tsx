@@ -11,7 +11,7 @@ import { onLinkClick } from "../router";
 import type { Session } from "../session";
 import { MiniPlot, type MiniLine } from "./MiniPlot";
 import { VerdictBadge } from "./TestResult";
-import { boundText, type CampaignHistory, pointsOf, rangeWith, trendOf, verdictCounts, withUnit } from "./verdict";
+import { boundText, resultClass, type CampaignHistory, pointsOf, rangeWith, trendOf, verdictCounts, withUnit } from "./verdict";
 import "./results.css";
 
 const RESULT_COLORS: Array<[string, string]> = [
@@ -88,15 +88,15 @@ export function CampaignHistoryPage({ session, id }: { session: Session; id: num
             ))}
             <span class="legend-dots" aria-hidden="true">
               <span>
-                <span class="dot pass" />
+                <span class="dot r-pass" />
                 pass
               </span>
               <span>
-                <span class="dot fail" />
+                <span class="dot r-fail" />
                 fail
               </span>
               <span>
-                <span class="dot error" />
+                <span class="dot r-error" />
                 error
               </span>
             </span>
@@ -144,10 +144,12 @@ function TrendCard({ history, id }: { history: CampaignHistory; id: string }) {
           series={series}
           lines={lines}
           yRange={yRange}
+          xRange={[0.5, t.x.length + 0.5]}
+          xIncr={1}
           height={130}
           label={`${id}: measured value per judged run`}
           onHover={setHover}
-          xValues={(_u, splits) => splits.map((v) => (Number.isInteger(v) ? `#${v}` : ""))}
+          xValues={(_u, splits) => splits.map((v) => (Number.isInteger(v) && v >= 1 ? `#${v}` : ""))}
         />
         <figcaption>
           bound {boundText(t.boundMin, t.boundMax, t.unit)} · x: judged runs in order
@@ -158,7 +160,7 @@ function TrendCard({ history, id }: { history: CampaignHistory; id: string }) {
         <a href={`/runs/${encodeURIComponent(t.runIds[i] ?? "")}`} onClick={onLinkClick}>
           {t.runIds[i]}
         </a>{" "}
-        ({t.modes[i]}) · {withUnit(t.measured[i], t.unit)} · <span class={`result ${t.results[i] || "none"}`}>{t.results[i] || "not assessed"}</span>
+        ({t.modes[i]}) · {withUnit(t.measured[i], t.unit)} · <span class={`result ${resultClass(t.results[i])}`}>{t.results[i] || "not assessed"}</span>
       </div>
     </section>
   );
@@ -183,12 +185,12 @@ function RunsTable({ history }: { history: CampaignHistory }) {
           const failed = r.assessments.filter((a) => a.result !== "pass");
           return (
             <tr key={r.run_id} data-run={r.run_id}>
-              <td>
+              <td class="nowrap">
                 <a href={`/runs/${encodeURIComponent(r.run_id)}`} onClick={onLinkClick}>
                   {r.run_id}
                 </a>
               </td>
-              <td>{new Date(r.created_at).toLocaleString()}</td>
+              <td class="nowrap">{new Date(r.created_at).toLocaleString()}</td>
               <td>{r.mode}</td>
               <td class={`status ${r.status}`}>{r.status}</td>
               <td>

@@ -30,6 +30,8 @@ interface Props {
   lines?: MiniLine[];
   shade?: [number, number] | null; // the judged window, shaded
   yRange: [number, number];
+  xRange?: [number, number]; // default: the data's
+  xIncr?: number; // tick spacing on x (1: one tick per run)
   xLabel?: string;
   height?: number;
   testId?: string;
@@ -38,7 +40,7 @@ interface Props {
   xValues?: (u: uPlot, splits: number[]) => string[];
 }
 
-export function MiniPlot({ x, series, lines = [], shade = null, yRange, xLabel, height = 150, testId, label, onHover, xValues }: Props) {
+export function MiniPlot({ x, series, lines = [], shade = null, yRange, xRange, xIncr, xLabel, height = 150, testId, label, onHover, xValues }: Props) {
   useObservable(themeStore);
   const box = useRef<HTMLDivElement>(null);
   const hover = useRef(onHover);
@@ -55,35 +57,41 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xLabel, 
     const measured = cssColor("--c-measured", "#0072b2");
     const busy = cssColor("--busy-bg", "#e1ecf7");
     const width = () => Math.max(220, Math.floor(el.clientWidth || 360));
+    const shadeWindow = (u: uPlot) => {
+      const sh = extras.current.shade;
+      if (!sh) return;
+      const { left, top, width: w, height: h } = u.bbox;
+      const a = Math.max(left, u.valToPos(sh[0], "x", true));
+      const b = Math.min(left + w, u.valToPos(sh[1], "x", true));
+      if (b <= a) return;
+      u.ctx.save();
+      u.ctx.fillStyle = busy;
+      u.ctx.fillRect(a, top, b - a, h);
+      u.ctx.restore();
+    };
     const draw = (u: uPlot) => {
       const ctx = u.ctx;
       const { left, top, width: w, height: h } = u.bbox;
+      const px = devicePixelRatio;
       ctx.save();
-      const s = extras.current.shade;
-      if (s) {
-        const a = Math.max(left, u.valToPos(s[0], "x", true));
-        const b = Math.min(left + w, u.valToPos(s[1], "x", true));
-        if (b > a) {
-          ctx.fillStyle = busy;
-          ctx.globalAlpha = 0.55;
-          ctx.fillRect(a, top, b - a, h);
-          ctx.globalAlpha = 1;
-        }
-      }
-      ctx.lineWidth = 1.5 * devicePixelRatio;
-      ctx.font = `${11 * devicePixelRatio}px system-ui, sans-serif`;
+      ctx.lineWidth = 1.5 * px;
+      ctx.font = `${11 * px}px system-ui, sans-serif`;
       for (const l of extras.current.lines) {
         const y = u.valToPos(l.value, "y", true);
         if (y < top || y > top + h) continue;
-        ctx.strokeStyle = l.kind === "bound" ? bad : measured;
-        ctx.setLineDash(l.kind === "bound" ? [6 * devicePixelRatio, 4 * devicePixelRatio] : [2 * devicePixelRatio, 3 * devicePixelRatio]);
+        const bound = l.kind === "bound";
+        ctx.strokeStyle = bound ? bad : measured;
+        ctx.setLineDash(bound ? [6 * px, 4 * px] : [2 * px, 3 * px]);
         ctx.beginPath();
         ctx.moveTo(left, y);
         ctx.lineTo(left + w, y);
         ctx.stroke();
-        ctx.fillStyle = l.kind === "bound" ? bad : measured;
-        ctx.textAlign = "right";
-        ctx.fillText(l.label, left + w - 4 * devicePixelRatio, y - 3 * devicePixelRatio);
+        // bounds labelled at the left, the measured value at the right: they never overlap
+        ctx.fillStyle = bound ? bad : measured;
+        ctx.textAlign = bound ? "left" : "right";
+        const below = y - top < 14 * px; // no room above the line: the label goes under it
+        ctx.textBaseline = below ? "top" : "bottom"; // uPlot leaves its axes' baseline set
+        ctx.fillText(l.label, bound ? left + 4 * px : left + w - 4 * px, below ? y + 3 * px : y - 3 * px);
       }
       ctx.restore();
     };
@@ -92,9 +100,9 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xLabel, 
       height,
       legend: { show: false },
       cursor: { drag: { x: false, y: false }, points: { size: 7 } },
-      scales: { x: { time: false }, y: { range: () => yRange } },
+      scales: { x: xRange ? { time: false, range: () => xRange } : { time: false }, y: { range: () => yRange } },
       axes: [
-        { stroke: axis, grid: { stroke: grid, width: 1 }, ticks: { stroke: grid }, size: 32, label: xLabel, labelSize: xLabel ? 16 : 0, ...(xValues ? { values: xValues } : {}) },
+        { stroke: axis, grid: { stroke: grid, width: 1 }, ticks: { stroke: grid }, size: 32, label: xLabel, labelSize: xLabel ? 16 : 0, ...(xValues ? { values: xValues } : {}), ...(xIncr ? { incrs: [xIncr, 2 * xIncr, 5 * xIncr, 10 * xIncr, 20 * xIncr, 50 * xIncr] } : {}) },
         { stroke: axis, grid: { stroke: grid, width: 1 }, ticks: { stroke: grid }, size: 56 },
       ],
       series: [
@@ -110,6 +118,7 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xLabel, 
         })),
       ],
       hooks: {
+        drawAxes: [shadeWindow],
         draw: [draw],
         setCursor: [(u: uPlot) => hover.current?.(u.cursor.idx ?? null)],
       },
@@ -123,7 +132,7 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xLabel, 
       ro.disconnect();
       plot.destroy();
     };
-  }, [x, series, yRange[0], yRange[1], height, themeStore.theme, shade?.[0], shade?.[1], lines.map((l) => l.value).join(",")]);
+  }, [x, series, yRange[0], yRange[1], height, themeStore.theme, xRange?.[0], xRange?.[1], shade?.[0], shade?.[1], lines.map((l) => l.value).join(",")]);
 
   return <div class="mini-plot" ref={box} data-testid={testId} role="img" aria-label={label} />;
 }

@@ -61,7 +61,7 @@ export function TestResult({ api, run: given }: { api: ApiClient; run: RunDetail
     const id = setInterval(async () => {
       try {
         const r = await api.get("/api/runs/{run_id}", { path: { run_id: run.id } });
-        if (!stop && (r.verdict || r.status !== run.status)) setRun(r);
+        if (!stop) setRun(r); // its live phase too: "judging…" while it is judged
       } catch {
         /* the page shows the record's own errors */
       }
@@ -152,7 +152,7 @@ function StepsTable({ steps, nominal }: { steps: ReadonlyArray<{ index: number; 
               <td class="num">{planned}</td>
               <td class="num">{num(s.start_s)}</td>
               <td class="num">{num(s.end_s)}</td>
-              <td class={`step-status ${s.status ? (ok ? "pass" : "fail") : "none"}`}>{s.status ?? "–"}</td>
+              <td class={`step-status ${s.status ? (ok ? "r-pass" : "r-fail") : "r-none"}`}>{s.status ?? "–"}</td>
             </tr>
           );
         })}
@@ -264,7 +264,7 @@ function AssessmentPlot({ api, runId, a, steps }: { api: ApiClient; runId: strin
         lines={lines}
         shade={win}
         yRange={yRange}
-        height={140}
+        height={160}
         testId="assessment-plot"
         label={`${signal} over step ${a.step ?? ""}, ${num(win[0])} to ${num(win[1])} s`}
       />

@@ -21,11 +21,12 @@ export function verdictText(verdict: string | null | undefined, judging = false)
   return judging ? "judging…" : "not judged";
 }
 
-/** The CSS class of a verdict or result: pass, fail, error, warn (a failed warning), none. */
+/** The CSS class of a verdict or result: r-pass, r-fail, r-error, r-warn (a failed warning),
+ * r-none (prefixed: the console's `.error` is a message box). */
 export function resultClass(result: string | null | undefined, severity?: string): string {
-  if (result === "fail" && severity === "warning") return "warn";
-  if (result === "pass" || result === "fail" || result === "error") return result;
-  return "none";
+  if (result === "fail" && severity === "warning") return "r-warn";
+  if (result === "pass" || result === "fail" || result === "error") return `r-${result}`;
+  return "r-none";
 }
 
 /** A result in words, a failed warning said as such. */
@@ -87,8 +88,9 @@ export function boundLines(a: Pick<ResultAssessment, "bound" | "statistic">): Ar
   const abs = (a.statistic ?? "").includes("abs");
   const add = (v: number | null | undefined, label: string) => {
     if (v == null || !Number.isFinite(v)) return;
-    out.push({ value: v, label });
-    if (abs && v !== 0) out.push({ value: -v, label: `−${label}` });
+    const text = abs ? `|x| ${label} ${num(v)}` : `${label} ${num(v)}`;
+    out.push({ value: v, label: text });
+    if (abs && v !== 0) out.push({ value: -v, label: text });
   };
   add(a.bound.max, "max");
   add(a.bound.min, "min");
@@ -160,7 +162,7 @@ export function rangeWith(values: ReadonlyArray<number | null | undefined>, line
     const d = Math.abs(lo) * 0.1 || 1;
     return [lo - d, hi + d];
   }
-  const pad = 0.08 * (hi - lo);
+  const pad = 0.15 * (hi - lo); // room for the lines' labels above them
   return [lo - pad, hi + pad];
 }
 
