@@ -59,7 +59,12 @@ describe("numbers and bounds", () => {
     const abs = boundLines({ bound: { max: 700 }, statistic: "max_abs" });
     expect(abs.map((l) => l.value)).toEqual([700, -700]);
     expect(abs.map((l) => l.label)).toEqual(["|x| max 700", "|x| max 700"]);
-    expect(boundLines({ bound: { min: 50, max: 70 }, statistic: "max" }).map((l) => l.value)).toEqual([70, 50]);
+    expect(abs.map((l) => l.below)).toEqual([false, true]);
+    const plain = boundLines({ bound: { min: 50, max: 70 }, statistic: "max" });
+    expect(plain.map((l) => [l.value, l.label, l.below])).toEqual([
+      [70, "max 70", false],
+      [50, "min 50", true],
+    ]);
   });
   it("takes the window from the assessment, else its step", () => {
     const a = { window_s: [1, 2], step: "s" } as never;
@@ -74,8 +79,8 @@ describe("numbers and bounds", () => {
   });
   it("ranges over the data and the lines", () => {
     const [lo, hi] = rangeWith([1, 2, null, 3], [5]);
-    expect(lo).toBeCloseTo(0.4, 12);
-    expect(hi).toBeCloseTo(5.6, 12);
+    expect(lo).toBeCloseTo(0.12, 12);
+    expect(hi).toBeCloseTo(5.88, 12);
     expect(rangeWith([], [])).toEqual([0, 1]);
     expect(rangeWith([2, 2], [])[0]).toBeCloseTo(1.8, 12);
   });

@@ -49,7 +49,11 @@ def short_test_document() -> dict[str, Any]:
     doc["campaign"].update(name=NAME, mode="simulation")
     doc["steps"] = [
         {"name": "hold", "kind": "hold", "duration_s": 0.5, "speed_rad_per_s": 0.0},
-        {"name": "swing", "kind": "speed_profile", "points": [[0.0, 0.0], [0.7, 60.0], [1.5, 60.0]]},
+        {
+            "name": "swing",
+            "kind": "speed_profile",
+            "points": [[0.0, 0.0], [0.7, 60.0], [1.5, 60.0]],
+        },
     ]
     doc["assessments"] = copy.deepcopy(ASSESSMENTS)
     doc.pop("sequence", None)
@@ -135,7 +139,8 @@ def test_judged_run_history_queue_and_alarms(page_as: Any, server: ConsoleServer
     report.wait_for_load_state()
     assert "FAIL" in report.content() and "REQ-FAIL-01" in report.content()
     report.close()
-    assert page.get_by_test_id("report-xml").get_attribute("href").endswith(f"/api/runs/{run_id}/report.xml")
+    xml_href = page.get_by_test_id("report-xml").get_attribute("href")
+    assert xml_href and xml_href.endswith(f"/api/runs/{run_id}/report.xml")
     with page.expect_download() as dl:
         page.get_by_test_id("report-json").click()
     assert dl.value.suggested_filename == f"{run_id}-test-result.json"

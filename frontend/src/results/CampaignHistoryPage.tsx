@@ -120,7 +120,7 @@ function TrendCard({ history, id }: { history: CampaignHistory; id: string }) {
   const lines: MiniLine[] = useMemo(() => {
     const out: MiniLine[] = [];
     if (t.boundMax != null) out.push({ value: t.boundMax, label: "max", kind: "bound" });
-    if (t.boundMin != null) out.push({ value: t.boundMin, label: "min", kind: "bound" });
+    if (t.boundMin != null) out.push({ value: t.boundMin, label: "min", kind: "bound", below: true });
     return out;
   }, [t]);
   const series = useMemo(

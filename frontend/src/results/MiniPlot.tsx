@@ -22,6 +22,7 @@ export interface MiniLine {
   value: number;
   label: string;
   kind: "bound" | "measured";
+  below?: boolean; // label under the line where there is room (default: above)
 }
 
 interface Props {
@@ -89,7 +90,8 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xRange, 
         // bounds labelled at the left, the measured value at the right: they never overlap
         ctx.fillStyle = bound ? bad : measured;
         ctx.textAlign = bound ? "left" : "right";
-        const below = y - top < 14 * px; // no room above the line: the label goes under it
+        const room = 14 * px;
+        const below = l.below ? top + h - y >= room : y - top < room; // where it is wanted, if it fits
         ctx.textBaseline = below ? "top" : "bottom"; // uPlot leaves its axes' baseline set
         ctx.fillText(l.label, bound ? left + 4 * px : left + w - 4 * px, below ? y + 3 * px : y - 3 * px);
       }

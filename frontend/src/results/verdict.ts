@@ -83,14 +83,20 @@ export function paddedWindow(w: [number, number]): [number, number] {
 }
 
 /** The horizontal lines of a bound on the signal's plot: both signs for an |x| statistic. */
-export function boundLines(a: Pick<ResultAssessment, "bound" | "statistic">): Array<{ value: number; label: string }> {
-  const out: Array<{ value: number; label: string }> = [];
+export interface BoundLine {
+  value: number;
+  label: string;
+  below: boolean; // its label under the line (a lower bound, the negative side of an |x| one)
+}
+
+export function boundLines(a: Pick<ResultAssessment, "bound" | "statistic">): BoundLine[] {
+  const out: BoundLine[] = [];
   const abs = (a.statistic ?? "").includes("abs");
   const add = (v: number | null | undefined, label: string) => {
     if (v == null || !Number.isFinite(v)) return;
     const text = abs ? `|x| ${label} ${num(v)}` : `${label} ${num(v)}`;
-    out.push({ value: v, label: text });
-    if (abs && v !== 0) out.push({ value: -v, label: text });
+    out.push({ value: v, label: text, below: abs ? v < 0 : label === "min" });
+    if (abs && v !== 0) out.push({ value: -v, label: text, below: -v < 0 });
   };
   add(a.bound.max, "max");
   add(a.bound.min, "min");
@@ -162,7 +168,7 @@ export function rangeWith(values: ReadonlyArray<number | null | undefined>, line
     const d = Math.abs(lo) * 0.1 || 1;
     return [lo - d, hi + d];
   }
-  const pad = 0.15 * (hi - lo); // room for the lines' labels above them
+  const pad = 0.22 * (hi - lo); // a line at the edge keeps ~18 px for its label (a 130 px plot)
   return [lo - pad, hi + pad];
 }
 
