@@ -11,8 +11,17 @@ NAV = {
     "viewer": ["Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
     "engineer": ["Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
     "operator": ["Console", "Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
-    "admin": ["Console", "Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"]
-    + ["Users", "Audit"],
+    "admin": [
+        "Console",
+        "Monitor",
+        "Campaigns",
+        "Runs",
+        "Compare",
+        "Queue",
+        "Alarms",
+        "Users",
+        "Audit",
+    ],
 }
 HOME = {"viewer": "/monitor", "engineer": "/campaigns", "operator": "/console", "admin": "/console"}
 
