@@ -13,14 +13,8 @@ import { useObservable } from "../observable";
 import { onLinkClick } from "../router";
 import type { Session } from "../session";
 import { VerdictBadge } from "../results/TestResult";
+import { liveQueueKey } from "./queueKey";
 import "../results/results.css";
-
-export function liveQueueKey(store: LiveStore): string {
-  const q = store.queue;
-  if (!q) return "";
-  const c = q.counts;
-  return [q.state, q.reason, q.changed_at, q.item_id, q.repetition, q.run_id, c.queued, c.running, c.done, c.stopped].join("|");
-}
 
 function when(iso: string | null | undefined): string {
   return iso ? new Date(iso).toLocaleString() : "–";

@@ -13,7 +13,8 @@ import { seconds } from "../runTimes";
 import type { Session } from "../session";
 import { VerdictBadge } from "../results/TestResult";
 import { verdictCounts } from "../results/verdict";
-import { liveQueueKey, QueueTabs } from "./QueuePage";
+import { QueueTabs } from "./QueuePage";
+import { liveQueueKey } from "./queueKey";
 import "../results/results.css";
 
 /** A datetime-local value (local time, minutes) of a Date. */
