@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -224,3 +225,28 @@ def _advance(n, lag, torque_cmd, dyno, i_speed, groups, pat, st, u, f, pr, it, w
         if not newmark_step(groups, pat, st, u, f, pr, it, ws, le):
             return False
     return True
+
+
+def sensor_readings(
+    stand: MotorStand, virtual: Any, rng: np.random.Generator
+) -> tuple[float, float]:
+    """Resolver speed [rad/s] and torque-meter torque [N m] of ``stand`` as the virtual bench's
+    sensors (``virtual``: the bench file's ``[virtual]`` settings) give them, unclamped: the
+    resolver adds Gaussian noise and rounds to its quantum; the torque meter on the flange between
+    motor and dyno reads the dyno's torque plus what the dyno's rotor takes (inertia, viscous),
+    its bias and noise."""
+    w = stand.speed_rad_per_s
+    w_read = w + rng.normal(0.0, virtual.resolver.speed_noise_std_rad_per_s)
+    q = virtual.resolver.speed_quantum_rad_per_s
+    if q > 0:
+        w_read = round(w_read / q) * q
+    d = virtual.dynamometer
+    shaft = (
+        stand.dyno_torque_Nm
+        + d.rotor_inertia_kg_m2 * stand.acceleration_rad_per_s2
+        + d.viscous_coefficient_Nm_s_per_rad * w
+    )
+    t_read = (
+        shaft + virtual.torque_meter.bias_Nm + rng.normal(0.0, virtual.torque_meter.noise_std_Nm)
+    )
+    return float(w_read), float(t_read)

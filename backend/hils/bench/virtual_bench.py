@@ -44,7 +44,7 @@ import numpy as np
 
 from .bench_session import SessionGate
 from .faults import FAULT_CODE_DYNO_INTERNAL, FAULT_CODE_INVERTER_INTERNAL, FaultInjector
-from .motor_stand import DynoParams, MotorStand
+from .motor_stand import DynoParams, MotorStand, sensor_readings
 from .protocol import (
     BENCH_HEARTBEAT,
     COMMAND_MESSAGES,
@@ -320,22 +320,9 @@ class VirtualBench:
 
     # ------------------------------------------------------------------ outputs
     def readings(self) -> tuple[float, float]:
-        """Resolver speed [rad/s] and torque-meter torque [N m] as the sensors give them."""
-        s = self.settings.virtual
-        st = self.stand
-        w = st.speed_rad_per_s
-        w_read = w + self.rng.normal(0.0, s.resolver.speed_noise_std_rad_per_s)
-        q = s.resolver.speed_quantum_rad_per_s
-        if q > 0:
-            w_read = round(w_read / q) * q
-        d = s.dynamometer
-        # the flange between motor and dyno carries the dyno's torque plus what its rotor takes
-        shaft = (
-            st.dyno_torque_Nm
-            + d.rotor_inertia_kg_m2 * st.acceleration_rad_per_s2
-            + d.viscous_coefficient_Nm_s_per_rad * w
-        )
-        t_read = shaft + s.torque_meter.bias_Nm + self.rng.normal(0.0, s.torque_meter.noise_std_Nm)
+        """Resolver speed [rad/s] and torque-meter torque [N m] as the sensors give them
+        (``motor_stand.sensor_readings``), clamped to what the feedback frames carry."""
+        w_read, t_read = sensor_readings(self.stand, self.settings.virtual, self.rng)
         self.speed_reading = min(max(w_read, -SPEED_FEEDBACK_LIMIT), SPEED_FEEDBACK_LIMIT)
         self.torque_meter_Nm = min(max(t_read, -TORQUE_FEEDBACK_LIMIT), TORQUE_FEEDBACK_LIMIT)
         return self.speed_reading, self.torque_meter_Nm

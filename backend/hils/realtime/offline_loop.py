@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from hils.bench.motor_stand import sensor_readings
+
 from .campaign import Campaign
 from .columns import run_columns, worker_column_index
 from .hils_plant import HilsPlant
@@ -74,21 +76,9 @@ class BenchModel:
         self.inverter_fault = self.dyno_fault = self.counter_frozen = False
 
     def readings(self) -> tuple[float, float]:
-        """Resolver speed [rad/s] and torque-meter torque [N m] (the virtual bench's model)."""
-        v, st = self.settings.virtual, self.stand
-        w = st.speed_rad_per_s
-        w_read = w + self.rng.normal(0.0, v.resolver.speed_noise_std_rad_per_s)
-        q = v.resolver.speed_quantum_rad_per_s
-        if q > 0:
-            w_read = round(w_read / q) * q
-        d = v.dynamometer
-        shaft = (
-            st.dyno_torque_Nm
-            + d.rotor_inertia_kg_m2 * st.acceleration_rad_per_s2
-            + d.viscous_coefficient_Nm_s_per_rad * w
-        )
-        t_read = shaft + v.torque_meter.bias_Nm + self.rng.normal(0.0, v.torque_meter.noise_std_Nm)
-        return w_read, t_read
+        """Resolver speed [rad/s] and torque-meter torque [N m]: the virtual bench's sensors
+        (``motor_stand.sensor_readings``)."""
+        return sensor_readings(self.stand, self.settings.virtual, self.rng)
 
     def inject(self, changes: dict[str, Any]) -> None:
         """The bench faults of a sequence (the control channel's ``inject``)."""
