@@ -179,3 +179,6 @@ digging_forces  # unused function (backend/hils/physics/elements/linkage_envelop
 triangle_margins  # unused function (backend/hils/physics/elements/linkage_params.py:336)
 published  # unused variable (backend/hils/physics/model/machine.py:119)
 _.published  # unused attribute (backend/hils/physics/model/machine.py:273)
+# campaign versions (issue 15): the summary's fields are read by serialization
+assessments_added  # unused variable (backend/hils/app/schemas/campaigns.py)
+assessments_removed  # unused variable (backend/hils/app/schemas/campaigns.py)

@@ -28,6 +28,7 @@ function campaign(limits: Record<string, unknown>, mode: "hils" | "simulation" =
     machine: "m",
     cycle: "y",
     document: { campaign: { name: "c" }, limits },
+    version: 1,
     created_by: null,
     created_at: "",
     updated_at: "",

@@ -73,7 +73,7 @@ def test_create_read_update_delete(client, login):
     (delete,) = _audit(client, "campaign.delete")
     assert create.username == upd.username == delete.username == "engineer-user"
     assert create.target == upd.target == delete.target == f"campaign:{c['id']}"
-    assert upd.detail == {"name": "my-sim-2", "changed": ["campaign", "solver"]}
+    assert upd.detail == {"name": "my-sim-2", "changed": ["campaign", "solver"], "version": 2}
 
 
 def test_soft_delete_hides_but_keeps_the_row(client, login):

@@ -59,6 +59,25 @@ ROUTES = [
         "POST", "/api/campaigns/{campaign_id}/duplicate", "engineer", "/api/campaigns/1/duplicate"
     ),
     Route("GET", "/api/campaigns/{campaign_id}/history", "viewer", "/api/campaigns/1/history"),
+    Route(
+        "GET",
+        "/api/campaigns/{campaign_id}/campaign.toml",
+        "viewer",
+        "/api/campaigns/1/campaign.toml",
+    ),
+    Route("GET", "/api/campaigns/{campaign_id}/versions", "viewer", "/api/campaigns/1/versions"),
+    Route(
+        "GET",
+        "/api/campaigns/{campaign_id}/versions/{version}",
+        "viewer",
+        "/api/campaigns/1/versions/1",
+    ),
+    Route(
+        "GET",
+        "/api/campaigns/{campaign_id}/versions/{version}/campaign.toml",
+        "viewer",
+        "/api/campaigns/1/versions/1/campaign.toml",
+    ),
 ]
 
 

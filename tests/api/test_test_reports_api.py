@@ -143,6 +143,7 @@ def _check_history(client: TestClient, cid: int, run_id: str, viewer: dict) -> N
     assert h["campaign_id"] == cid and [x["run_id"] for x in h["runs"]] == [run_id]
     run = h["runs"][0]
     assert run["verdict"] == "fail" and run["mode"] == "simulation"
+    assert run["campaign_version"] == 1  # the version the run ran
     by_id = {a["id"]: a for a in run["assessments"]}
     assert list(by_id) == [a["id"] for a in ASSESSMENTS]
     peak = by_id["REQ-SW-02"]

@@ -342,7 +342,11 @@ export interface paths {
         };
         /** Get Campaign */
         get: operations["get_campaign_api_campaigns__campaign_id__get"];
-        /** Replace Campaign */
+        /**
+         * Replace Campaign
+         * @description Replace the document: a new version if it changed (``version`` +1 and its row in
+         *     ``GET /{id}/versions``), the same version if it is identical.
+         */
         put: operations["replace_campaign_api_campaigns__campaign_id__put"];
         post?: never;
         /**
@@ -368,6 +372,68 @@ export interface paths {
          *     same test runs headless or in CI from what the console stores.
          */
         get: operations["campaign_toml_api_campaigns__campaign_id__campaign_toml_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/{campaign_id}/versions": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Versions
+         * @description The campaign's saved versions, newest first, each with what it changed against the
+         *     version before it (top-level sections, its numbers of steps and assessments).
+         */
+        get: operations["list_versions_api_campaigns__campaign_id__versions_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/{campaign_id}/versions/{version}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Version
+         * @description One saved version of the campaign with its document.
+         */
+        get: operations["get_version_api_campaigns__campaign_id__versions__version__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/campaigns/{campaign_id}/versions/{version}/campaign.toml": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Version Toml
+         * @description One saved version of the campaign as a TOML file (as ``GET /{id}/campaign.toml``): what
+         *     an earlier run ran, to run it again headless.
+         */
+        get: operations["version_toml_api_campaigns__campaign_id__versions__version__campaign_toml_get"];
         put?: never;
         post?: never;
         delete?: never;
@@ -1194,6 +1260,11 @@ export interface components {
             document: {
                 [key: string]: unknown;
             };
+            /**
+             * Version
+             * @description the current version (1 at creation, +1 per PUT that changes the document; GET /api/campaigns/{id}/versions)
+             */
+            version: number;
             /** Created By */
             created_by: string | null;
             /**
@@ -1241,6 +1312,86 @@ export interface components {
              * @default 1
              */
             repetitions?: number;
+        };
+        /**
+         * CampaignVersionDocument
+         * @description One version of a campaign with its document (the body its PUT or POST stored).
+         */
+        CampaignVersionDocument: {
+            /** Campaign Id */
+            campaign_id: number;
+            /** Version */
+            version: number;
+            /** Name */
+            name: string;
+            /** Saved By */
+            saved_by: string | null;
+            /**
+             * Saved At
+             * Format: date-time
+             */
+            saved_at: string;
+            /**
+             * Current
+             * @description true if it is the campaign's current version
+             */
+            current: boolean;
+            /** Document */
+            document: {
+                [key: string]: unknown;
+            };
+        };
+        /** CampaignVersionPublic */
+        CampaignVersionPublic: {
+            /** Version */
+            version: number;
+            /**
+             * Name
+             * @description the campaign's name in this version
+             */
+            name: string;
+            /**
+             * Saved By
+             * @description who saved it; null: seeded, or saved before campaigns were versioned
+             */
+            saved_by: string | null;
+            /**
+             * Saved At
+             * Format: date-time
+             */
+            saved_at: string;
+            summary: components["schemas"]["CampaignVersionSummary"];
+        };
+        /**
+         * CampaignVersionSummary
+         * @description What a version changed against the one before it.
+         */
+        CampaignVersionSummary: {
+            /**
+             * Changed
+             * @description top-level sections (campaign, solver, steps, ...) that differ from the previous version, sorted; empty for version 1
+             */
+            changed: string[];
+            /**
+             * Steps
+             * @description number of steps of the test sequence in this version
+             */
+            steps: number;
+            /**
+             * Assessments
+             * @description number of assessments in this version
+             */
+            assessments: number;
+            /**
+             * Assessments Added
+             * @description assessment ids not in the previous one
+             */
+            assessments_added: string[];
+            /**
+             * Assessments Removed
+             * @description assessment ids no longer present
+             */
+            assessments_removed: string[];
         };
         /**
          * ComparePublic
@@ -1520,6 +1671,11 @@ export interface components {
         HistoryRun: {
             /** Run Id */
             run_id: string;
+            /**
+             * Campaign Version
+             * @description the campaign's version the run ran: where it changes, a trend plot marks the change (GET /api/campaigns/{id}/versions); null: run before versions
+             */
+            campaign_version: number | null;
             /**
              * Created At
              * Format: date-time
@@ -2090,6 +2246,11 @@ export interface components {
             id: string;
             /** Campaign Id */
             campaign_id: number | null;
+            /**
+             * Campaign Version
+             * @description the campaign's version the run ran (GET /api/campaigns/{id}/versions/{version}); null: a run from before campaigns were versioned
+             */
+            campaign_version?: number | null;
             /** Campaign Name */
             campaign_name: string;
             /**
@@ -2271,6 +2432,11 @@ export interface components {
             id: string;
             /** Campaign Id */
             campaign_id: number | null;
+            /**
+             * Campaign Version
+             * @description the campaign's version the run ran (GET /api/campaigns/{id}/versions/{version}); null: a run from before campaigns were versioned
+             */
+            campaign_version?: number | null;
             /** Campaign Name */
             campaign_name: string;
             /**
@@ -4262,6 +4428,130 @@ export interface operations {
                 };
             };
             /** @description no such campaign (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    list_versions_api_campaigns__campaign_id__versions_get: {
+        parameters: {
+            query?: {
+                limit?: number;
+                offset?: number;
+            };
+            header?: never;
+            path: {
+                /** @description row id */
+                campaign_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignVersionPublic"][];
+                };
+            };
+            /** @description no such campaign (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    get_version_api_campaigns__campaign_id__versions__version__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                campaign_id: number;
+                /** @description a version of the campaign */
+                version: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignVersionDocument"];
+                };
+            };
+            /** @description no such campaign (or deleted), or version */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    version_toml_api_campaigns__campaign_id__versions__version__campaign_toml_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                campaign_id: number;
+                /** @description a version of the campaign */
+                version: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/toml": unknown;
+                };
+            };
+            /** @description no such campaign (or deleted), or version */
             404: {
                 headers: {
                     [name: string]: unknown;

@@ -22,6 +22,7 @@ from sqlalchemy import (
     String,
     Text,
     TypeDecorator,
+    UniqueConstraint,
 )
 from sqlalchemy import text as sql_text
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
@@ -120,6 +121,8 @@ class Campaign(Base):
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now, onupdate=utc_now)
     deleted_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    # the current version (``CampaignVersion``): 1 at creation, +1 per PUT that changes it
+    version: Mapped[int] = mapped_column(Integer, default=1, server_default=sql_text("1"))
 
 
 class Run(Base):
@@ -151,6 +154,9 @@ class Run(Base):
     # not judged yet; ``verdict_message`` says why judging failed (verdict "error")
     verdict: Mapped[str | None] = mapped_column(String(16), nullable=True)
     verdict_message: Mapped[str | None] = mapped_column(Text, nullable=True)
+    # the campaign's version the run ran (``Campaign.version`` at start); null: run before
+    # campaigns were versioned, or not started from a stored campaign
+    campaign_version: Mapped[int | None] = mapped_column(Integer, nullable=True)
 
     events: Mapped[list[RunEvent]] = relationship(
         back_populates="run", order_by="RunEvent.id", cascade="all, delete-orphan"
@@ -213,6 +219,24 @@ class AuditLog(Base):
     action: Mapped[str] = mapped_column(String(64), index=True)
     target: Mapped[str] = mapped_column(String(TEXT_LENGTH), default="")
     detail: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+
+
+# ------------------------------------------------------------------ campaign versions (issue 15)
+class CampaignVersion(Base):
+    """One saved version of a campaign's document (``hils.app.runs.campaign_store``): version
+    1 at creation, a new row for each PUT that changes the document; kept when the campaign is
+    soft-deleted. ``saved_by`` null: seeded, or saved before campaigns were versioned."""
+
+    __tablename__ = "campaign_versions"
+    __table_args__ = (UniqueConstraint("campaign_id", "version"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    campaign_id: Mapped[int] = mapped_column(ForeignKey("campaigns.id", ondelete="CASCADE"))
+    version: Mapped[int] = mapped_column(Integer)
+    document: Mapped[dict[str, Any]] = mapped_column(JSON)
+    name: Mapped[str] = mapped_column(String(NAME_LENGTH))  # the campaign's name in it
+    saved_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    saved_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
 
 
 # ---------------------------------------------------------------------------- alarms (issue 15)

@@ -1,11 +1,16 @@
 """Campaigns: list, read, create, replace, soft delete, duplicate.
 
-Viewers read; engineers and above write. The body of POST and PUT is the campaign document
-(``schemas.campaigns.CampaignDocument``); ``validate_campaign_document`` checks it with
-``parse_campaign_all`` + ``check_campaign`` and answers one 422 naming every invalid field
-(``campaign.machine``, ``machine_overrides.<key>``, ``solver.dt_s``, ``limits.<...>``), each
-message naming the bound it breaks. A deleted campaign keeps its
-row (``deleted_at``; its runs still point at it) but is gone from the API (404).
+Viewers read; engineers and above write. Every saved document is a version
+(``campaign_versions``): POST makes version 1, a PUT that changes the document the next one
+(an identical PUT keeps it); ``GET /{id}/versions`` lists them newest first with what each
+changed, ``GET /{id}/versions/{version}`` (and ``.../campaign.toml``) gives one.
+
+The body of POST and PUT is the campaign document (``schemas.campaigns.CampaignDocument``);
+``validate_campaign_document`` checks it with ``parse_campaign_all`` + ``check_campaign`` and
+answers one 422 naming every invalid field (``campaign.machine``, ``machine_overrides.<key>``,
+``solver.dt_s``, ``limits.<...>``), each message naming the bound it breaks. A deleted campaign
+keeps its row (``deleted_at``; its runs still point at it) and its versions but is gone from
+the API (404).
 """
 
 from __future__ import annotations
@@ -16,16 +21,16 @@ from collections.abc import Mapping
 from pathlib import Path as FsPath
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Body, HTTPException, Query, Response, status
+from fastapi import APIRouter, Body, HTTPException, Path, Query, Response, status
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from hils.app.core import audit
 from hils.app.core.db import SessionDep
-from hils.app.core.deps import EngineerUser, IdPath, SettingsDep, ViewerUser
+from hils.app.core.deps import MAX_ID, EngineerUser, IdPath, SettingsDep, ViewerUser
 from hils.app.core.errors import FieldError, FieldErrors, ResponsesDoc
 from hils.app.core.tables import Campaign as CampaignRow
-from hils.app.core.tables import User
+from hils.app.core.tables import CampaignVersion, User
 from hils.app.runs import campaign_store
 from hils.bench.settings import list_benches
 from hils.physics.model.cycle import list_cycles
@@ -39,7 +44,14 @@ from hils.realtime.campaign import (
 )
 
 from ..catalog import campaign_field_bounds, list_machines
-from ..schemas.campaigns import CampaignDocument, CampaignDuplicate, CampaignPublic
+from ..schemas.campaigns import (
+    CampaignDocument,
+    CampaignDuplicate,
+    CampaignPublic,
+    CampaignVersionDocument,
+    CampaignVersionPublic,
+    CampaignVersionSummary,
+)
 from ..schemas.catalog import FieldBoundPublic
 
 router = APIRouter(prefix="/api/campaigns", tags=["campaigns"])
@@ -49,6 +61,9 @@ INVALID: ResponsesDoc = {
     422: {"description": "invalid field: detail[].field names it, detail[].msg says why"}
 }
 CONFLICT: ResponsesDoc = {409: {"description": "a campaign with that name exists"}}
+NO_VERSION: ResponsesDoc = {404: {"description": "no such campaign (or deleted), or version"}}
+TOML: ResponsesDoc = {200: {"content": {"application/toml": {}}}}
+VersionPath = Annotated[int, Path(ge=1, le=MAX_ID, description="a version of the campaign")]
 COPY_SUFFIX = "-copy"
 MAX_COPIES = 1000
 
@@ -142,14 +157,15 @@ def _public(row: CampaignRow) -> CampaignPublic:
         machine=row.machine,
         cycle=row.cycle,
         document=row.document,
+        version=row.version,
         created_by=row.created_by,
         created_at=row.created_at,
         updated_at=row.updated_at,
     )
 
 
-def _live(db: Session, campaign_id: int) -> CampaignRow:
-    row = campaign_store.get_live(db, campaign_id)
+def _live(db: Session, campaign_id: int, for_update: bool = False) -> CampaignRow:
+    row = campaign_store.get_live(db, campaign_id, for_update)
     if row is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no campaign {campaign_id}")
     return row
@@ -214,24 +230,124 @@ def get_campaign(campaign_id: IdPath, db: SessionDep, _user: ViewerUser) -> Camp
     return _public(_live(db, campaign_id))
 
 
+def _toml_response(name: str, document: Mapping[str, Any], origin: str, filename: str) -> Response:
+    import tomli_w
+
+    doc = {k: v for k, v in document.items() if v not in (None, [], {})}
+    text = f"# campaign {name!r} as stored by the console ({origin})\n" + tomli_w.dumps(doc)
+    return Response(
+        text,
+        media_type="application/toml",
+        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+    )
+
+
 @router.get(
-    "/{campaign_id}/campaign.toml",
-    response_class=Response,
-    responses={**NOT_FOUND, 200: {"content": {"application/toml": {}}}},
+    "/{campaign_id}/campaign.toml", response_class=Response, responses={**NOT_FOUND, **TOML}
 )
 def campaign_toml(campaign_id: IdPath, db: SessionDep, _user: ViewerUser) -> Response:
     """The campaign document as a TOML file (what ``hils run`` and ``hils test`` read): the
     same test runs headless or in CI from what the console stores."""
-    import tomli_w
-
     row = _live(db, campaign_id)
-    doc = {k: v for k, v in row.document.items() if v not in (None, [], {})}
-    text = f"# campaign {row.name!r} as stored by the console (id {row.id})\n" + tomli_w.dumps(doc)
-    return Response(
-        text,
-        media_type="application/toml",
-        headers={"Content-Disposition": f'attachment; filename="{row.name}.toml"'},
+    origin = f"id {row.id}, version {row.version}"
+    return _toml_response(row.name, row.document, origin, f"{row.name}.toml")
+
+
+def _assessment_ids(doc: Mapping[str, Any]) -> list[str]:
+    return [str(a.get("id")) for a in doc.get("assessments") or [] if isinstance(a, Mapping)]
+
+
+def summarize(doc: Mapping[str, Any], previous: Mapping[str, Any] | None) -> CampaignVersionSummary:
+    """What ``doc`` changed against ``previous`` (None: the first version)."""
+    before = previous or {}
+    changed = (
+        sorted(k for k in set(doc) | set(before) if doc.get(k) != before.get(k))
+        if previous is not None
+        else []
     )
+    ids, old_ids = _assessment_ids(doc), _assessment_ids(before)
+    return CampaignVersionSummary(
+        changed=changed,
+        steps=len(doc.get("steps") or []),
+        assessments=len(ids),
+        assessments_added=[i for i in ids if i not in old_ids] if previous is not None else [],
+        assessments_removed=[i for i in old_ids if i not in ids],
+    )
+
+
+def _version(db: Session, row: CampaignRow, version: int) -> CampaignVersion:
+    v = campaign_store.get_version(db, row.id, version)
+    if v is None:
+        why = f"campaign {row.id} has no version {version} (current: {row.version})"
+        raise FieldError("version", why, 404, loc=["path", "version"])
+    return v
+
+
+@router.get(
+    "/{campaign_id}/versions", response_model=list[CampaignVersionPublic], responses=NOT_FOUND
+)
+def list_versions(
+    campaign_id: IdPath,
+    db: SessionDep,
+    _user: ViewerUser,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 200,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> list[CampaignVersionPublic]:
+    """The campaign's saved versions, newest first, each with what it changed against the
+    version before it (top-level sections, its numbers of steps and assessments)."""
+    row = _live(db, campaign_id)
+    rows = campaign_store.versions(db, row.id, limit + 1, offset)  # +1: the last one's previous
+    out = []
+    for i, v in enumerate(rows[:limit]):
+        prev = rows[i + 1].document if i + 1 < len(rows) else None  # None: version 1
+        out.append(
+            CampaignVersionPublic(
+                version=v.version,
+                name=v.name,
+                saved_by=v.saved_by,
+                saved_at=v.saved_at,
+                summary=summarize(v.document, prev),
+            )
+        )
+    return out
+
+
+@router.get(
+    "/{campaign_id}/versions/{version}",
+    response_model=CampaignVersionDocument,
+    responses=NO_VERSION,
+)
+def get_version(
+    campaign_id: IdPath, version: VersionPath, db: SessionDep, _user: ViewerUser
+) -> CampaignVersionDocument:
+    """One saved version of the campaign with its document."""
+    row = _live(db, campaign_id)
+    v = _version(db, row, version)
+    return CampaignVersionDocument(
+        campaign_id=row.id,
+        version=v.version,
+        name=v.name,
+        saved_by=v.saved_by,
+        saved_at=v.saved_at,
+        current=v.version == row.version,
+        document=v.document,
+    )
+
+
+@router.get(
+    "/{campaign_id}/versions/{version}/campaign.toml",
+    response_class=Response,
+    responses={**NO_VERSION, **TOML},
+)
+def version_toml(
+    campaign_id: IdPath, version: VersionPath, db: SessionDep, _user: ViewerUser
+) -> Response:
+    """One saved version of the campaign as a TOML file (as ``GET /{id}/campaign.toml``): what
+    an earlier run ran, to run it again headless."""
+    row = _live(db, campaign_id)
+    v = _version(db, row, version)
+    origin = f"id {row.id}, version {v.version}"
+    return _toml_response(v.name, v.document, origin, f"{v.name}-v{v.version}.toml")
 
 
 @router.put(
@@ -246,17 +362,18 @@ def replace_campaign(
     settings: SettingsDep,
     user: EngineerUser,
 ) -> CampaignPublic:
-    row = _live(db, campaign_id)
+    """Replace the document: a new version if it changed (``version`` +1 and its row in
+    ``GET /{id}/versions``), the same version if it is identical."""
+    row = _live(db, campaign_id, for_update=True)  # concurrent PUTs number versions in turn
     c = validate_campaign_document(body.model_dump(exclude_unset=True), settings.models_dir)
     if campaign_store.name_taken(db, c.name, except_id=row.id):
         raise _conflict(c.name)
     old = row.document
-    new = c.to_dict()
+    new = campaign_store.stored_document(c)
     changed = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
-    campaign_store.replace(row, c)
-    audit.record(
-        db, user, "campaign.update", f"campaign:{row.id}", {"name": c.name, "changed": changed}
-    )
+    campaign_store.replace(db, row, c, user.username)
+    detail = {"name": c.name, "changed": changed, "version": row.version}
+    audit.record(db, user, "campaign.update", f"campaign:{row.id}", detail)
     _commit(db, c.name)
     return _public(row)
 

@@ -163,6 +163,7 @@ def campaign_history(
         out_runs.append(
             HistoryRun(
                 run_id=r.id,
+                campaign_version=r.campaign_version,
                 created_at=r.created_at,
                 mode=r.mode,
                 status=r.status,

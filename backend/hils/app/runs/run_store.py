@@ -12,9 +12,11 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
 
 from hils.app.core import audit
+from hils.app.core.tables import Campaign as CampaignRow
 from hils.app.core.tables import Run, RunEvent, User, utc_now
 from hils.realtime.campaign import Campaign
 from hils.realtime.run_record import FINAL_STATUSES, clean_json
@@ -30,9 +32,15 @@ def create_run(
     user: User,
     run_dir: Path,
 ) -> Run:
+    """The run's row (``campaign_version``: the stored campaign's current version, the one
+    ``campaign`` was read from in this transaction) and its audit entry, committed."""
+    version = None
+    if campaign_id is not None:
+        version = db.scalar(select(CampaignRow.version).where(CampaignRow.id == campaign_id))
     row = Run(
         id=run_id,
         campaign_id=campaign_id,
+        campaign_version=version,
         campaign_name=campaign.name,
         document=campaign.to_dict(),
         mode=campaign.mode,
@@ -42,7 +50,7 @@ def create_run(
         run_dir=str(run_dir),
     )
     db.add(row)
-    detail = {"campaign": campaign.name, "mode": campaign.mode}
+    detail = {"campaign": campaign.name, "mode": campaign.mode, "campaign_version": version}
     audit.record(db, user, "run.start", f"run:{run_id}", detail)
     db.commit()
     return row

@@ -155,6 +155,45 @@ class CampaignPublic(BaseModel):
     machine: str
     cycle: str
     document: dict[str, Any]
+    version: int = Field(
+        description="the current version (1 at creation, +1 per PUT that changes the document;"
+        " GET /api/campaigns/{id}/versions)"
+    )
     created_by: str | None
     created_at: datetime
     updated_at: datetime
+
+
+class CampaignVersionSummary(BaseModel):
+    """What a version changed against the one before it."""
+
+    changed: list[str] = Field(
+        description="top-level sections (campaign, solver, steps, ...) that differ from the "
+        "previous version, sorted; empty for version 1"
+    )
+    steps: int = Field(description="number of steps of the test sequence in this version")
+    assessments: int = Field(description="number of assessments in this version")
+    assessments_added: list[str] = Field(description="assessment ids not in the previous one")
+    assessments_removed: list[str] = Field(description="assessment ids no longer present")
+
+
+class CampaignVersionPublic(BaseModel):
+    version: int
+    name: str = Field(description="the campaign's name in this version")
+    saved_by: str | None = Field(
+        description="who saved it; null: seeded, or saved before campaigns were versioned"
+    )
+    saved_at: datetime
+    summary: CampaignVersionSummary
+
+
+class CampaignVersionDocument(BaseModel):
+    """One version of a campaign with its document (the body its PUT or POST stored)."""
+
+    campaign_id: int
+    version: int
+    name: str
+    saved_by: str | None
+    saved_at: datetime
+    current: bool = Field(description="true if it is the campaign's current version")
+    document: dict[str, Any]

@@ -148,6 +148,10 @@ class HistoryAssessment(BaseModel):
 
 class HistoryRun(BaseModel):
     run_id: str
+    campaign_version: int | None = Field(
+        description="the campaign's version the run ran: where it changes, a trend plot marks"
+        " the change (GET /api/campaigns/{id}/versions); null: run before versions"
+    )
     created_at: datetime
     mode: RunMode
     status: RunStatus

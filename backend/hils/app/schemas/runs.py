@@ -68,6 +68,11 @@ class RunPublic(BaseModel):
 
     id: str
     campaign_id: int | None
+    campaign_version: int | None = Field(
+        None,
+        description="the campaign's version the run ran (GET /api/campaigns/{id}/versions/"
+        "{version}); null: a run from before campaigns were versioned",
+    )
     campaign_name: str
     mode: RunMode
     status: RunStatus = Field(
