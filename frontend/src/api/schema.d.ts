@@ -587,9 +587,10 @@ export interface paths {
          * Start Run
          * @description Start a run of the campaign (simulation: engineer or above; HILS: operator or above; a
          *     refusal names the role the campaign's mode needs). The campaign document is checked
-         *     against the model files again (they may have changed) and frozen into the run. A HILS start
-         *     is refused (409, the reason in ``detail``) while a HILS run is active or a tripped run is
-         *     not acknowledged (``POST /api/runs/{run_id}/acknowledge``).
+         *     against the model files again (they may have changed) and frozen into the run with its
+         *     version (``campaign_version``). A HILS start is refused (409, the reason in ``detail``)
+         *     while a HILS run is active or a tripped run is not acknowledged
+         *     (``POST /api/runs/{run_id}/acknowledge``).
          */
         post: operations["start_run_api_campaigns__campaign_id__runs_post"];
         delete?: never;

@@ -142,9 +142,10 @@ def start_run(
 ) -> RunPublic:
     """Start a run of the campaign (simulation: engineer or above; HILS: operator or above; a
     refusal names the role the campaign's mode needs). The campaign document is checked
-    against the model files again (they may have changed) and frozen into the run. A HILS start
-    is refused (409, the reason in ``detail``) while a HILS run is active or a tripped run is
-    not acknowledged (``POST /api/runs/{run_id}/acknowledge``)."""
+    against the model files again (they may have changed) and frozen into the run with its
+    version (``campaign_version``). A HILS start is refused (409, the reason in ``detail``)
+    while a HILS run is active or a tripped run is not acknowledged
+    (``POST /api/runs/{run_id}/acknowledge``)."""
     row = campaign_store.get_live(db, campaign_id)
     if row is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no campaign {campaign_id}")
@@ -152,7 +153,7 @@ def start_run(
     campaign = validate_campaign_document(row.document, settings.models_dir)
     manager = manager_of(request)
     try:
-        run = manager.start_run(db, campaign, row.id, user)
+        run = manager.start_run(db, campaign, row.id, user, row.version)
     except RunConflict as exc:
         raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from exc
     return public(run, manager)

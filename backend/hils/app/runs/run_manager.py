@@ -186,9 +186,15 @@ class RunManager:
 
     # ------------------------------------------------------------------ commands (any thread)
     def start_run(
-        self, db: Session, campaign: Campaign, campaign_id: int | None, user: User
+        self,
+        db: Session,
+        campaign: Campaign,
+        campaign_id: int | None,
+        user: User,
+        campaign_version: int | None = None,
     ) -> Run:
-        """Reserve the slot, write the run row and its audit entry, then launch the run."""
+        """Reserve the slot, write the run row and its audit entry, then launch the run
+        (``campaign_version``: the stored campaign's version ``campaign`` was read from)."""
         if self.loop is None or self._stopping:
             raise RunConflict("the run manager is not running (server starting or stopping)")
         run_id = new_run_id()
@@ -218,7 +224,9 @@ class RunManager:
             )
             self.active[run_id] = run
         try:
-            row = run_store.create_run(db, run_id, campaign, campaign_id, user, run_dir)
+            row = run_store.create_run(
+                db, run_id, campaign, campaign_id, user, run_dir, campaign_version
+            )
         except BaseException:
             db.rollback()
             self._forget(run)

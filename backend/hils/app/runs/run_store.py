@@ -12,11 +12,9 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
 
 from hils.app.core import audit
-from hils.app.core.tables import Campaign as CampaignRow
 from hils.app.core.tables import Run, RunEvent, User, utc_now
 from hils.realtime.campaign import Campaign
 from hils.realtime.run_record import FINAL_STATUSES, clean_json
@@ -31,12 +29,11 @@ def create_run(
     campaign_id: int | None,
     user: User,
     run_dir: Path,
+    campaign_version: int | None = None,
 ) -> Run:
-    """The run's row (``campaign_version``: the stored campaign's current version, the one
-    ``campaign`` was read from in this transaction) and its audit entry, committed."""
-    version = None
-    if campaign_id is not None:
-        version = db.scalar(select(CampaignRow.version).where(CampaignRow.id == campaign_id))
+    """The run's row and its audit entry, committed; ``campaign_version``: the version of the
+    stored campaign that ``campaign`` was read from (with its document, in the same row)."""
+    version = campaign_version
     row = Run(
         id=run_id,
         campaign_id=campaign_id,
