@@ -186,3 +186,7 @@ repetition  # unused variable (backend/hils/app/schemas/live.py, backend/hils/ap
 # campaign versions (issue 15): the summary's fields are read by serialization
 assessments_added  # unused variable (backend/hils/app/schemas/campaigns.py)
 assessments_removed  # unused variable (backend/hils/app/schemas/campaigns.py)
+# alarms (issue 15): columns and schema fields read by the ORM and by serialization
+raised_at  # unused variable (backend/hils/app/core/tables.py, backend/hils/app/schemas/alarms.py)
+acknowledged  # unused variable (backend/hils/app/schemas/alarms.py)
+cleared  # unused variable (backend/hils/app/schemas/live.py)

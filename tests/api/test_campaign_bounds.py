@@ -116,7 +116,9 @@ def test_benches_report_the_limit_defaults_and_their_bounds(client, login):
     ramp = fields["limits.stop_ramp_Nm_per_s"]
     assert ramp["default"] == 50_000.0 and ramp["min"] == pytest.approx(740.0 / 0.030)
     assert fields["limits.speed_error.persistence_s"]["max"] == 1.0
-    assert len(fields) == 17  # 4 limits x (warn, trip, persistence) + 5 scalars
+    hyst = fields["limits.shaft_torque.hysteresis_Nm"]
+    assert (hyst["default"], hyst["min"], hyst["unit"]) == (0.0, 0.0, "N m")
+    assert len(fields) == 21  # 4 limits x (warn, trip, persistence, hysteresis) + 5 scalars
 
 
 def test_the_truck_loading_cycle_is_listed_and_previewed(client, login):
