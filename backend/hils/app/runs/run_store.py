@@ -29,10 +29,15 @@ def create_run(
     campaign_id: int | None,
     user: User,
     run_dir: Path,
+    campaign_version: int | None = None,
 ) -> Run:
+    """The run's row and its audit entry, committed; ``campaign_version``: the version of the
+    stored campaign that ``campaign`` was read from (with its document, in the same row)."""
+    version = campaign_version
     row = Run(
         id=run_id,
         campaign_id=campaign_id,
+        campaign_version=version,
         campaign_name=campaign.name,
         document=campaign.to_dict(),
         mode=campaign.mode,
@@ -42,7 +47,7 @@ def create_run(
         run_dir=str(run_dir),
     )
     db.add(row)
-    detail = {"campaign": campaign.name, "mode": campaign.mode}
+    detail = {"campaign": campaign.name, "mode": campaign.mode, "campaign_version": version}
     audit.record(db, user, "run.start", f"run:{run_id}", detail)
     db.commit()
     return row
