@@ -14,6 +14,7 @@ import {
   verdictCounts,
   verdictTally,
   verdictText,
+  versionChanges,
   withUnit,
 } from "../src/results/verdict";
 
@@ -92,6 +93,7 @@ describe("trend of an assessment over runs", () => {
     runs: [
       {
         run_id: "r3",
+        campaign_version: 2,
         created_at: "2026-12-18T03:00:00Z",
         mode: "simulation",
         status: "completed",
@@ -100,6 +102,7 @@ describe("trend of an assessment over runs", () => {
       },
       {
         run_id: "r2",
+        campaign_version: 1,
         created_at: "2026-12-18T02:00:00Z",
         mode: "hils",
         status: "stopped",
@@ -108,6 +111,7 @@ describe("trend of an assessment over runs", () => {
       },
       {
         run_id: "r1",
+        campaign_version: 1,
         created_at: "2026-12-18T01:00:00Z",
         mode: "simulation",
         status: "completed",
@@ -125,6 +129,9 @@ describe("trend of an assessment over runs", () => {
     expect(t.results).toEqual(["pass", "", "fail"]);
     expect([t.boundMin, t.boundMax, t.unit, t.title]).toEqual([50, 70, "rad/s", "A new"]);
     expect(pointsOf(t, "pass")).toEqual([60, null, null]);
+    expect(t.versions).toEqual([1, 1, 2]);
+    expect(versionChanges(t)).toEqual([{ x: 2.5, label: "v2" }]);
+    expect(versionChanges({ x: [1, 2], versions: [null, null] })).toEqual([]);
     expect(pointsOf(t, "fail")).toEqual([null, null, 80]);
   });
   it("counts verdicts in a fixed order", () => {

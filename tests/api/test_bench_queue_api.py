@@ -135,6 +135,7 @@ def test_two_simulation_items_run_one_after_another(client, login):
 
     runs = [client.get(f"/api/runs/{rid}", headers=viewer).json() for rid in run_ids]
     assert all(r["created_by"] == "operator-user" and r["mode"] == "simulation" for r in runs)
+    assert all(r["campaign_version"] == 1 for r in runs)  # the version a queued run ran
     assert all(r["status"] in ("stopped", "completed") for r in runs), runs
     assert runs[1]["created_at"] >= runs[0]["ended_at"]  # one after another
     assert any(e["kind"] == "queue" and "repetition 1 of 1" in e["text"] for e in runs[0]["events"])

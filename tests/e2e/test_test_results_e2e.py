@@ -159,6 +159,11 @@ def test_judged_run_history_queue_and_alarms(page_as: Any, server: ConsoleServer
     page.locator('[data-testid="trend"] canvas').nth(1).wait_for()
     shot(page, "test-results-history")
 
+    # a new version of the campaign (its description): the queue's runs run version 2
+    doc = short_test_document()
+    doc["campaign"]["description"] = "the short test, version 2"
+    assert server.api("PUT", f"/api/campaigns/{cid}", doc, token=eng)["version"] == 2
+
     # the bench queue, as an operator: two runs of the short campaign in simulation
     opage = page_as("operator")
     opage.goto(f"{server.base}/queue")
@@ -196,6 +201,8 @@ def test_judged_run_history_queue_and_alarms(page_as: Any, server: ConsoleServer
     opage.get_by_test_id("campaign-history").click()
     opage.locator('[data-testid="history-runs"] tbody tr').nth(2).wait_for()
     assert opage.get_by_test_id("trend").count() == 2
+    versions = opage.locator('[data-testid="history-runs"] tbody tr td:nth-child(3)')
+    assert versions.all_inner_texts() == ["v2", "v2", "v1"]
     opage.locator('[data-testid="trend"] .u-over').nth(0).hover()  # the middle run of three
     hover = opage.get_by_test_id("trend-hover").nth(0)
     assert hover.inner_text().startswith("#2 run "), hover.inner_text()

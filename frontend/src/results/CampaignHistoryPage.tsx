@@ -11,7 +11,7 @@ import { onLinkClick } from "../router";
 import type { Session } from "../session";
 import { MiniPlot, type MiniLine } from "./MiniPlot";
 import { VerdictBadge } from "./TestResult";
-import { boundText, resultClass, type CampaignHistory, pointsOf, rangeWith, trendOf, verdictCounts, withUnit } from "./verdict";
+import { boundText, resultClass, versionChanges, type CampaignHistory, pointsOf, rangeWith, trendOf, verdictCounts, withUnit } from "./verdict";
 import "./results.css";
 
 const RESULT_COLORS: Array<[string, string]> = [
@@ -132,6 +132,7 @@ function TrendCard({ history, id }: { history: CampaignHistory; id: string }) {
   );
   const yRange = useMemo(() => rangeWith(t.measured, lines.map((l) => l.value)), [t, lines]);
   const x = useMemo(() => t.x.map((v) => v), [t]);
+  const marks = useMemo(() => versionChanges(t), [t]);
   const i = hover !== null && hover >= 0 && hover < t.x.length ? hover : t.x.length - 1;
   return (
     <section class="trend-card" data-testid="trend" data-assessment={id}>
@@ -143,6 +144,7 @@ function TrendCard({ history, id }: { history: CampaignHistory; id: string }) {
           x={x}
           series={series}
           lines={lines}
+          marks={marks}
           yRange={yRange}
           xRange={[0.5, t.x.length + 0.5]}
           xIncr={1}
@@ -152,7 +154,7 @@ function TrendCard({ history, id }: { history: CampaignHistory; id: string }) {
           xValues={(_u, splits) => splits.map((v) => (Number.isInteger(v) && v >= 1 ? `#${v}` : ""))}
         />
         <figcaption>
-          bound {boundText(t.boundMin, t.boundMax, t.unit)} · x: judged runs in order
+          bound {boundText(t.boundMin, t.boundMax, t.unit)} · x: judged runs in order{marks.length ? " · dashed: a new campaign version" : ""}
         </figcaption>
       </figure>
       <div class="hover" data-testid="trend-hover">
@@ -160,7 +162,7 @@ function TrendCard({ history, id }: { history: CampaignHistory; id: string }) {
         <a href={`/runs/${encodeURIComponent(t.runIds[i] ?? "")}`} onClick={onLinkClick}>
           {t.runIds[i]}
         </a>{" "}
-        ({t.modes[i]}) · {withUnit(t.measured[i], t.unit)} · <span class={`result ${resultClass(t.results[i])}`}>{t.results[i] || "not assessed"}</span>
+        ({t.modes[i]}{t.versions[i] != null ? `, campaign v${t.versions[i]}` : ""}) · {withUnit(t.measured[i], t.unit)} · <span class={`result ${resultClass(t.results[i])}`}>{t.results[i] || "not assessed"}</span>
       </div>
     </section>
   );
@@ -174,6 +176,7 @@ function RunsTable({ history }: { history: CampaignHistory }) {
         <tr>
           <th scope="col">Run</th>
           <th scope="col">Started</th>
+          <th scope="col">Version</th>
           <th scope="col">Mode</th>
           <th scope="col">Status</th>
           <th scope="col">Verdict</th>
@@ -191,6 +194,7 @@ function RunsTable({ history }: { history: CampaignHistory }) {
                 </a>
               </td>
               <td class="nowrap">{new Date(r.created_at).toLocaleString()}</td>
+              <td>{r.campaign_version != null ? `v${r.campaign_version}` : "–"}</td>
               <td>{r.mode}</td>
               <td class={`status ${r.status}`}>{r.status}</td>
               <td>

@@ -30,6 +30,7 @@ interface Props {
   series: MiniSeries[];
   lines?: MiniLine[];
   shade?: [number, number] | null; // the judged window, shaded
+  marks?: Array<{ x: number; label: string }>; // vertical marks (a campaign version changed)
   yRange: [number, number];
   xRange?: [number, number]; // default: the data's
   xIncr?: number; // tick spacing on x (1: one tick per run)
@@ -41,13 +42,13 @@ interface Props {
   xValues?: (u: uPlot, splits: number[]) => string[];
 }
 
-export function MiniPlot({ x, series, lines = [], shade = null, yRange, xRange, xIncr, xLabel, height = 150, testId, label, onHover, xValues }: Props) {
+export function MiniPlot({ x, series, lines = [], shade = null, marks = [], yRange, xRange, xIncr, xLabel, height = 150, testId, label, onHover, xValues }: Props) {
   useObservable(themeStore);
   const box = useRef<HTMLDivElement>(null);
   const hover = useRef(onHover);
   hover.current = onHover;
-  const extras = useRef({ lines, shade });
-  extras.current = { lines, shade };
+  const extras = useRef({ lines, shade, marks });
+  extras.current = { lines, shade, marks };
 
   useEffect(() => {
     const el = box.current;
@@ -97,6 +98,29 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xRange, 
       }
       ctx.restore();
     };
+    const drawMarks = (u: uPlot) => {
+      const ctx = u.ctx;
+      const { left, top, width: w, height: h } = u.bbox;
+      const px = devicePixelRatio;
+      ctx.save();
+      ctx.strokeStyle = axis;
+      ctx.fillStyle = axis;
+      ctx.font = `${11 * px}px system-ui, sans-serif`;
+      ctx.lineWidth = 1 * px;
+      ctx.setLineDash([3 * px, 3 * px]);
+      ctx.textAlign = "left";
+      ctx.textBaseline = "top";
+      for (const m of extras.current.marks) {
+        const xp = u.valToPos(m.x, "x", true);
+        if (xp < left || xp > left + w) continue;
+        ctx.beginPath();
+        ctx.moveTo(xp, top);
+        ctx.lineTo(xp, top + h);
+        ctx.stroke();
+        ctx.fillText(m.label, xp + 3 * px, top + 2 * px);
+      }
+      ctx.restore();
+    };
     const opts: uPlot.Options = {
       width: width(),
       height,
@@ -105,7 +129,7 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xRange, 
       scales: { x: xRange ? { time: false, range: () => xRange } : { time: false }, y: { range: () => yRange } },
       axes: [
         { stroke: axis, grid: { stroke: grid, width: 1 }, ticks: { stroke: grid }, size: 32, label: xLabel, labelSize: xLabel ? 16 : 0, ...(xValues ? { values: xValues } : {}), ...(xIncr ? { incrs: [xIncr, 2 * xIncr, 5 * xIncr, 10 * xIncr, 20 * xIncr, 50 * xIncr] } : {}) },
-        { stroke: axis, grid: { stroke: grid, width: 1 }, ticks: { stroke: grid }, size: 56 },
+        { stroke: axis, grid: { stroke: grid, width: 1 }, ticks: { stroke: grid }, size: 56, space: 22 }, // a label every ~22 px: a few on a small plot
       ],
       series: [
         {},
@@ -121,7 +145,7 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xRange, 
       ],
       hooks: {
         drawAxes: [shadeWindow],
-        draw: [draw],
+        draw: [draw, drawMarks],
         setCursor: [(u: uPlot) => hover.current?.(u.cursor.idx ?? null)],
       },
     };
@@ -134,7 +158,7 @@ export function MiniPlot({ x, series, lines = [], shade = null, yRange, xRange, 
       ro.disconnect();
       plot.destroy();
     };
-  }, [x, series, yRange[0], yRange[1], height, themeStore.theme, xRange?.[0], xRange?.[1], shade?.[0], shade?.[1], lines.map((l) => l.value).join(",")]);
+  }, [x, series, yRange[0], yRange[1], height, themeStore.theme, xRange?.[0], xRange?.[1], shade?.[0], shade?.[1], lines.map((l) => l.value).join(","), marks.map((m) => m.x).join(",")]);
 
   return <div class="mini-plot" ref={box} data-testid={testId} role="img" aria-label={label} />;
 }

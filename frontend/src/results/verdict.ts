@@ -117,6 +117,7 @@ export interface Trend {
   modes: string[];
   createdAt: string[];
   verdicts: string[];
+  versions: (number | null)[]; // the campaign version each run ran (null: before versions)
 }
 
 export function trendOf(history: CampaignHistory, id: string): Trend {
@@ -135,6 +136,7 @@ export function trendOf(history: CampaignHistory, id: string): Trend {
     modes: [],
     createdAt: [],
     verdicts: [],
+    versions: [],
   };
   runs.forEach((r, i) => {
     const a = r.assessments.find((x) => x.id === id);
@@ -145,8 +147,20 @@ export function trendOf(history: CampaignHistory, id: string): Trend {
     t.modes.push(r.mode);
     t.createdAt.push(r.created_at);
     t.verdicts.push(r.verdict);
+    t.versions.push(r.campaign_version ?? null);
   });
   return t;
+}
+
+/** Where the campaign's version changes between two runs of a trend: a mark between them
+ * (x = i + 0.5) named after the new version. */
+export function versionChanges(t: Pick<Trend, "x" | "versions">): Array<{ x: number; label: string }> {
+  const out: Array<{ x: number; label: string }> = [];
+  for (let i = 1; i < t.versions.length; i++) {
+    const v = t.versions[i];
+    if (v !== t.versions[i - 1] && v != null) out.push({ x: (t.x[i] ?? i + 1) - 0.5, label: `v${v}` });
+  }
+  return out;
 }
 
 /** The values of one result only (null elsewhere): a series of points in that colour. */

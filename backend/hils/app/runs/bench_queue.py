@@ -306,7 +306,7 @@ class BenchQueue:
             campaign = validate_campaign_document(row.document, self.manager.settings.models_dir)
             if campaign.mode != item.mode:
                 campaign = dataclasses.replace(campaign, mode=item.mode)
-            run = self.manager.start_run(db, campaign, row.id, user)
+            run = self.manager.start_run(db, campaign, row.id, user, row.version)
         except (RunConflict, FieldError) as exc:
             db.rollback()
             reason = refusal_text(exc)
