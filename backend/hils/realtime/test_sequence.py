@@ -129,7 +129,7 @@ def compile_schedule(
     row = 1
     base_groups: list[Any] = []  # packed groups of the campaign's machine, made on first need
     for i, st in enumerate(steps_of(c)):
-        at = f"steps[{i}]" if c.steps else "campaign.cycle"
+        at = f"steps[{i}]" if c.steps else "campaign"  # a cycle-only campaign: campaign.cycle
         extra: dict[str, Any] = {}
         last_p, last_w = next(
             (p[-1], w[-1]) for p, w in zip(pilots[::-1], speeds[::-1], strict=True) if len(w)
@@ -147,7 +147,7 @@ def compile_schedule(
                 pr.errors.append(exc)
                 continue
             except (OSError, ValueError) as exc:
-                pr.add(f"{at}.cycle" if c.steps else "campaign.cycle", str(exc))
+                pr.add(f"{at}.cycle", str(exc))
                 continue
             p = values[1:, [cols.index(n) for n in input_names]]
             w = values[1:, cols.index(SPEED_COLUMN)]
@@ -165,7 +165,7 @@ def compile_schedule(
             p, w = np.tile(last_p, (n, 1)), np.full(n, last_w)
             if st.kind == "wait":
                 if st.signal not in signal_names:
-                    pr.add(f"{at}.signal", f"not a plant signal (known: {', '.join(signal_names)})")
+                    pr.add(f"{at}.signal", _not_a_signal(st.signal, signal_names))
                     continue
                 extra = {
                     "wait_signal": list(signal_names).index(st.signal),
@@ -208,6 +208,18 @@ def schedule_table(c: Campaign, models_dir: Path | None = None) -> list[dict[str
     m = load_machine(c.machine, models_dir, mode="hils-plant", overrides=c.machine_overrides)
     names = build_signal_table(m).names
     return compile_schedule(c, m.model.input_names, names, models_dir).table()
+
+
+def _not_a_signal(name: str, signal_names: Sequence[str]) -> str:
+    """The error of a wait on an unknown signal: the closest names, and how many there are."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(signal_names), n=4, cutoff=0.5)
+    hint = f"did you mean {', '.join(close)}? " if close else ""
+    return (
+        f"not a plant signal of this machine ({hint}{len(signal_names)} signals, e.g. "
+        "motor_speed_rad_per_s, shaft_torque_Nm, boom_stroke_m)"
+    )
 
 
 def _rows(duration_s: float, dt_s: float) -> int:
