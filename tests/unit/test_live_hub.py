@@ -146,6 +146,9 @@ def test_fan_out_to_20_viewers_over_real_ticks():
                     latency.append(time.time() - m["pushed_time_s"])
 
         tasks = [asyncio.create_task(viewer(i, c)) for i, c in enumerate(clients)]
+        ticks: list[int] = []  # messages each real tick queued (the ticker calls hub.tick)
+        tick = hub.tick
+        hub.tick = lambda: ticks.append(tick()) or ticks[-1]  # type: ignore[method-assign]
         hub.start()
         k = 0
         t_end = time.monotonic() + 1.0
@@ -158,7 +161,16 @@ def test_fan_out_to_20_viewers_over_real_ticks():
         for t in tasks:
             t.cancel()
         batches = [[m for m in r if m["type"] == "batch"] for r in received]
-        assert all(20 <= len(b) <= 36 for b in batches), [len(b) for b in batches]
+        # 30 Hz over ~1.1 s: ~33 ticks; a starved host (the other test worker's browser) runs
+        # fewer, and then every viewer must still get a batch from each tick that had rows (a
+        # tick that queued a state message only counts too: at most 2 in the second, slack 3)
+        with_rows = sum(1 for n in ticks if n >= len(clients))
+        assert len(ticks) >= 10, len(ticks)
+        assert all(min(20, with_rows - 3) <= len(b) <= 36 for b in batches), (
+            [len(b) for b in batches],
+            len(ticks),
+            with_rows,
+        )
         for b in batches:  # every viewer saw every row's time on the stride grid, in order
             times = np.concatenate([m["signals"]["time_s"] for m in b])
             assert np.all(np.diff(times) > 0)
