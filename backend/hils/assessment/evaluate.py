@@ -39,7 +39,7 @@ import hils
 from hils.realtime.assessment_spec import Assessment, parse_assessments
 from hils.realtime.campaign import Campaign
 
-from .plots import event_plot, signal_plot
+from .plots import event_plot, signal_plot, unit_of_name
 from .run_data import RunData, StepTimes, load_run, sha256_of_document, sha256_of_file
 from .statistics import compare, judge, statistic, window
 
@@ -135,18 +135,7 @@ def _unit(a: Assessment) -> str:
         return "s"
     if a.statistic == "overshoot":
         return "%"
-    return _unit_of_name(a.signal or "")
-
-
-def _unit_of_name(name: str) -> str:
-    for suffix, unit in (
-        ("_Nm", "N m"), ("_rad_per_s", "rad/s"), ("_Pa", "Pa"), ("_m", "m"), ("_s", "s"),
-        ("_W", "W"), ("_J", "J"), ("_ms", "ms"), ("_us", "us"), ("_rad", "rad"),
-        ("_m3_per_s", "m3/s"), ("_A", "A"), ("_V", "V"),
-    ):  # fmt: skip
-        if name.endswith(suffix):
-            return unit
-    return ""
+    return unit_of_name(a.signal or "")
 
 
 def _window_of(a: Assessment, st: StepTimes) -> tuple[float, float]:

@@ -39,10 +39,16 @@ def reduce_min_max(t: np.ndarray, *ys: np.ndarray) -> list[np.ndarray]:
     return [t[idx], *(y[idx] for y in ys)]
 
 
-def _unit(name: str) -> str:
-    from .evaluate import _unit_of_name
-
-    return _unit_of_name(name)
+def unit_of_name(name: str) -> str:
+    """The unit a signal's name ends in (``shaft_torque_Nm`` -> "N m"; "" when none)."""
+    for suffix, unit in (
+        ("_Nm", "N m"), ("_rad_per_s", "rad/s"), ("_Pa", "Pa"), ("_m", "m"), ("_s", "s"),
+        ("_W", "W"), ("_J", "J"), ("_ms", "ms"), ("_us", "us"), ("_rad", "rad"),
+        ("_m3_per_s", "m3/s"), ("_A", "A"), ("_V", "V"),
+    ):  # fmt: skip
+        if name.endswith(suffix):
+            return unit
+    return ""
 
 
 def _plot(
@@ -53,7 +59,7 @@ def _plot(
     y = run.trace.get(signal, np.full(len(t), np.nan))
     sel = (t >= span[0]) & (t <= span[1])
     tt, yy = t[sel], y[sel]
-    out: dict[str, Any] = {"signal": signal, "unit": _unit(signal), "bound": dict(bound),
+    out: dict[str, Any] = {"signal": signal, "unit": unit_of_name(signal), "bound": dict(bound),
                            "window_s": [float(window[0]), float(window[1])]}  # fmt: skip
     if ref is not None and len(ref) == int(np.count_nonzero((t >= window[0]) & (t <= window[1]))):
         wsel = (tt >= window[0]) & (tt <= window[1])

@@ -133,8 +133,6 @@ def run_offline_test(
     safety.arm(inverter_ready=True, dyno_ready=True)
     safety.start()
     n = rejected = 0
-    held: tuple[float, float] | None = None
-    lost_since = age_before = 0.0
     wall0 = time.perf_counter()
     next_progress = 1.0
     while n < guard:
@@ -145,18 +143,9 @@ def run_offline_test(
         t0 = time.perf_counter_ns()
         if state is RunState.RUNNING and player.transitions:
             actions.apply(player.take())
-            events += actions.events
-            actions.events = []
-        stale = actions.feedback_lost or bench.counter_frozen
-        if stale:
-            if held is None:
-                held, lost_since, age_before = (w_read, tq_read), t_loop, 0.0
-            w_read, tq_read = held
-            age = age_before + (t_loop - lost_since)
-            rejected += 2 if bench.counter_frozen else 0
-        else:
-            held, age = None, 0.0
-        w_read += actions.speed_offset_rad_per_s
+            events += actions.take_events()
+        w_read, tq_read, age = actions.sense(w_read, tq_read, 0.0, t_loop, bench.counter_frozen)
+        rejected += 2 if bench.counter_frozen else 0
         step_idx, step_start = player.step_index, player.step_start_s  # the step this row plays
         if state is RunState.RUNNING:
             torque_req = plant.step(w_read)
@@ -200,7 +189,7 @@ def run_offline_test(
             break
     player.end()
     actions.end(plant.time_s)
-    events += actions.events
+    events += actions.take_events()
     trace = {name: rows[:n, i].copy() for i, name in enumerate(columns)}
     trip = safety.first_trip
     wall = time.perf_counter() - wall0

@@ -6,7 +6,8 @@
   (kind ``parameter``);
 * a fault step: the fault on at its entry, off at its exit (kind ``fault`` events, their times
   the plant time at which the loop applied them). ``feedback_loss`` and ``speed_offset`` are
-  the loop's own (``feedback_lost``, ``speed_offset_rad_per_s``, read by the loop each period);
+  the loop's own: ``sense`` holds the readings and ages the feedback from the fault's start, and
+  adds the offset, for the worker and the offline loop alike;
   the bench faults go to ``bench_fault(changes)``: the virtual bench's control channel in a
   HILS run, the bench model in the offline loop.
 """
@@ -33,6 +34,28 @@ class SequenceActions:
         self.feedback_lost = False
         self.speed_offset_rad_per_s = 0.0
         self.events: list[tuple[float, str, str]] = []
+        self._held: tuple[float, float, float, float] | None = None  # speed, torque, age, since
+
+    def take_events(self) -> list[tuple[float, str, str]]:
+        """The events queued since the last call."""
+        out, self.events = self.events, []
+        return out
+
+    def sense(
+        self, speed: float, torque: float, age_s: float, now_s: float, stale: bool = False
+    ) -> tuple[float, float, float]:
+        """The readings the plant and the supervisor get this period: while no feedback
+        reaches the loop (a feedback_loss fault, or ``stale``: the offline bench's frozen
+        counter) the readings as they were when it stopped and the feedback age growing from
+        then; plus a speed_offset fault's offset [rad/s]."""
+        if self.feedback_lost or stale:
+            if self._held is None:
+                self._held = (speed, torque, age_s, now_s)
+            speed, torque, age0, since = self._held
+            age_s = age0 + (now_s - since)
+        else:
+            self._held = None
+        return speed + self.speed_offset_rad_per_s, torque, age_s
 
     def apply(self, transitions: list[Transition]) -> None:
         """Act on the player's transitions (queued as events in ``events``)."""

@@ -201,8 +201,6 @@ class HilsLoop(WorkerReports):
         self.actions = SequenceActions(
             self.plant, self.fault_channel.inject if self.fault_channel else None
         )
-        self._loss_speed = self._loss_torque = self._loss_age_s = 0.0  # feedback_loss: held
-        self._loss_since_ns = 0
 
     # ------------------------------------------------------------------ parent link
     def _send(self, msg: tuple) -> None:
@@ -333,13 +331,8 @@ class HilsLoop(WorkerReports):
             if state is RunState.RUNNING:
                 if player.transitions:  # a step began or ended: its faults, writes, events
                     actions.apply(player.take())
-                    self.pending_events += actions.events
-                    actions.events = []
-                    self._hold_feedback(actions.feedback_lost, speed, torque_meas, age, t1)
-                if actions.feedback_lost:  # the sequence's fault: no feedback reaches us
-                    speed, torque_meas = self._loss_speed, self._loss_torque
-                    age = self._loss_age_s + (t1 - self._loss_since_ns) / NS_PER_S
-                speed += actions.speed_offset_rad_per_s
+                    self.pending_events += actions.take_events()
+                speed, torque_meas, age = actions.sense(speed, torque_meas, age, t1 / NS_PER_S)
                 step_idx, step_start = player.step_index, player.step_start_s  # this row's
                 torque_req = plant.step(speed)
                 speed_req = plant.speed_target()
@@ -424,16 +417,6 @@ class HilsLoop(WorkerReports):
                 if tail >= TAIL_PERIODS:
                     break
         self._shutdown(clock)
-
-    def _hold_feedback(
-        self, lost: bool, speed: float, torque: float, age_s: float, now_ns: int
-    ) -> None:
-        """A feedback_loss fault begins: the readings and the feedback age as they were."""
-        if lost and not self._loss_since_ns:
-            self._loss_speed, self._loss_torque, self._loss_age_s = speed, torque, age_s
-            self._loss_since_ns = now_ns
-        elif not lost:
-            self._loss_since_ns = 0
 
     def _auto_arm(self, t_s: float, deadline: float) -> None:
         """Headless runs arm and start as soon as the permissives hold (or fault on timeout)."""

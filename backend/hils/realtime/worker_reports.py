@@ -122,7 +122,7 @@ class WorkerReports:
                 self._lose_bench(exc)
         self.plant.player.end()
         self.actions.end(self.plant.time_s)
-        self.pending_events += self.actions.events
+        self.pending_events += self.actions.take_events()
         self._flush_events(self.plant.error)
         trip = self.safety.first_trip
         stats = {

@@ -12,6 +12,7 @@ from .audit import router as audit_router
 from .auth import router as auth_router
 from .bench_control import router as bench_control_router
 from .benches import router as benches_router
+from .campaign_versions import router as campaign_versions_router
 from .campaigns import router as campaigns_router
 from .cycles import router as cycles_router
 from .health import router as health_router
@@ -37,6 +38,7 @@ ROUTERS: list[APIRouter] = [
     benches_router,
     bench_control_router,
     campaigns_router,
+    campaign_versions_router,
     scene_router,
     run_traces_router,  # before runs_router: /api/runs/compare is not a run id
     runs_router,

@@ -21,16 +21,16 @@ from collections.abc import Mapping
 from pathlib import Path as FsPath
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Body, HTTPException, Path, Query, Response, status
+from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from hils.app.core import audit
 from hils.app.core.db import SessionDep
-from hils.app.core.deps import MAX_ID, EngineerUser, IdPath, SettingsDep, ViewerUser
+from hils.app.core.deps import EngineerUser, IdPath, SettingsDep, ViewerUser
 from hils.app.core.errors import FieldError, FieldErrors, ResponsesDoc
 from hils.app.core.tables import Campaign as CampaignRow
-from hils.app.core.tables import CampaignVersion, User
+from hils.app.core.tables import User
 from hils.app.runs import campaign_store
 from hils.bench.settings import list_benches
 from hils.physics.model.cycle import list_cycles
@@ -48,9 +48,6 @@ from ..schemas.campaigns import (
     CampaignDocument,
     CampaignDuplicate,
     CampaignPublic,
-    CampaignVersionDocument,
-    CampaignVersionPublic,
-    CampaignVersionSummary,
 )
 from ..schemas.catalog import FieldBoundPublic
 
@@ -61,9 +58,6 @@ INVALID: ResponsesDoc = {
     422: {"description": "invalid field: detail[].field names it, detail[].msg says why"}
 }
 CONFLICT: ResponsesDoc = {409: {"description": "a campaign with that name exists"}}
-NO_VERSION: ResponsesDoc = {404: {"description": "no such campaign (or deleted), or version"}}
-TOML: ResponsesDoc = {200: {"content": {"application/toml": {}}}}
-VersionPath = Annotated[int, Path(ge=1, le=MAX_ID, description="a version of the campaign")]
 COPY_SUFFIX = "-copy"
 MAX_COPIES = 1000
 
@@ -164,7 +158,8 @@ def _public(row: CampaignRow) -> CampaignPublic:
     )
 
 
-def _live(db: Session, campaign_id: int, for_update: bool = False) -> CampaignRow:
+def live_row(db: Session, campaign_id: int, for_update: bool = False) -> CampaignRow:
+    """The campaign's row unless it is deleted, else 404 naming it."""
     row = campaign_store.get_live(db, campaign_id, for_update)
     if row is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no campaign {campaign_id}")
@@ -227,127 +222,7 @@ def create_campaign(
 
 @router.get("/{campaign_id}", response_model=CampaignPublic, responses=NOT_FOUND)
 def get_campaign(campaign_id: IdPath, db: SessionDep, _user: ViewerUser) -> CampaignPublic:
-    return _public(_live(db, campaign_id))
-
-
-def _toml_response(name: str, document: Mapping[str, Any], origin: str, filename: str) -> Response:
-    import tomli_w
-
-    doc = {k: v for k, v in document.items() if v not in (None, [], {})}
-    text = f"# campaign {name!r} as stored by the console ({origin})\n" + tomli_w.dumps(doc)
-    return Response(
-        text,
-        media_type="application/toml",
-        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
-    )
-
-
-@router.get(
-    "/{campaign_id}/campaign.toml", response_class=Response, responses={**NOT_FOUND, **TOML}
-)
-def campaign_toml(campaign_id: IdPath, db: SessionDep, _user: ViewerUser) -> Response:
-    """The campaign document as a TOML file (what ``hils run`` and ``hils test`` read): the
-    same test runs headless or in CI from what the console stores."""
-    row = _live(db, campaign_id)
-    origin = f"id {row.id}, version {row.version}"
-    return _toml_response(row.name, row.document, origin, f"{row.name}.toml")
-
-
-def _assessment_ids(doc: Mapping[str, Any]) -> list[str]:
-    return [str(a.get("id")) for a in doc.get("assessments") or [] if isinstance(a, Mapping)]
-
-
-def summarize(doc: Mapping[str, Any], previous: Mapping[str, Any] | None) -> CampaignVersionSummary:
-    """What ``doc`` changed against ``previous`` (None: the first version)."""
-    before = previous or {}
-    changed = (
-        sorted(k for k in set(doc) | set(before) if doc.get(k) != before.get(k))
-        if previous is not None
-        else []
-    )
-    ids, old_ids = _assessment_ids(doc), _assessment_ids(before)
-    return CampaignVersionSummary(
-        changed=changed,
-        steps=len(doc.get("steps") or []),
-        assessments=len(ids),
-        assessments_added=[i for i in ids if i not in old_ids] if previous is not None else [],
-        assessments_removed=[i for i in old_ids if i not in ids],
-    )
-
-
-def _version(db: Session, row: CampaignRow, version: int) -> CampaignVersion:
-    v = campaign_store.get_version(db, row.id, version)
-    if v is None:
-        why = f"campaign {row.id} has no version {version} (current: {row.version})"
-        raise FieldError("version", why, 404, loc=["path", "version"])
-    return v
-
-
-@router.get(
-    "/{campaign_id}/versions", response_model=list[CampaignVersionPublic], responses=NOT_FOUND
-)
-def list_versions(
-    campaign_id: IdPath,
-    db: SessionDep,
-    _user: ViewerUser,
-    limit: Annotated[int, Query(ge=1, le=1000)] = 200,
-    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
-) -> list[CampaignVersionPublic]:
-    """The campaign's saved versions, newest first, each with what it changed against the
-    version before it (top-level sections, its numbers of steps and assessments)."""
-    row = _live(db, campaign_id)
-    rows = campaign_store.versions(db, row.id, limit + 1, offset)  # +1: the last one's previous
-    out = []
-    for i, v in enumerate(rows[:limit]):
-        prev = rows[i + 1].document if i + 1 < len(rows) else None  # None: version 1
-        out.append(
-            CampaignVersionPublic(
-                version=v.version,
-                name=v.name,
-                saved_by=v.saved_by,
-                saved_at=v.saved_at,
-                summary=summarize(v.document, prev),
-            )
-        )
-    return out
-
-
-@router.get(
-    "/{campaign_id}/versions/{version}",
-    response_model=CampaignVersionDocument,
-    responses=NO_VERSION,
-)
-def get_version(
-    campaign_id: IdPath, version: VersionPath, db: SessionDep, _user: ViewerUser
-) -> CampaignVersionDocument:
-    """One saved version of the campaign with its document."""
-    row = _live(db, campaign_id)
-    v = _version(db, row, version)
-    return CampaignVersionDocument(
-        campaign_id=row.id,
-        version=v.version,
-        name=v.name,
-        saved_by=v.saved_by,
-        saved_at=v.saved_at,
-        current=v.version == row.version,
-        document=v.document,
-    )
-
-
-@router.get(
-    "/{campaign_id}/versions/{version}/campaign.toml",
-    response_class=Response,
-    responses={**NO_VERSION, **TOML},
-)
-def version_toml(
-    campaign_id: IdPath, version: VersionPath, db: SessionDep, _user: ViewerUser
-) -> Response:
-    """One saved version of the campaign as a TOML file (as ``GET /{id}/campaign.toml``): what
-    an earlier run ran, to run it again headless."""
-    row = _live(db, campaign_id)
-    v = _version(db, row, version)
-    origin = f"id {row.id}, version {v.version}"
-    return _toml_response(v.name, v.document, origin, f"{v.name}-v{v.version}.toml")
+    return _public(live_row(db, campaign_id))
 
 
 @router.put(
@@ -364,7 +239,7 @@ def replace_campaign(
 ) -> CampaignPublic:
     """Replace the document: a new version if it changed (``version`` +1 and its row in
     ``GET /{id}/versions``), the same version if it is identical."""
-    row = _live(db, campaign_id, for_update=True)  # concurrent PUTs number versions in turn
+    row = live_row(db, campaign_id, for_update=True)  # concurrent PUTs number versions in turn
     c = validate_campaign_document(body.model_dump(exclude_unset=True), settings.models_dir)
     if campaign_store.name_taken(db, c.name, except_id=row.id):
         raise _conflict(c.name)
@@ -381,7 +256,7 @@ def replace_campaign(
 @router.delete("/{campaign_id}", status_code=status.HTTP_204_NO_CONTENT, responses=NOT_FOUND)
 def delete_campaign(campaign_id: IdPath, db: SessionDep, user: EngineerUser) -> Response:
     """Soft delete: the row stays (runs keep their campaign), the API no longer shows it."""
-    row = _live(db, campaign_id)
+    row = live_row(db, campaign_id)
     campaign_store.soft_delete(row)
     audit.record(db, user, "campaign.delete", f"campaign:{row.id}", {"name": row.name})
     db.commit()
@@ -410,7 +285,7 @@ def duplicate_campaign(
     user: EngineerUser,
     body: Annotated[CampaignDuplicate | None, Body()] = None,
 ) -> CampaignPublic:
-    src = _live(db, campaign_id)
+    src = live_row(db, campaign_id)
     name = body.name if body is not None and body.name is not None else _copy_name(db, src.name)
     if not NAME_RE.fullmatch(name):
         raise FieldError("name", "letters, digits, '.', '-' and '_' only, 1-64 long")
