@@ -234,30 +234,25 @@ def test_a_restart_brings_a_running_queue_back_paused(app_settings, login):
     with TestClient(create_app(app_settings)) as client:
         op = login(client, "operator")
         item = _add(client, op, repetitions=2)
-        with client.app.state.session_factory() as db:  # as if a run was going at the stop
-            db.add(
-                Run(
-                    id="r-cut",
-                    campaign_name="demo-simulation",
-                    document={},
-                    mode="simulation",
-                    status="aborted",
-                    cause="the server stopped",
-                    created_at=utc_now(),
-                    ended_at=utc_now(),
-                    run_dir="/nonexistent",
-                )
+    # the server is down now (its queue task stopped): the rows as a stop in the middle of the
+    # item's first run leaves them (written while the first server ran, its queue task could
+    # settle the item before the "restart": CI saw it once)
+    with client.app.state.session_factory() as db:
+        db.add(
+            Run(
+                id="r-cut",
+                campaign_name="demo-simulation",
+                document={},
+                mode="simulation",
+                status="aborted",
+                cause="the server stopped",
+                created_at=utc_now(),
+                ended_at=utc_now(),
+                run_dir="/nonexistent",
             )
-            client.app.state.run_manager.queue._lock.acquire()  # the queue must not see it yet
-            try:
-                row = db.get(QueueItem, item["id"])
-                row.state, row.run_ids, row.started_at = "running", ["r-cut"], utc_now()
-                control = db.get(QueueControl, 1)
-                control.state = "paused"
-                db.commit()
-            finally:
-                client.app.state.run_manager.queue._lock.release()
-    with client.app.state.session_factory() as db:  # stopped while running
+        )
+        row = db.get(QueueItem, item["id"])
+        row.state, row.run_ids, row.started_at = "running", ["r-cut"], utc_now()
         db.get(QueueControl, 1).state = "running"
         db.commit()
     with TestClient(create_app(app_settings)) as client:

@@ -35,8 +35,9 @@ def long_campaign(server) -> int:
 
 @pytest.fixture
 def no_run_left_running(server):
-    """A failed attempt leaves its 480 s run going: stop it, so that a rerun (``make test``
-    reruns a failed real-time test once) starts from an idle bench, not a red permissive."""
+    """A failed attempt leaves its 480 s run going, or a tripped run latched: stop it and
+    acknowledge the trip, so that a rerun (``make test`` reruns a failed real-time test once)
+    starts from an idle bench, not a red permissive."""
     yield
     final = {"completed", "stopped", "faulted", "aborted", "failed"}
     for run in server.api("GET", "/api/runs?limit=20", token=server.admin()):
@@ -46,6 +47,12 @@ def no_run_left_running(server):
             except Exception:  # not stoppable yet (starting): the e-stop ends it
                 server.api("POST", "/api/estop", token=server.admin())
             server.wait_run_final(run["id"], 60)
+    # a run that tripped (a host stall on a loaded CI machine) latches: the rerun's operator
+    # acknowledges it as one would at the console (audited), else its permissives stay red
+    latch = server.api("GET", "/api/trips/latched", token=server.admin())
+    if latch:
+        note = {"note": "e2e: the failed attempt's trip, acknowledged before the rerun"}
+        server.api("POST", f"/api/runs/{latch['run_id']}/acknowledge", note, server.admin())
 
 
 def _redraws(page) -> int:

@@ -34,8 +34,20 @@ ALLOWED: dict[str, set[str]] = {
         "model_names",
         "hils",
     },
+    "studies": {
+        "studies",
+        "assessment",
+        "realtime",
+        "bench",
+        "physics",
+        "timing",
+        "traces",
+        "model_names",
+        "hils",
+    },
     "app": {
         "app",
+        "studies",
         "assessment",
         "realtime",
         "bench",
@@ -48,6 +60,7 @@ ALLOWED: dict[str, set[str]] = {
     "warm_up": {"physics", "bench", "timing"},
     "cli": {
         "app",
+        "studies",
         "assessment",
         "realtime",
         "bench",

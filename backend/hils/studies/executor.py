@@ -1,0 +1,346 @@
+"""Running a study's points on Dask distributed: an embedded ``LocalCluster`` or an existing
+scheduler (``HILS_DASK_SCHEDULER=tcp://host:8786``), batched tasks, results stored as they come.
+
+- **Where**: ``scheduler`` (or ``HILS_DASK_SCHEDULER``) names an existing cluster (``dask
+  scheduler`` / ``dask worker`` by hand, dask-jobqueue, dask-kubernetes); without it a
+  ``LocalCluster`` of ``workers`` processes (one thread each, on 127.0.0.1, no dashboard) is
+  started for the study and closed after it.
+- **What a worker needs**: the ``hils`` package. The model files the campaign names (machine
+  directory, cycle, bench) travel with the study (``model_bundle``) and are unpacked once per
+  worker by ``StudyWorkerPlugin``, which also loads the solver's numba kernels there once (a
+  short run of the machine), so no point pays for them. ``models_path`` instead names a
+  directory every worker reads (a shared path).
+- **Batches**: points go in tasks of ``points_per_task`` (automatic: about 8 tasks per worker,
+  at most ``MAX_AUTO_BATCH`` points), so the scheduler's per-task cost (a few ms) stays small
+  against the points' runs, and a lost worker costs only its tasks: Dask reruns them
+  elsewhere (``retries``), and a batch computed twice is stored once.
+- **Resume**: points already stored in the study directory are not sent again.
+- **Cancel**: ``cancel()`` (any thread) stops sending, cancels the tasks not finished and
+  returns; what finished is stored.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import os
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from hils.realtime.campaign import Campaign
+
+from . import results_store
+from .design import design_points
+from .study_spec import Study
+
+SCHEDULER_ENV = "HILS_DASK_SCHEDULER"
+TASKS_PER_WORKER = 8
+MAX_AUTO_BATCH = 50
+TASK_RETRIES = 3
+WARM_UP_S = 0.05  # the plugin's run of the machine: enough to load every kernel
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Progress:
+    """Where a study is: points done (this run and earlier), failed, rate and time left."""
+
+    total: int
+    done: int = 0
+    failed: int = 0
+    resumed: int = 0  # stored before this run started
+    elapsed_s: float = 0.0
+    workers: int = 0
+
+    @property
+    def rate_per_min(self) -> float:
+        new = self.done - self.resumed
+        return 60.0 * new / self.elapsed_s if self.elapsed_s > 0 and new > 0 else 0.0
+
+    @property
+    def eta_s(self) -> float | None:
+        r = self.rate_per_min
+        return 60.0 * (self.total - self.done) / r if r > 0 else None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "total": self.total,
+            "done": self.done,
+            "failed": self.failed,
+            "resumed": self.resumed,
+            "elapsed_s": round(self.elapsed_s, 3),
+            "rate_per_min": round(self.rate_per_min, 2),
+            "eta_s": None if self.eta_s is None else round(self.eta_s, 1),
+            "workers": self.workers,
+        }
+
+
+@dataclass
+class StudyOutcome:
+    """How a study run ended: ``completed``, ``cancelled`` or ``failed`` (the cluster failed)."""
+
+    state: str
+    progress: Progress
+    error: str = ""
+    batches: list[Path] = field(default_factory=list)
+
+
+def model_bundle(c: Campaign, models_dir: Path | None) -> dict[str, bytes]:
+    """The model files the campaign names, relative to the models directory: its machine's
+    directory, its cycle (CSV and sidecar) and, for a test, its bench (TOML and DBC)."""
+    from hils.physics.model.cycle import default_models_dir, resolve_cycle
+    from hils.physics.model.machine import resolve_machine
+
+    root = Path(models_dir) if models_dir else default_models_dir()
+    files: list[Path] = []
+    machine = resolve_machine(c.machine, models_dir)
+    files += [p for p in machine.parent.iterdir() if p.is_file() and p.suffix in (".toml", ".csv")]
+    cycle = resolve_cycle(c.cycle, models_dir)
+    files += [cycle, cycle.with_suffix(".toml")]
+    if c.is_test:
+        files += [root / "benches" / f"{c.bench.name}{s}" for s in (".toml", ".dbc")]
+    out: dict[str, bytes] = {}
+    for f in files:
+        if f.is_file():
+            with contextlib.suppress(ValueError):  # a file outside the models dir: not bundled
+                out[str(f.resolve().relative_to(root.resolve()))] = f.read_bytes()
+    return out
+
+
+class StudyWorkerPlugin(WorkerPlugin):
+    """Once per Dask worker: the study's model files unpacked, the numba kernels loaded."""
+
+    name = "hils-study"
+
+    def __init__(
+        self, bundle: Mapping[str, bytes], campaign: Campaign, models_path: str | None
+    ) -> None:
+        self.bundle = dict(bundle)
+        self.campaign = campaign
+        self.models_path = models_path
+
+    def setup(self, worker: Any) -> None:
+        if self.models_path:
+            models = Path(self.models_path)
+        else:
+            models = Path(tempfile.mkdtemp(prefix="hils-study-models-"))
+            for rel, data in self.bundle.items():
+                p = models / rel
+                p.parent.mkdir(parents=True, exist_ok=True)
+                p.write_bytes(data)
+        worker.hils_models_dir = str(models)
+        _warm(self.campaign, models)
+
+
+def _warm(c: Campaign, models: Path) -> None:
+    """Load the kernels a point of ``c`` runs (numba's cache; a cold one compiles here)."""
+    from hils.physics.model.cycle import load_cycle
+    from hils.physics.model.machine import load_machine
+    from hils.physics.simulation import Simulation
+    from hils.physics.solver.newmark import NewmarkSettings
+
+    t0 = time.perf_counter()
+    m = load_machine(c.machine, models, mode="simulation", overrides=c.machine_overrides)
+    cycle = load_cycle(c.cycle, models)
+    Simulation(m, NewmarkSettings(dt_s=c.dt_s), cycle=cycle).run(WARM_UP_S)
+    log.info("hils study worker: kernels loaded in %.1f s", time.perf_counter() - t0)
+
+
+def run_batch(
+    study: Study, campaign: Campaign, batch: Sequence[tuple[int, dict[str, float]]]
+) -> list[dict[str, Any]]:
+    """A Dask task: the points of one batch, run one after another on this worker."""
+    from distributed import get_worker
+
+    from .point_run import run_point
+
+    models = Path(get_worker().hils_models_dir)  # type: ignore[attr-defined]
+    return [run_point(study, campaign, i, values, models) for i, values in batch]
+
+
+def batch_size(n_points: int, n_workers: int, requested: int = 0) -> int:
+    """Points per task: ``requested``, else about ``TASKS_PER_WORKER`` tasks per worker."""
+    if requested > 0:
+        return requested
+    return max(1, min(MAX_AUTO_BATCH, math.ceil(n_points / max(1, n_workers * TASKS_PER_WORKER))))
+
+
+def default_workers() -> int:
+    """Worker processes of an embedded cluster: one per CPU this process may use."""
+    return (
+        len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    )
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
+    """A client of the named scheduler (or ``HILS_DASK_SCHEDULER``), else of a fresh
+    ``LocalCluster`` of ``workers`` processes on loopback, closed on exit."""
+    from distributed import Client, LocalCluster
+
+    address = scheduler or os.environ.get(SCHEDULER_ENV) or None
+    if address:
+        client = Client(address, timeout=30, set_as_default=False)
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(
+        n_workers=workers or default_workers(),
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.WARNING,
+    )
+    client = Client(cluster, set_as_default=False)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def _n_workers(client: Any) -> int:
+    return len(client.scheduler_info(n_workers=-1).get("workers", {}))
+
+
+class StudyRunner:
+    """One run of a study (resuming what its directory holds) on a Dask client."""
+
+    def __init__(
+        self,
+        study: Study,
+        campaign: Campaign,
+        out_dir: Path,
+        models_dir: Path | None = None,
+        models_path: str | None = None,
+        on_batch: Callable[[list[dict[str, Any]]], None] | None = None,
+        on_progress: Callable[[Progress], None] | None = None,
+        fresh: bool = False,
+    ) -> None:
+        self.study = study
+        self.campaign = campaign
+        self.out_dir = Path(out_dir)
+        self.models_dir = models_dir
+        self.models_path = models_path
+        self.on_batch = on_batch
+        self.on_progress = on_progress
+        self.points = design_points(study)
+        self.keys = [p.key for p in study.parameters]
+        self._cancel = threading.Event()
+        header = {
+            "study": study.to_dict(),
+            "campaign": campaign.to_dict(),
+            "fingerprint": results_store.fingerprint(self.points, self.keys),
+            "points": int(len(self.points)),
+        }
+        results_store.prepare(self.out_dir, header, fresh=fresh)
+
+    def cancel(self) -> None:
+        self._cancel.set()
+
+    @property
+    def cancelled(self) -> bool:
+        return self._cancel.is_set()
+
+    def pending(self) -> list[int]:
+        done = results_store.done_indices(self.out_dir)
+        return [i for i in range(len(self.points)) if i not in done]
+
+    def batches(self, n_workers: int) -> list[list[tuple[int, dict[str, float]]]]:
+        todo = self.pending()
+        size = batch_size(len(todo), n_workers, self.study.points_per_task)
+        rows = [(i, dict(zip(self.keys, map(float, self.points[i]), strict=True))) for i in todo]
+        return [rows[k : k + size] for k in range(0, len(rows), size)]
+
+    def run(self, client: Any) -> StudyOutcome:
+        """Send the missing points, store each batch as it completes; blocks until the study
+        is complete, cancelled, or the cluster failed."""
+        from distributed import as_completed
+
+        t0 = time.perf_counter()
+        stored = results_store.read_rows(self.out_dir)
+        n_workers = max(1, _n_workers(client))
+        prog = Progress(
+            total=len(self.points),
+            done=len(stored),
+            failed=sum(r["status"] != "ok" for r in stored),
+            resumed=len(stored),
+            workers=n_workers,
+        )
+        self._report(prog)
+        out = StudyOutcome("completed", prog)
+        batches = self.batches(n_workers)
+        if not batches:
+            return out
+        client.register_plugin(
+            StudyWorkerPlugin(
+                model_bundle(self.campaign, self.models_dir), self.campaign, self.models_path
+            ),
+            name=StudyWorkerPlugin.name,
+        )
+        futures = client.map(
+            run_batch,
+            [self.study] * len(batches),
+            [self.campaign] * len(batches),
+            batches,
+            retries=TASK_RETRIES,
+            pure=False,
+            key=[
+                f"hils-study-{self.study.name}-{b[0][0]}-{os.getpid()}-{int(t0 * 1e3)}"
+                for b in batches
+            ],
+        )
+        seen: set[int] = set()
+        try:
+            for fut in as_completed(futures, loop=client.loop):
+                if self._cancel.is_set():
+                    out.state = "cancelled"
+                    break
+                try:
+                    results = fut.result()
+                except Exception as exc:  # a task failed every retry: the cluster's problem
+                    out.state, out.error = "failed", f"{type(exc).__name__}: {exc}"
+                    break
+                fresh = [r for r in results if r["index"] not in seen]
+                seen.update(r["index"] for r in fresh)
+                if not fresh:
+                    continue
+                out.batches.append(
+                    results_store.write_batch(self.out_dir, fresh, self.keys, self.points)
+                )
+                prog.done += len(fresh)
+                prog.failed += sum(r["status"] != "ok" for r in fresh)
+                prog.elapsed_s = time.perf_counter() - t0
+                prog.workers = max(1, _n_workers(client))
+                if self.on_batch is not None:
+                    self.on_batch(fresh)
+                self._report(prog)
+        finally:
+            client.cancel([f for f in futures if not f.done()])
+        prog.elapsed_s = time.perf_counter() - t0
+        if out.state == "completed" and self._cancel.is_set() and prog.done < prog.total:
+            out.state = "cancelled"
+        self._report(prog)
+        return out
+
+    def _report(self, prog: Progress) -> None:
+        if self.on_progress is not None:
+            self.on_progress(prog)
+
+
+def points_values(study: Study) -> tuple[list[str], np.ndarray]:
+    """(keys, points) of the study's design: what ``results_store`` rows are keyed by."""
+    return [p.key for p in study.parameters], design_points(study)
