@@ -5,7 +5,9 @@ A point's values go where the campaign keeps them: machine keys into ``machine_o
 (over the campaign's own), ``solver.dt_s`` into the step, ``cycle.time_scale`` stretches the
 cycle's time axis. A cycle campaign runs the monolithic (or co-simulation) solver as a
 simulation run does (``realtime/simulation_run.py``); a test campaign plays its sequence in the
-offline loop and is judged (``assessment.test_runner.run_test``) in a scratch directory.
+offline loop in the same process and is judged (``assessment.evaluate.evaluate_run``) in a
+scratch directory; its verdict (pass / fail / error) is a column of its own, and the point is
+``failed`` only when it could not run.
 
 The result of a point is plain data (picklable, JSON-ready)::
 
@@ -149,27 +151,42 @@ def _run_cycle(
 def _run_test(
     study: Study, c: Campaign, scale: float, models_dir: Path | None, out: dict[str, Any]
 ) -> dict[str, np.ndarray]:
-    from hils.assessment.test_runner import run_test
-    from hils.traces import read_trace
+    """A test campaign's point: its sequence in the offline loop in this process (a Dask
+    worker may not start processes), the run's record as a simulation run's, then judged; the
+    run is its own simulation reference (as ``hils test --mode simulation``)."""
+    from hils.assessment.evaluate import evaluate_run
+    from hils.assessment.test_runner import SIMULATION_REFERENCE
+    from hils.realtime.offline_loop import run_offline_test
+    from hils.realtime.run_record import TRACE_PARQUET, new_record, write_record
+    from hils.traces import write_trace
 
     if scale != 1.0:
         raise ValueError(
             "cycle.time_scale varies a cycle campaign; a test's steps carry their own timing"
         )
+    trace, stats, _events = run_offline_test(c, models_dir)
     with tempfile.TemporaryDirectory(prefix="hils-study-") as tmp:
-        outcome = run_test(c, "simulation", Path(tmp) / "point", models_dir)
-        signals = read_trace(Path(tmp) / "point" / "trace.parquet")
-    result = outcome.result
+        run_dir = Path(tmp)
+        meta = {"machine": c.machine, "cycle": c.cycle, "dt_s": str(c.dt_s)}
+        write_trace(run_dir / TRACE_PARQUET, trace, meta)
+        record = new_record(f"{study.name}-point-{out['index']}", c.to_dict())
+        trip = stats.get("first_trip")
+        if stats.get("state") == "faulted" and trip:
+            status, cause = "faulted", str(trip.get("cause", "trip"))
+        elif stats.get("completed"):
+            status, cause = "completed", "end of cycle"
+        else:
+            status, cause = "faulted", str(stats.get("plant_error") or "solver diverged")
+        record.update(status=status, cause=cause, first_trip=trip, statistics=stats)
+        write_record(run_dir, record)
+        result, _plots = evaluate_run(run_dir, c, {SIMULATION_REFERENCE: run_dir}, models_dir)
     out["verdict"] = result.get("verdict")
     if study.outputs.assessments:
         out["assessments"] = {
             str(a.get("id")): {"measured": _num(a.get("measured")), "result": str(a.get("result"))}
             for a in result.get("assessments", [])
         }
-    if outcome.record.get("status") not in ("completed", "stopped"):
-        out["status"] = "failed"
-        out["error"] = f"run {outcome.record.get('status')}: {outcome.record.get('cause', '')}"
-    return {k: np.asarray(v) for k, v in signals.items()}
+    return {k: np.asarray(v) for k, v in trace.items()}
 
 
 def _num(v: Any) -> float:
