@@ -182,20 +182,51 @@ def default_workers() -> int:
     )
 
 
+def cluster_security() -> Any:
+    """The TLS settings of a connection to an existing cluster: ``HILS_DASK_TLS_CA_FILE``,
+    ``HILS_DASK_TLS_CERT_FILE`` and ``HILS_DASK_TLS_KEY_FILE`` (mutual TLS, encryption
+    required); none set: None (a plain ``tcp://`` cluster, the operator's choice)."""
+    from distributed.security import Security
+
+    files = {k: os.environ.get(f"HILS_DASK_TLS_{k.upper()}_FILE") for k in ("ca", "cert", "key")}
+    if not any(files.values()):
+        return None
+    return Security(
+        tls_ca_file=files["ca"],
+        tls_client_cert=files["cert"],
+        tls_client_key=files["key"],
+        require_encryption=True,
+    )
+
+
 @contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
     """A client of the named scheduler (or ``HILS_DASK_SCHEDULER``), else of a fresh
-    ``LocalCluster`` of ``workers`` processes on loopback, closed on exit."""
+    ``LocalCluster`` of ``workers`` processes on loopback, closed on exit.
+
+    The embedded cluster speaks mutual TLS with a certificate made for it alone
+    (``Security.temporary()``, in memory): a Dask scheduler runs any function a client sends,
+    so another local process must not be able to connect to it (plain ``tcp://`` would let
+    any local user run code as the console)."""
     from distributed import Client, LocalCluster
+    from distributed.security import Security
 
     address = scheduler or os.environ.get(SCHEDULER_ENV) or None
     if address:
-        client = Client(address, timeout=30, set_as_default=False)
+        security = cluster_security()
+        if security is None and address.startswith("tcp://"):
+            log.warning(
+                "studies: %s is a plain tcp:// Dask scheduler: anyone who reaches it runs code "
+                "on its workers; set HILS_DASK_TLS_*_FILE for a TLS cluster",
+                address,
+            )
+        client = Client(address, timeout=30, set_as_default=False, security=security)
         try:
             yield client
         finally:
             client.close()
         return
+    security = Security.temporary()
     cluster = LocalCluster(
         n_workers=workers or default_workers(),
         threads_per_worker=1,
@@ -203,8 +234,9 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         host="127.0.0.1",
         dashboard_address=None,
         silence_logs=logging.WARNING,
+        security=security,
     )
-    client = Client(cluster, set_as_default=False)
+    client = Client(cluster, set_as_default=False, security=security)
     try:
         yield client
     finally:
