@@ -104,6 +104,11 @@ export class ApiClient {
     return this.base + buildUrl(path, o.path, o.query);
   }
 
+  /** A link to a path the schema does not name yet (downloads of api/studies.ts). */
+  href(url: string): string {
+    return this.base + url;
+  }
+
   async request<M extends Method, P extends PathsFor<M>>(
     method: M,
     path: P,
@@ -116,6 +121,22 @@ export class ApiClient {
       signal?: AbortSignal;
       noAuthRedirect?: boolean;
     };
+    return (await this.send(method, buildUrl(path, o.path, o.query), o)) as Success<Op<P, M>>;
+  }
+
+  /**
+   * A request to a path the generated schema does not name yet (hand-typed clients such as
+   * api/studies.ts until the lead regenerates schema.d.ts): the same cookie, errors and hooks.
+   */
+  async untyped<T>(method: Method, url: string, opts: { body?: unknown; signal?: AbortSignal } = {}): Promise<T> {
+    return (await this.send(method, url, opts)) as T;
+  }
+
+  private async send(
+    method: Method,
+    url: string,
+    o: { body?: unknown; signal?: AbortSignal; noAuthRedirect?: boolean },
+  ): Promise<unknown> {
     const init: RequestInit = {
       method: method.toUpperCase(),
       credentials: "same-origin",
@@ -128,7 +149,7 @@ export class ApiClient {
     }
     let res: Response;
     try {
-      res = await this.fetchFn(this.base + buildUrl(path, o.path, o.query), init);
+      res = await this.fetchFn(this.base + url, init);
     } catch (cause) {
       if (cause instanceof DOMException && cause.name === "AbortError") throw cause;
       const err = networkError(cause);
@@ -138,7 +159,7 @@ export class ApiClient {
     const body = await readBody(res);
     if (res.ok) {
       this.hooks.onServerReachable?.(true);
-      return body as Success<Op<P, M>>;
+      return body;
     }
     const err = errorFrom(res.status, body);
     if (err.kind === "unavailable" && res.status !== 503) {
