@@ -24,6 +24,7 @@ import type {
   LiveLatch,
   LiveMessage,
   LiveQueue,
+  LiveStudy,
   LiveRunInfo,
   LiveRunState,
 } from "./messages";
@@ -119,6 +120,7 @@ export class LiveStore extends Observable {
   ackError = "";
   alarmLatch: LiveAlarmLatch = { active: 0, latest: [] }; // the server's alarm latch
   queue: LiveQueue | null = null; // the bench queue (null: not told yet)
+  studies: LiveStudy[] | null = null; // the studies on the cluster (null: not told yet, or an older server)
   notes: LiveNote[] = [];
   limits: Record<string, unknown> | null = null; // the active run's campaign limits
   steps: StepInfo[] = []; // the active test run's step table (empty: not a test)
@@ -333,9 +335,15 @@ export class LiveStore extends Observable {
   }
 
   /** The alarm latch and the bench queue (the same for every viewer; absent: unchanged). */
-  private applyLatches(msg: { alarm_latch?: LiveAlarmLatch; queue?: LiveQueue | null }): void {
+  private applyLatches(msg: { alarm_latch?: LiveAlarmLatch; queue?: LiveQueue | null; studies?: LiveStudy[] | null }): void {
     if (msg.alarm_latch) this.alarmLatch = msg.alarm_latch;
     if (msg.queue !== undefined) this.queue = msg.queue;
+    if (msg.studies !== undefined) this.studies = msg.studies ?? [];
+  }
+
+  /** A study's live progress (null: the server tells none). */
+  study(id: number): LiveStudy | null {
+    return this.studies?.find((s) => s.id === id) ?? null;
   }
 
   private startRun(run: LiveRunInfo): void {

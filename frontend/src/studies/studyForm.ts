@@ -1,0 +1,434 @@
+/**
+ * The study form's model: the inputs' text for a study document (POST/PUT /api/studies), the
+ * fields each design needs, the design's point count as the server computes it, the browser's
+ * checks (numbers, min < max, inside the declared range) and the dotted field names the
+ * server's 422s name (`parameters[1].min`), so every message lands at its input.
+ */
+import { fieldErrorsOf } from "../api/errors";
+import type { StudyDesign, StudyDistribution, StudyDocument, StudyParameter, StudyParameterInfo, StudyScale } from "../api/studies";
+
+export const DESIGNS: { value: StudyDesign; label: string }[] = [
+  { value: "grid", label: "Grid (full factorial)" },
+  { value: "list", label: "List (given points)" },
+  { value: "random", label: "Random (uniform)" },
+  { value: "lhs", label: "Latin hypercube" },
+  { value: "sobol", label: "Sobol sequence" },
+  { value: "montecarlo", label: "Monte Carlo (distributions)" },
+  { value: "saltelli", label: "Saltelli (Sobol indices)" },
+  { value: "morris", label: "Morris (elementary effects)" },
+];
+
+export const DISTRIBUTIONS: StudyDistribution[] = ["uniform", "normal", "lognormal", "triangular"];
+
+/** The figures a study may record (hils.studies: one number per point). */
+export const FIGURES = [
+  "duration_s",
+  "shaft_torque_peak_Nm",
+  "shaft_torque_rms_Nm",
+  "swing_energy_in_J",
+  "swing_energy_recovered_J",
+  "swing_energy_recovered_fraction",
+  "electrical_energy_drawn_J",
+  "electrical_energy_regenerated_J",
+  "boom_stroke_max_m",
+  "boom_stroke_min_m",
+  "arm_stroke_max_m",
+  "arm_stroke_min_m",
+  "bucket_stroke_max_m",
+  "bucket_stroke_min_m",
+];
+
+/** Designs that draw `samples` points (the others enumerate them). */
+export function isSampled(design: StudyDesign): boolean {
+  return design !== "grid" && design !== "list";
+}
+
+/** What `samples` means for a design (its label on the form). */
+export function samplesLabel(design: StudyDesign): string {
+  if (design === "saltelli") return "Base samples N (points: N × (D + 2))";
+  if (design === "morris") return "Trajectories r (points: r × (D + 1))";
+  return "Samples";
+}
+
+/** One parameter row's inputs (text as typed). */
+export interface ParamRow {
+  key: string;
+  useValues: boolean; // grid: a list of values instead of min/max/levels
+  values: string; // comma or space separated
+  min: string;
+  max: string;
+  levels: string;
+  scale: StudyScale;
+  distribution: StudyDistribution;
+  mean: string;
+  std: string;
+  median: string;
+  sigma: string;
+  mode: string;
+}
+
+export interface StudyForm {
+  name: string;
+  description: string;
+  campaign: string;
+  design: StudyDesign;
+  samples: string;
+  seed: string;
+  params: ParamRow[];
+  figures: string[];
+  assessments: boolean;
+  traceSignals: string; // comma or space separated
+  traceEvery: string;
+  pointsPerTask: string;
+}
+
+export function newParamRow(key = ""): ParamRow {
+  return {
+    key,
+    useValues: false,
+    values: "",
+    min: "",
+    max: "",
+    levels: "3",
+    scale: "linear",
+    distribution: "uniform",
+    mean: "",
+    std: "",
+    median: "",
+    sigma: "",
+    mode: "",
+  };
+}
+
+export function newForm(campaign: string): StudyForm {
+  return {
+    name: "",
+    description: "",
+    campaign,
+    design: "grid",
+    samples: "32",
+    seed: "0",
+    params: [],
+    figures: ["shaft_torque_peak_Nm", "swing_energy_recovered_fraction"],
+    assessments: true,
+    traceSignals: "",
+    traceEvery: "0.01",
+    pointsPerTask: "1",
+  };
+}
+
+const str = (v: number | undefined | null): string => (v === undefined || v === null ? "" : String(v));
+
+/** The inputs' text for a stored document. */
+export function formOf(doc: StudyDocument): StudyForm {
+  return {
+    name: doc.study.name,
+    description: doc.study.description ?? "",
+    campaign: doc.study.campaign,
+    design: doc.space.design,
+    samples: str(doc.space.samples),
+    seed: str(doc.space.seed),
+    params: doc.parameters.map((p) => ({
+      key: p.key,
+      useValues: p.values !== undefined && p.values !== null,
+      values: (p.values ?? []).join(", "),
+      min: str(p.min),
+      max: str(p.max),
+      levels: str(p.levels),
+      scale: p.scale ?? "linear",
+      distribution: p.distribution ?? "uniform",
+      mean: str(p.mean),
+      std: str(p.std),
+      median: str(p.median),
+      sigma: str(p.sigma),
+      mode: str(p.mode),
+    })),
+    figures: [...doc.outputs.figures],
+    assessments: doc.outputs.assessments,
+    traceSignals: doc.outputs.trace_signals.join(", "),
+    traceEvery: str(doc.outputs.trace_every_s),
+    pointsPerTask: str(doc.execution.points_per_task),
+  };
+}
+
+export const listOf = (text: string): string[] =>
+  text
+    .split(/[\s,;]+/)
+    .map((t) => t.trim())
+    .filter(Boolean);
+
+/** Which inputs a row shows for a design (and sends). */
+export function rowFields(design: StudyDesign, row: ParamRow): (keyof ParamRow)[] {
+  if (design === "list") return ["values"];
+  if (design === "grid") return row.useValues ? ["values"] : ["min", "max", "levels", "scale"];
+  if (design === "montecarlo") {
+    if (row.distribution === "normal") return ["distribution", "mean", "std"];
+    if (row.distribution === "lognormal") return ["distribution", "median", "sigma"];
+    if (row.distribution === "triangular") return ["distribution", "min", "mode", "max"];
+    return ["distribution", "min", "max"];
+  }
+  return ["min", "max", "scale"];
+}
+
+const NUMERIC: (keyof ParamRow)[] = ["min", "max", "mean", "std", "median", "sigma", "mode"];
+
+/** The dotted field of a row's input (what the server's 422 names). */
+export const paramField = (i: number, name: string) => `parameters[${i}].${name}`;
+
+/** Every input's dotted field (to place the server's messages). */
+export function knownFields(form: StudyForm): string[] {
+  const out = [
+    "study.name",
+    "study.description",
+    "study.campaign",
+    "space.design",
+    "space.samples",
+    "space.seed",
+    "parameters",
+    "outputs.figures",
+    "outputs.assessments",
+    "outputs.trace_signals",
+    "outputs.trace_every_s",
+    "execution.points_per_task",
+  ];
+  form.params.forEach((row, i) => {
+    out.push(paramField(i, "key"));
+    for (const f of rowFields(form.design, row)) out.push(paramField(i, f));
+  });
+  return out;
+}
+
+/** The form's values as one map of dotted fields (to tell what changed since a save). */
+export function flatForm(form: StudyForm): Record<string, string> {
+  const out: Record<string, string> = {
+    "study.name": form.name,
+    "study.description": form.description,
+    "study.campaign": form.campaign,
+    "space.design": form.design,
+    "space.samples": form.samples,
+    "space.seed": form.seed,
+    parameters: form.params.map((p) => p.key).join(","),
+    "outputs.figures": form.figures.join(","),
+    "outputs.assessments": String(form.assessments),
+    "outputs.trace_signals": form.traceSignals,
+    "outputs.trace_every_s": form.traceEvery,
+    "execution.points_per_task": form.pointsPerTask,
+  };
+  form.params.forEach((row, i) => {
+    for (const [k, v] of Object.entries(row)) out[paramField(i, k)] = String(v);
+  });
+  return out;
+}
+
+/**
+ * A server 422's field (after "document") as the form names it: `loc` ["body", "document",
+ * "parameters[1]", "min"] -> "parameters[1].min"; a numeric segment ("parameters", 1) reads the same.
+ */
+export function studyField(field: string): string {
+  return field
+    .replace(/^document\./, "")
+    .replace(/^document$/, "form")
+    .replace(/\.(\d+)(?=\.|$)/g, "[$1]");
+}
+
+/** `{field: message}` of a 422 body, in the form's field names. */
+export function studyFieldErrors(body: unknown): Record<string, string> {
+  const out: Record<string, string> = {};
+  for (const [f, m] of Object.entries(fieldErrorsOf(body))) {
+    const k = studyField(f);
+    out[k] = out[k] ? `${out[k]}; ${m}` : m;
+  }
+  return out;
+}
+
+/** The same for an ApiError's fieldErrors (already `{dotted: message}`). */
+export function renameStudyErrors(errors: Record<string, string>): Record<string, string> {
+  const out: Record<string, string> = {};
+  for (const [f, m] of Object.entries(errors)) {
+    const k = studyField(f);
+    out[k] = out[k] ? `${out[k]}; ${m}` : m;
+  }
+  return out;
+}
+
+function countOf(design: StudyDesign, row: ParamRow): number | null {
+  if (design === "list" || (design === "grid" && row.useValues)) return listOf(row.values).length;
+  const n = Number(row.levels);
+  return Number.isInteger(n) && n > 0 ? n : null;
+}
+
+/**
+ * The design's number of points, as the server counts it: grid = the product of each
+ * parameter's levels (or values), list = the values' length, saltelli = N × (D + 2), morris =
+ * r × (D + 1), the other designs = samples. Null while the inputs do not tell.
+ */
+export function pointCount(form: Pick<StudyForm, "design" | "samples" | "params">): number | null {
+  const d = form.params.length;
+  if (form.design === "grid") {
+    if (d === 0) return null;
+    let n = 1;
+    for (const row of form.params) {
+      const c = countOf("grid", row);
+      if (c === null) return null;
+      n *= c;
+    }
+    return n;
+  }
+  if (form.design === "list") {
+    if (d === 0) return null;
+    return Math.max(...form.params.map((row) => listOf(row.values).length));
+  }
+  const s = Number(form.samples);
+  if (!Number.isInteger(s) || s < 1) return null;
+  if (form.design === "saltelli") return s * (d + 2);
+  if (form.design === "morris") return s * (d + 1);
+  return s;
+}
+
+function num(text: string): number | null {
+  const t = text.trim();
+  if (t === "") return null;
+  const n = Number(t);
+  return Number.isFinite(n) ? n : Number.NaN;
+}
+
+function rangeCheck(v: number, info: StudyParameterInfo | undefined, log: boolean): string {
+  if (!info) return "";
+  if (info.minimum !== null && v < info.minimum) return `below the declared minimum ${info.minimum}`;
+  if (info.maximum !== null && v > info.maximum) return `above the declared maximum ${info.maximum}`;
+  if ((info.positive || log) && v <= 0) return log ? "a log scale needs values above 0" : "must be above 0";
+  return "";
+}
+
+export interface BuiltStudy {
+  doc: StudyDocument | null; // null: some input cannot be sent (text that is not a number)
+  errors: Record<string, string>; // the browser's messages, at their fields
+}
+
+/**
+ * The document from the inputs, with the browser's checks. Text that is not a number stops the
+ * save; a value out of its declared range or min >= max is reported but still sent (the server
+ * is the authority and reports it with every other mistake).
+ */
+export function buildStudy(form: StudyForm, infos: readonly StudyParameterInfo[]): BuiltStudy {
+  const errors: Record<string, string> = {};
+  let blocking = false;
+  const bad = (field: string, msg: string, blocks = false) => {
+    errors[field] = errors[field] ? `${errors[field]}; ${msg}` : msg;
+    if (blocks) blocking = true;
+  };
+  const int = (field: string, text: string, min: number): number | undefined => {
+    const n = num(text);
+    if (n === null) {
+      bad(field, "required", true);
+      return undefined;
+    }
+    if (!Number.isInteger(n)) {
+      bad(field, "a whole number", true);
+      return undefined;
+    }
+    if (n < min) bad(field, `at least ${min}`);
+    return n;
+  };
+  if (!form.name.trim()) bad("study.name", "required");
+  if (!form.campaign) bad("study.campaign", "choose a campaign");
+  if (!form.params.length) bad("parameters", "add at least one parameter");
+  const seed = int("space.seed", form.seed, 0);
+  const samples = isSampled(form.design) ? int("space.samples", form.samples, 1) : undefined;
+  const seen = new Set<string>();
+  const parameters: StudyParameter[] = form.params.map((row, i) => {
+    const f = (name: string) => paramField(i, name);
+    const info = infos.find((p) => p.key === row.key);
+    const p: StudyParameter = { key: row.key.trim() };
+    if (!p.key) bad(f("key"), "choose a parameter");
+    else if (!info && infos.length) bad(f("key"), "not a parameter of this campaign");
+    if (p.key && seen.has(p.key)) bad(f("key"), "already varied in another row");
+    seen.add(p.key);
+    const fields = rowFields(form.design, row);
+    const log = fields.includes("scale") && row.scale === "log";
+    if (fields.includes("values")) {
+      const vals = listOf(row.values).map(Number);
+      if (!vals.length) bad(f("values"), "give at least one value");
+      else if (vals.some((v) => !Number.isFinite(v))) bad(f("values"), "numbers separated by commas", true);
+      else {
+        const out = vals.map((v) => rangeCheck(v, info, false)).find(Boolean);
+        if (out) bad(f("values"), out);
+      }
+      p.values = vals;
+    }
+    for (const name of NUMERIC) {
+      if (!fields.includes(name)) continue;
+      const v = num(row[name] as string);
+      if (v === null) {
+        bad(f(name), "required");
+        continue;
+      }
+      if (Number.isNaN(v)) {
+        bad(f(name), "a number (e.g. 0.5 or 5e-1)", true);
+        continue;
+      }
+      p[name as "min"] = v;
+      if (name === "min" || name === "max" || name === "mode" || name === "mean" || name === "median") {
+        const msg = rangeCheck(v, info, log && (name === "min" || name === "max"));
+        if (msg) bad(f(name), msg);
+      }
+      if ((name === "std" || name === "sigma") && v <= 0) bad(f(name), "must be above 0");
+    }
+    if (p.min !== undefined && p.max !== undefined && !(p.min < p.max)) bad(f("max"), "must be above min");
+    if (p.mode !== undefined && p.min !== undefined && p.max !== undefined && (p.mode < p.min || p.mode > p.max)) {
+      bad(f("mode"), "must lie between min and max");
+    }
+    if (fields.includes("levels")) {
+      const lv = int(f("levels"), row.levels, 2);
+      if (lv !== undefined) p.levels = lv;
+    }
+    if (fields.includes("scale")) p.scale = row.scale;
+    if (fields.includes("distribution")) p.distribution = row.distribution;
+    return p;
+  });
+  if (form.design === "list" && parameters.length > 1) {
+    const lens = new Set(parameters.map((p) => p.values?.length ?? 0));
+    if (lens.size > 1) bad("parameters", "every parameter of a list needs as many values");
+  }
+  const every = num(form.traceEvery);
+  if (every === null || Number.isNaN(every) || every <= 0) bad("outputs.trace_every_s", "a time above 0 [s]", every !== null);
+  const ppt = int("execution.points_per_task", form.pointsPerTask, 1);
+  if (blocking) return { doc: null, errors };
+  const doc: StudyDocument = {
+    study: { name: form.name.trim(), description: form.description, campaign: form.campaign },
+    space: { design: form.design, seed: seed ?? 0, ...(samples !== undefined ? { samples } : {}) },
+    parameters,
+    outputs: {
+      figures: [...form.figures],
+      assessments: form.assessments,
+      trace_signals: listOf(form.traceSignals),
+      trace_every_s: every ?? 0.01,
+    },
+    execution: { points_per_task: ppt ?? 1 },
+  };
+  return { doc, errors };
+}
+
+/** Parameters grouped by their table (the key's first part) for the picker, filtered by a search. */
+export function groupParameters(infos: readonly StudyParameterInfo[], search: string): [string, StudyParameterInfo[]][] {
+  const q = search.trim().toLowerCase();
+  const groups = new Map<string, StudyParameterInfo[]>();
+  for (const p of infos) {
+    if (q && !p.key.toLowerCase().includes(q) && !p.description.toLowerCase().includes(q)) continue;
+    const table = p.key.includes(".") ? p.key.slice(0, p.key.lastIndexOf(".")) : "(top level)";
+    const list = groups.get(table) ?? [];
+    list.push(p);
+    groups.set(table, list);
+  }
+  return [...groups.entries()].sort(([a], [b]) => a.localeCompare(b));
+}
+
+/** "0.1 … 10 N m/rad" for a parameter's declared range (empty: none declared). */
+export function declaredRange(info: StudyParameterInfo | undefined): string {
+  if (!info) return "";
+  const lo = info.minimum ?? (info.positive ? "> 0" : "−∞");
+  const hi = info.maximum ?? "∞";
+  const unit = info.unit ? ` ${info.unit}` : "";
+  const val = info.value !== null ? ` · campaign: ${info.value}${unit}` : info.default !== null ? ` · default: ${info.default}${unit}` : "";
+  return `range ${lo} … ${hi}${unit}${val}`;
+}
