@@ -24,6 +24,8 @@ import { UsersPage } from "./pages/Users";
 import { QueuePage } from "./queue/QueuePage";
 import { QueueSummaryPage } from "./queue/QueueSummaryPage";
 import { CampaignHistoryPage } from "./results/CampaignHistoryPage";
+import { StudiesPage } from "./studies/StudiesPage";
+import { StudyPage } from "./studies/StudyPage";
 import { match, navigate, onLinkClick, useRoute } from "./router";
 import type { Session } from "./session";
 import type { Role } from "./api/types";
@@ -93,6 +95,25 @@ const ROUTES: RouteEntry[] = [
     min: "viewer",
     what: "Campaign history",
     page: ({ session }, p) => <CampaignHistoryPage session={session} id={Number(p.id)} />,
+  },
+  {
+    path: "/studies",
+    min: "viewer",
+    what: "Studies",
+    nav: "Studies",
+    page: ({ session, store }) => <StudiesPage session={session} store={store} />,
+  },
+  {
+    path: "/studies/new",
+    min: "engineer",
+    what: "Creating studies",
+    page: ({ session, store }) => <StudyPage session={session} store={store} id={null} />,
+  },
+  {
+    path: "/studies/:id",
+    min: "viewer",
+    what: "Studies",
+    page: ({ session, store }, p) => <StudyPage session={session} store={store} id={Number(p.id)} />,
   },
   { path: "/runs", min: "viewer", what: "Runs", nav: "Runs", page: ({ session }) => <RunsPage session={session} /> },
   { path: "/compare", min: "viewer", what: "Comparing runs", nav: "Compare", page: ({ session }) => <ComparePage session={session} /> },

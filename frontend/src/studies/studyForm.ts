@@ -336,54 +336,10 @@ export function buildStudy(form: StudyForm, infos: readonly StudyParameterInfo[]
   const seed = int("space.seed", form.seed, 0);
   const samples = isSampled(form.design) ? int("space.samples", form.samples, 1) : undefined;
   const seen = new Set<string>();
-  const parameters: StudyParameter[] = form.params.map((row, i) => {
-    const f = (name: string) => paramField(i, name);
-    const info = infos.find((p) => p.key === row.key);
-    const p: StudyParameter = { key: row.key.trim() };
-    if (!p.key) bad(f("key"), "choose a parameter");
-    else if (!info && infos.length) bad(f("key"), "not a parameter of this campaign");
-    if (p.key && seen.has(p.key)) bad(f("key"), "already varied in another row");
+  const parameters = form.params.map((row, i) => {
+    const p = buildParam(form.design, row, i, infos, bad);
+    if (p.key && seen.has(p.key)) bad(paramField(i, "key"), "already varied in another row");
     seen.add(p.key);
-    const fields = rowFields(form.design, row);
-    const log = fields.includes("scale") && row.scale === "log";
-    if (fields.includes("values")) {
-      const vals = listOf(row.values).map(Number);
-      if (!vals.length) bad(f("values"), "give at least one value");
-      else if (vals.some((v) => !Number.isFinite(v))) bad(f("values"), "numbers separated by commas", true);
-      else {
-        const out = vals.map((v) => rangeCheck(v, info, false)).find(Boolean);
-        if (out) bad(f("values"), out);
-      }
-      p.values = vals;
-    }
-    for (const name of NUMERIC) {
-      if (!fields.includes(name)) continue;
-      const v = num(row[name] as string);
-      if (v === null) {
-        bad(f(name), "required");
-        continue;
-      }
-      if (Number.isNaN(v)) {
-        bad(f(name), "a number (e.g. 0.5 or 5e-1)", true);
-        continue;
-      }
-      p[name as "min"] = v;
-      if (name === "min" || name === "max" || name === "mode" || name === "mean" || name === "median") {
-        const msg = rangeCheck(v, info, log && (name === "min" || name === "max"));
-        if (msg) bad(f(name), msg);
-      }
-      if ((name === "std" || name === "sigma") && v <= 0) bad(f(name), "must be above 0");
-    }
-    if (p.min !== undefined && p.max !== undefined && !(p.min < p.max)) bad(f("max"), "must be above min");
-    if (p.mode !== undefined && p.min !== undefined && p.max !== undefined && (p.mode < p.min || p.mode > p.max)) {
-      bad(f("mode"), "must lie between min and max");
-    }
-    if (fields.includes("levels")) {
-      const lv = int(f("levels"), row.levels, 2);
-      if (lv !== undefined) p.levels = lv;
-    }
-    if (fields.includes("scale")) p.scale = row.scale;
-    if (fields.includes("distribution")) p.distribution = row.distribution;
     return p;
   });
   if (form.design === "list" && parameters.length > 1) {
@@ -407,6 +363,68 @@ export function buildStudy(form: StudyForm, infos: readonly StudyParameterInfo[]
     execution: { points_per_task: ppt ?? 1 },
   };
   return { doc, errors };
+}
+
+type Report = (field: string, msg: string, blocks?: boolean) => void;
+
+const SPREADS = new Set<keyof ParamRow>(["std", "sigma"]);
+
+/** A row's number input (null: empty or not a number, reported). */
+function numberInput(text: string, field: string, bad: Report): number | null {
+  const v = num(text);
+  if (v === null) bad(field, "required");
+  else if (Number.isNaN(v)) bad(field, "a number (e.g. 0.5 or 5e-1)", true);
+  else return v;
+  return null;
+}
+
+/** One row's parameter, its checks reported through `bad` (blocks: cannot be sent). */
+function buildParam(design: StudyDesign, row: ParamRow, i: number, infos: readonly StudyParameterInfo[], bad: Report): StudyParameter {
+  const f = (name: string) => paramField(i, name);
+    const info = infos.find((p) => p.key === row.key);
+    const p: StudyParameter = { key: row.key.trim() };
+    if (!p.key) bad(f("key"), "choose a parameter");
+    else if (!info && infos.length) bad(f("key"), "not a parameter of this campaign");
+    const fields = rowFields(design, row);
+    const log = fields.includes("scale") && row.scale === "log";
+    if (fields.includes("values")) {
+      const vals = listOf(row.values).map(Number);
+      if (!vals.length) bad(f("values"), "give at least one value");
+      else if (vals.some((v) => !Number.isFinite(v))) bad(f("values"), "numbers separated by commas", true);
+      else {
+        const out = vals.map((v) => rangeCheck(v, info, false)).find(Boolean);
+        if (out) bad(f("values"), out);
+      }
+      p.values = vals;
+    }
+    for (const name of NUMERIC) {
+      if (!fields.includes(name)) continue;
+      const v = numberInput(row[name] as string, f(name), bad);
+      if (v === null) continue;
+      p[name as "min"] = v;
+      const msg = SPREADS.has(name)
+        ? v <= 0
+          ? "must be above 0"
+          : ""
+        : rangeCheck(v, info, log && (name === "min" || name === "max"));
+      if (msg) bad(f(name), msg);
+    }
+    if (p.min !== undefined && p.max !== undefined && !(p.min < p.max)) bad(f("max"), "must be above min");
+    if (p.mode !== undefined && p.min !== undefined && p.max !== undefined && (p.mode < p.min || p.mode > p.max)) {
+      bad(f("mode"), "must lie between min and max");
+    }
+    if (fields.includes("levels")) {
+      const lv = num(row.levels);
+      if (lv === null) bad(f("levels"), "required", true);
+      else if (!Number.isInteger(lv)) bad(f("levels"), "a whole number", true);
+      else {
+        if (lv < 2) bad(f("levels"), "at least 2");
+        p.levels = lv;
+      }
+    }
+    if (fields.includes("scale")) p.scale = row.scale;
+    if (fields.includes("distribution")) p.distribution = row.distribution;
+    return p;
 }
 
 /** Parameters grouped by their table (the key's first part) for the picker, filtered by a search. */

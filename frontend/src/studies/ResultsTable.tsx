@@ -1,0 +1,80 @@
+/** The results table: the server sorts and pages; headers with units; a row opens its point. */
+import type { ResultColumn, ResultRow } from "../api/studies";
+import { columnHeader, columnKindText, formatCell } from "./resultColumns";
+
+interface Props {
+  columns: ResultColumn[];
+  rows: ResultRow[];
+  total: number;
+  sort: string;
+  order: "asc" | "desc";
+  offset: number;
+  limit: number;
+  selected: number | null;
+  onSort: (column: string) => void;
+  onPage: (offset: number) => void;
+  onOpen: (index: number) => void;
+}
+
+export function ResultsTable({ columns, rows, total, sort, order, offset, limit, selected, onSort, onPage, onOpen }: Props) {
+  const last = Math.min(total, offset + rows.length);
+  return (
+    <div class="results-table-wrap">
+      <div class="table-scroll">
+        <table class="list compact results-table" data-testid="results-table" data-total={total}>
+          <thead>
+            <tr>
+              {columns.map((c) => (
+                <th
+                  key={c.name}
+                  scope="col"
+                  class={`col-${c.kind}`}
+                  aria-sort={sort === c.name ? (order === "asc" ? "ascending" : "descending") : undefined}
+                  title={`${columnKindText(c)}: ${c.name}`}
+                >
+                  <button type="button" class="link sort" onClick={() => onSort(c.name)} data-column={c.name}>
+                    {columnHeader(c)}
+                    {sort === c.name ? (order === "asc" ? " ▲" : " ▼") : ""}
+                  </button>
+                </th>
+              ))}
+              <th scope="col">
+                <span class="sr-only">Open</span>
+              </th>
+            </tr>
+          </thead>
+          <tbody>
+            {rows.map((r) => {
+              const index = Number(r.index);
+              return (
+                <tr key={index} data-index={index} class={`${selected === index ? "selected" : ""} ${r.status === "failed" ? "failed" : ""}`}>
+                  {columns.map((c) => (
+                    <td key={c.name} class={typeof r[c.name] === "number" ? "num" : ""} title={c.name === "error" && r[c.name] ? String(r[c.name]) : undefined}>
+                      {formatCell(r[c.name])}
+                    </td>
+                  ))}
+                  <td>
+                    <button type="button" class="small" onClick={() => onOpen(index)} data-testid={`open-point-${index}`}>
+                      Open
+                    </button>
+                  </td>
+                </tr>
+              );
+            })}
+          </tbody>
+        </table>
+      </div>
+      <div class="pager">
+        <span data-testid="results-range">
+          {total === 0 ? "no points" : `points ${offset + 1}–${last} of ${total}`}
+        </span>
+        <button type="button" class="small" disabled={offset === 0} onClick={() => onPage(Math.max(0, offset - limit))}>
+          Previous
+        </button>
+        <button type="button" class="small" disabled={offset + limit >= total} onClick={() => onPage(offset + limit)}>
+          Next
+        </button>
+      </div>
+    </div>
+  );
+}
