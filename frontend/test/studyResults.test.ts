@@ -1,0 +1,164 @@
+import { describe, expect, it, vi } from "vitest";
+import { ApiClient } from "../src/api/client";
+import { ApiError } from "../src/api/errors";
+import { type ResultColumn, StudiesApi } from "../src/api/studies";
+import { LiveStore } from "../src/live/store";
+import { parallelLayout, rampColor, scaleTo } from "../src/studies/parallelCoordinates";
+import { columnHeader, formatCell, paddedRange, plotColumns, scatterData } from "../src/studies/resultColumns";
+import { sensitivityChart, sensitivityOutputs } from "../src/studies/sensitivityData";
+import { durationText, progressDetail, progressOf, pointsText } from "../src/studies/studyProgress";
+
+const COLUMNS: ResultColumn[] = [
+  { name: "index", kind: "index", unit: null },
+  { name: "status", kind: "status", unit: null },
+  { name: "wall_s", kind: "result", unit: "s" },
+  { name: "p:reducer.torsional_stiffness_N_m_per_rad", kind: "parameter", unit: "N m/rad" },
+  { name: "p:cycle.time_scale", kind: "parameter", unit: "" },
+  { name: "f:shaft_torque_peak_Nm", kind: "figure", unit: "N m" },
+  { name: "a:peak_torque", kind: "assessment", unit: "N m" },
+  { name: "r:peak_torque", kind: "result", unit: null },
+];
+
+const ROWS = [
+  { index: 0, status: "done", "p:reducer.torsional_stiffness_N_m_per_rad": 1e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 400 },
+  { index: 1, status: "done", "p:reducer.torsional_stiffness_N_m_per_rad": 3e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 600 },
+  { index: 2, status: "failed", "p:reducer.torsional_stiffness_N_m_per_rad": 2e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": null },
+];
+
+describe("results columns", () => {
+  it("headers name the column without its prefix, with its unit", () => {
+    expect(columnHeader(COLUMNS[3]!)).toBe("reducer.torsional_stiffness_N_m_per_rad [N m/rad]");
+    expect(columnHeader(COLUMNS[4]!)).toBe("cycle.time_scale");
+    expect(columnHeader(COLUMNS[2]!)).toBe("wall_s [s]");
+    expect(columnHeader(COLUMNS[0]!)).toBe("index");
+  });
+  it("cells at a readable precision", () => {
+    expect(formatCell(null)).toBe("–");
+    expect(formatCell(42)).toBe("42");
+    expect(formatCell(0.123456)).toBe("0.1235");
+    expect(formatCell(123456.789)).toBe("123500");
+    expect(formatCell(2.5e7 + 0.5)).toBe("2.500e+7");
+    expect(formatCell(2e-5)).toBe("2.000e-5");
+    expect(formatCell("pass")).toBe("pass");
+    expect(formatCell(true)).toBe("yes");
+  });
+  it("plots use parameters as inputs and figures, assessments, wall time as outputs", () => {
+    const { inputs, outputs } = plotColumns(COLUMNS);
+    expect(inputs.map((c) => c.name)).toEqual(["p:reducer.torsional_stiffness_N_m_per_rad", "p:cycle.time_scale"]);
+    expect(outputs.map((c) => c.name)).toEqual(["wall_s", "f:shaft_torque_peak_Nm", "a:peak_torque"]);
+  });
+  it("scatter leaves out points without both values", () => {
+    const s = scatterData(ROWS, "p:reducer.torsional_stiffness_N_m_per_rad", "f:shaft_torque_peak_Nm");
+    expect(s.points.map((p) => p.index)).toEqual([0, 1]);
+    expect(s.xRange[0]).toBeLessThan(1e5);
+    expect(s.xRange[1]).toBeGreaterThan(3e5);
+    expect(paddedRange([5])).toEqual([4.5, 5.5]);
+    expect(paddedRange([])).toEqual([0, 1]);
+  });
+});
+
+describe("parallel coordinates", () => {
+  it("scales each axis to its data and colours by an output", () => {
+    const axes = COLUMNS.filter((c) => c.kind === "parameter" || c.kind === "figure");
+    const { axes: a, lines } = parallelLayout(ROWS, axes, "f:shaft_torque_peak_Nm");
+    expect(a.map((x) => [x.min, x.max])).toEqual([
+      [1e5, 3e5],
+      [1, 1],
+      [400, 600],
+    ]);
+    expect(lines[0]!.ys).toEqual([0, 0.5, 0]); // a constant axis puts its value in the middle
+    expect(lines[1]!.ys).toEqual([1, 0.5, 1]);
+    expect(lines[2]!.ys).toEqual([0.5, 0.5, null]); // the failed point has no output
+    expect(lines.map((l) => l.colorT)).toEqual([0, 1, null]);
+    expect(scaleTo(5, 0, 10)).toBe(0.5);
+    expect(scaleTo(20, 0, 10)).toBe(1);
+    expect(rampColor(0)).toBe("rgb(0, 114, 178)");
+    expect(rampColor(null)).toBe("#8c939d");
+  });
+});
+
+describe("sensitivity bars", () => {
+  it("sobol: S1 and ST with whiskers, the largest total effect first", () => {
+    const c = sensitivityChart("sobol", [
+      { parameter: "a", S1: 0.1, S1_conf: 0.05, ST: 0.2, ST_conf: 0.1 },
+      { parameter: "b", S1: 0.6, S1_conf: 0.1, ST: 0.7, ST_conf: 0.2 },
+      { parameter: "c", S1: -0.02, S1_conf: 0.03, ST: 0.01, ST_conf: null },
+    ]);
+    expect(c.series).toEqual(["S1", "ST"]);
+    expect(c.groups.map((g) => g.parameter)).toEqual(["b", "a", "c"]);
+    const st = c.groups[0]!.bars[1]!;
+    expect([st.label, st.value]).toEqual(["ST", 0.7]);
+    expect(st.lo).toBeCloseTo(0.5);
+    expect(st.hi).toBeCloseTo(0.9);
+    expect(c.groups[2]!.bars[1]!.lo).toBeNull();
+    expect(c.max).toBeCloseTo(0.9);
+    expect(c.min).toBeCloseTo(-0.05);
+  });
+  it("morris: mu* (with its confidence) and sigma", () => {
+    const c = sensitivityChart("morris", [
+      { parameter: "a", mu_star: 3, mu_star_conf: 1, sigma: 2 },
+      { parameter: "b", mu_star: 10, sigma: 4 },
+    ]);
+    expect(c.series).toEqual(["mu*", "sigma"]);
+    expect(c.groups.map((g) => g.parameter)).toEqual(["b", "a"]);
+    expect(c.groups[1]!.bars).toEqual([
+      { label: "mu*", value: 3, lo: 2, hi: 4 },
+      { label: "sigma", value: 2, lo: null, hi: null },
+    ]);
+    expect(c.max).toBe(10);
+    expect(c.min).toBe(0);
+  });
+  it("no indices: no outputs (the page shows the note)", () => {
+    expect(sensitivityOutputs({ method: "none", note: "a grid gives no indices", outputs: {} })).toEqual([]);
+    expect(sensitivityOutputs({ method: "sobol", note: "", outputs: { "f:x": [{ parameter: "a", S1: 1 }], "f:y": [] } })).toEqual(["f:x"]);
+  });
+});
+
+describe("study progress", () => {
+  const study = { state: "running" as const, points: 32, progress: { total: 32, done: 12, failed: 1, resumed: 0, elapsed_s: 60, rate_per_min: 12, eta_s: 100, workers: 4 } };
+  it("the live entry wins over the polled study", () => {
+    expect(pointsText(progressOf(study, null))).toBe("12 / 32 points");
+    const live = { id: 1, name: "s", state: "running", total: 32, done: 20, failed: 0, rate_per_min: 10, eta_s: 72, workers: 3 };
+    expect(progressDetail(progressOf(study, live))).toBe("20 / 32 points · 10.0 points/min · 1 min 12 s left · 3 workers");
+    expect(progressDetail(progressOf(study, null))).toBe("12 / 32 points · 12.0 points/min · 1 min 40 s left · 1 failed · 4 workers");
+    expect(pointsText(progressOf({ state: "idle", points: 9, progress: null }, null))).toBe("0 / 9 points");
+    expect(durationText(3725)).toBe("1 h 02 min");
+    expect(durationText(null)).toBe("–");
+  });
+  it("the live store keeps the state message's studies (absent: unchanged; an older server: null)", () => {
+    const s = new LiveStore(null, () => {}, ["time_s"]);
+    const state = (extra: object) => ({ type: "state" as const, server_time_s: 1, run_id: null, state: {}, health: {}, alarms: [], latch: null, alarm_latch: { active: 0, latest: [] }, ...extra });
+    s.handle(state({}));
+    expect(s.studies).toBeNull();
+    expect(s.study(1)).toBeNull();
+    s.handle(state({ studies: [{ id: 1, name: "s", state: "running", total: 4, done: 1, failed: 0, rate_per_min: 6, eta_s: 30, workers: 2 }] }));
+    expect(s.study(1)?.done).toBe(1);
+    s.handle(state({}));
+    expect(s.study(1)?.done).toBe(1);
+    s.handle(state({ studies: [] }));
+    expect(s.study(1)).toBeNull();
+  });
+});
+
+describe("the studies client", () => {
+  it("calls the contract's paths with the cookie, and raises the server's errors", async () => {
+    const calls: Array<[string, RequestInit | undefined]> = [];
+    const fetchFn = vi.fn(async (url: string, init?: RequestInit) => {
+      calls.push([url, init]);
+      if (url.endsWith("/run")) return new Response(JSON.stringify({ detail: "a HILS run is active on the bench" }), { status: 409, headers: { "content-type": "application/json" } });
+      return new Response(JSON.stringify({ columns: [], rows: [], total: 0 }), { status: 200, headers: { "content-type": "application/json" } });
+    });
+    const api = new StudiesApi(new ApiClient({}, fetchFn as unknown as typeof fetch));
+    await api.results(3, { sort: "f:x", order: "desc", limit: 25, offset: 50 });
+    expect(calls[0]![0]).toBe("/api/studies/3/results?sort=f%3Ax&order=desc&limit=25&offset=50");
+    expect(calls[0]![1]!.credentials).toBe("same-origin");
+    await api.parameters("short run");
+    expect(calls[1]![0]).toBe("/api/study-parameters?campaign=short+run");
+    const err = await api.run(3, true).catch((e: unknown) => e);
+    expect(err).toBeInstanceOf(ApiError);
+    expect((err as ApiError).kind).toBe("conflict");
+    expect((err as ApiError).message).toBe("a HILS run is active on the bench");
+    expect(JSON.parse(String(calls[2]![1]!.body))).toEqual({ fresh: true });
+    expect(api.links(3).csv).toBe("/api/studies/3/results.csv");
+  });
+});
