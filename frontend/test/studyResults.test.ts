@@ -45,7 +45,7 @@ describe("results columns", () => {
   it("plots use parameters as inputs and figures, assessments, wall time as outputs", () => {
     const { inputs, outputs } = plotColumns(COLUMNS);
     expect(inputs.map((c) => c.name)).toEqual(["p:reducer.torsional_stiffness_N_m_per_rad", "p:cycle.time_scale"]);
-    expect(outputs.map((c) => c.name)).toEqual(["wall_s", "f:shaft_torque_peak_Nm", "a:peak_torque"]);
+    expect(outputs.map((c) => c.name)).toEqual(["f:shaft_torque_peak_Nm", "a:peak_torque", "wall_s"]);
   });
   it("scatter leaves out points without both values", () => {
     const s = scatterData(ROWS, "p:reducer.torsional_stiffness_N_m_per_rad", "f:shaft_torque_peak_Nm");

@@ -3,7 +3,7 @@
  * polyline per point coloured by the chosen output (blue low, orange high); a line opens its point.
  */
 import type { ResultColumn, ResultRow } from "../api/studies";
-import { formatCell } from "./resultColumns";
+import { columnLabel, formatCell } from "./resultColumns";
 import { parallelLayout, rampColor } from "./parallelCoordinates";
 
 interface Props {
@@ -15,8 +15,9 @@ interface Props {
 }
 
 const H = 300;
-const M = { top: 34, bottom: 28, side: 56 };
-const STEP = 130;
+const M = { top: 48, bottom: 28, side: 90 };
+const STEP = 150;
+const LABEL_CHARS = 24;
 
 export function ParallelPlot({ rows, columns, colorBy, selected, onOpen }: Props) {
   const { axes, lines } = parallelLayout(rows, columns, colorBy);
@@ -40,7 +41,7 @@ export function ParallelPlot({ rows, columns, colorBy, selected, onOpen }: Props
   return (
     <figure class="study-plot" data-testid="parallel-plot" data-lines={lines.length}>
       <figcaption>
-        Parallel coordinates ({lines.length} points{colorBy ? `, coloured by ${colorBy.slice(2)}` : ""})
+        Parallel coordinates ({lines.length} points{colorBy ? `, coloured by ${columnLabel(colorBy)}` : ""})
       </figcaption>
       <div class="plot-scroll">
         <svg viewBox={`0 0 ${W} ${H}`} width={W} height={H} role="img" aria-label={`Parallel coordinates of ${axes.map((a) => a.label).join(", ")}`}>
@@ -64,8 +65,8 @@ export function ParallelPlot({ rows, columns, colorBy, selected, onOpen }: Props
           {axes.map((a, i) => (
             <g key={a.name} class="paxis">
               <line x1={ax(i)} x2={ax(i)} y1={M.top} y2={M.top + ph} />
-              <text class="axis-label" x={ax(i)} y={M.top - 20} text-anchor="middle">
-                {a.label.length > 28 ? `…${a.label.slice(-27)}` : a.label}
+              <text class="axis-label" x={ax(i)} y={M.top - (i % 2 ? 20 : 34)} text-anchor="middle">
+                {a.label.length > LABEL_CHARS ? `…${a.label.slice(-(LABEL_CHARS - 1))}` : a.label}
                 <title>{a.label}</title>
               </text>
               <text class="tick" x={ax(i)} y={M.top - 6} text-anchor="middle">

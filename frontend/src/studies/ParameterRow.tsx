@@ -51,8 +51,10 @@ export function ParameterRow({ index, row, design, infos, taken, errors, disable
           onChange={(key) => set({ key })}
         />
         <div class="param-info">
+          {row.key ? <code class="param-full-key">{row.key}</code> : null}
           {info ? (
             <>
+              {" "}
               <span class="unit" data-testid="param-unit">
                 {info.unit ? `[${info.unit}]` : "[–]"}
               </span>{" "}

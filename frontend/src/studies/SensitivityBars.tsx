@@ -5,6 +5,7 @@
  */
 import type { StudySensitivity } from "../api/studies";
 import { niceTicks, tickLabels } from "../plots/ticks";
+import { columnLabel } from "./resultColumns";
 import { sensitivityChart, sensitivityOutputs } from "./sensitivityData";
 
 interface Props {
@@ -47,7 +48,7 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
           <select value={chosen} onChange={(e) => onOutput((e.target as HTMLSelectElement).value)} data-testid="sensitivity-output">
             {outputs.map((o) => (
               <option key={o} value={o}>
-                {o}
+                {columnLabel(o)}
               </option>
             ))}
           </select>
@@ -55,14 +56,14 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
         <span class="legend">
           {chart.series.map((s) => (
             <span key={s} class="legend-item">
-              <span class="swatch" style={{ background: COLORS[s] }} /> {s}
+              <span class="bar-swatch" style={{ background: COLORS[s] }} /> {s}
             </span>
           ))}
           <span class="sub"> {data.method === "morris" ? "(mean absolute elementary effect, its spread)" : "(first order, total; whiskers: confidence)"}</span>
         </span>
       </div>
       {data.note ? <p class="hint">{data.note}</p> : null}
-      <svg viewBox={`0 0 ${W} ${H}`} role="img" aria-label={`Sensitivity of ${chosen} (${data.method})`}>
+      <svg viewBox={`0 0 ${W} ${H}`} width={W} height={H} role="img" aria-label={`Sensitivity of ${columnLabel(chosen)} (${data.method})`}>
         {ticks.map((t, i) => (
           <g key={t}>
             <line class="grid" x1={sx(t)} x2={sx(t)} y1={20} y2={H - 20} />

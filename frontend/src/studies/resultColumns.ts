@@ -43,7 +43,11 @@ export const isNumericColumn = (c: ResultColumn) => c.kind === "parameter" || c.
 export function plotColumns(columns: readonly ResultColumn[]): { inputs: ResultColumn[]; outputs: ResultColumn[] } {
   return {
     inputs: columns.filter((c) => c.kind === "parameter"),
-    outputs: columns.filter((c) => c.kind === "figure" || c.kind === "assessment" || c.name === "wall_s"),
+    outputs: [
+      ...columns.filter((c) => c.kind === "figure"),
+      ...columns.filter((c) => c.kind === "assessment"),
+      ...columns.filter((c) => c.name === "wall_s"),
+    ],
   };
 }
 
