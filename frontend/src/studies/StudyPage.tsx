@@ -7,7 +7,7 @@
  */
 import { useEffect, useMemo, useRef, useState } from "preact/hooks";
 import { ApiError, placeFieldErrors } from "../api/errors";
-import { StudiesApi, type StudyDesign, type StudyParameterInfo, type StudyPublic } from "../api/studies";
+import { StudiesApi, type StudyParameterInfo, type StudyPublic } from "../api/studies";
 import type { CampaignPublic } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import { visibleErrors } from "../forms/bounds";
@@ -16,24 +16,22 @@ import { useObservable } from "../observable";
 import { navigate, onLinkClick } from "../router";
 import type { Session } from "../session";
 import { ParameterRow } from "./ParameterRow";
-import { StudyInput } from "./StudyInput";
+import { StudyBasics } from "./StudyBasics";
 import { StudyOutputs } from "./StudyOutputs";
 import { StudyProgressBar, StudyStateBadge } from "./StudyProgress";
 import { StudyResults } from "./StudyResults";
 import { StudyRunControls } from "./StudyRunControls";
+import { StudyVersions } from "./StudyVersions";
 import {
-  DESIGNS,
   type StudyForm,
   buildStudy,
   flatForm,
   formOf,
-  isSampled,
   knownFields,
   newForm,
   newParamRow,
   pointCount,
   renameStudyErrors,
-  samplesLabel,
 } from "./studyForm";
 import { ACTIVE_STATES, progressOf } from "./studyProgress";
 import "../forms/campaignForm.css";
@@ -229,34 +227,15 @@ export function StudyPage({ session, store, id }: Props) {
       {active && canEdit ? <p class="info">The study runs: its definition is locked until it ends or is cancelled.</p> : null}
       <form onSubmit={save} noValidate data-testid="study-form" aria-label="Study">
         <div class="form-cols">
-          <fieldset>
-            <legend>Study</legend>
-            <StudyInput field="study.name" label="Name" value={form.name} onInput={(v) => set({ name: v })} error={errors["study.name"]} disabled={disabled} testId="study-name" note="letters, digits, . - _ ; unique" />
-            <StudyInput field="study.description" label="Description" wide value={form.description} onInput={(v) => set({ description: v })} error={errors["study.description"]} disabled={disabled} testId="study-description" />
-            <StudyInput field="study.campaign" label="Campaign" select value={form.campaign} onInput={(v) => set({ campaign: v })} error={errors["study.campaign"]} disabled={disabled} testId="study-campaign">
-              {!campaigns.some((c) => c.name === form.campaign) ? <option value={form.campaign}>{form.campaign || "(choose)"}</option> : null}
-              {campaigns.map((c) => (
-                <option key={c.id} value={c.name}>
-                  {c.name} ({c.mode}, {c.machine})
-                </option>
-              ))}
-            </StudyInput>
-            <StudyInput field="space.design" label="Design" select value={form.design} onInput={(v) => set({ design: v as StudyDesign })} error={errors["space.design"]} disabled={disabled} testId="study-design">
-              {DESIGNS.map((d) => (
-                <option key={d.value} value={d.value}>
-                  {d.label}
-                </option>
-              ))}
-            </StudyInput>
-            {isSampled(form.design) ? (
-              <StudyInput field="space.samples" label={samplesLabel(form.design)} value={form.samples} onInput={(v) => set({ samples: v })} error={errors["space.samples"]} disabled={disabled} testId="study-samples" />
-            ) : null}
-            <StudyInput field="space.seed" label="Seed" value={form.seed} onInput={(v) => set({ seed: v })} error={errors["space.seed"]} disabled={disabled} testId="study-seed" note={isSampled(form.design) ? "the same seed draws the same points" : "kept for the sampled designs"} />
-            <p class="study-count" data-testid="study-points" aria-live="polite">
-              {count === null ? "Points: – (the inputs do not tell yet)" : `Points: ${count}`}
-              {study && !dirty && study.points !== count ? ` (server: ${study.points})` : ""}
-            </p>
-          </fieldset>
+          <StudyBasics
+            form={form}
+            campaigns={campaigns}
+            errors={errors}
+            disabled={disabled}
+            count={count}
+            serverCount={study && !dirty ? study.points : null}
+            onChange={set}
+          />
           <StudyOutputs form={form} errors={errors} disabled={disabled} onChange={set} />
         </div>
         <fieldset class="study-params" data-field="parameters">
@@ -313,6 +292,7 @@ export function StudyPage({ session, store, id }: Props) {
           </div>
         ) : null}
       </form>
+      {study ? <StudyVersions studies={studies} studyId={study.id} version={study.version} /> : null}
       {study && progress ? (
         <section class="study-run-section" aria-labelledby="study-run-title">
           <h2 id="study-run-title">Run</h2>
