@@ -1,8 +1,9 @@
 """The FastAPI application: ``create_app(settings) -> FastAPI``.
 
 The lifespan applies the Alembic migrations, seeds the first start (admin, demo campaigns),
-marks runs left unfinished by a previous server as aborted, then starts the run manager
-(``hils.app.runs.run_manager.RunManager``) and the 3D scene
+marks runs left unfinished by a previous server as aborted (and studies as interrupted), then
+starts the run manager (``hils.app.runs.run_manager.RunManager``), the study manager
+(``hils.app.studies.study_manager.StudyManager``, cancelled first at shutdown) and the 3D scene
 (``hils.app.scene.scene.SceneService``), which follows live runs. At shutdown the runs are
 stopped first (a HILS run's torque ramps to zero), then the scene. ``app.state`` holds
 ``settings``, ``engine``, ``session_factory``, ``run_manager`` and ``scene``. Routers come from
@@ -19,6 +20,7 @@ unsafe requests and WebSockets from another origin: 403 / close 4403), ``BodyLim
 
 from __future__ import annotations
 
+import asyncio
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -125,6 +127,18 @@ def judge_recovered(
     run_results.write_verdict(session_factory, run_id, j.verdict, j.message, j.result)
 
 
+def recover_stale_studies(session_factory: Any) -> int:
+    """Studies a previous server left running or cancelling: ``interrupted`` (audited)."""
+    from hils.app.studies import study_store
+
+    with session_factory() as db:
+        ids = study_store.mark_interrupted(db)
+        for i in ids:
+            audit.record(db, None, "study.recover", f"study:{i}", {"state": "interrupted"})
+        db.commit()
+    return len(ids)
+
+
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
@@ -132,24 +146,34 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     run_migrations(settings.database_url, engine)
     session_factory = make_session_factory(engine)
     app.state.engine, app.state.session_factory = engine, session_factory
-    app.state.run_manager = app.state.scene = None
+    app.state.run_manager = app.state.scene = app.state.study_manager = None
     settings.runs_dir.mkdir(parents=True, exist_ok=True)
     with session_factory() as db:
         seed(db, settings)
     recover_stale_runs(session_factory, settings.models_dir)
+    recover_stale_studies(session_factory)
     from hils.app.runs.run_manager import RunManager
     from hils.app.scene.scene import SceneService
+    from hils.app.studies.study_manager import StudyManager
 
     try:
         manager = RunManager(settings, session_factory)
         await manager.start()
         app.state.run_manager = manager
+        studies = StudyManager(settings, session_factory, manager)
+        manager.studies = studies  # a HILS start is refused while a study has the CPUs
+        app.state.study_manager = studies
         scene = SceneService(settings)
         scene.start()
         app.state.scene = scene
         manager.scene = scene  # the 3D view follows live runs
         yield
     finally:
+        if app.state.study_manager is not None:
+            try:  # cancelled; its stored points remain (a later run resumes them)
+                await asyncio.to_thread(app.state.study_manager.stop)
+            except Exception:
+                log.exception("study manager stop failed")
         # runs first: a HILS run's torque ramps to zero before anything else goes down
         if app.state.run_manager is not None:
             try:

@@ -2,7 +2,8 @@
 
 The admin password is ``HILS_ADMIN_PASSWORD`` (``Settings.admin_password``) or, when unset,
 generated and printed once to stdout; it is never written anywhere else. Demo campaigns are
-the ``models/campaigns/*.toml`` files, seeded only when the database holds no campaign at all.
+the ``models/campaigns/*.toml`` files, seeded only when the database holds no campaign at all;
+demo studies the ``models/studies/*.toml`` files, seeded only when it holds no study.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import logging
 import sys
 from pathlib import Path
+from typing import Any
 
 from sqlalchemy.orm import Session
 
@@ -18,7 +20,7 @@ from hils.app.core.security import generate_password, hash_password
 from hils.app.core.settings import Settings
 from hils.app.core.tables import User
 from hils.app.runs import campaign_store
-from hils.realtime.campaign import CampaignError, check_campaign, load_campaign
+from hils.realtime.campaign import CampaignError, check_campaign, load_campaign, parse_campaign
 
 ADMIN_USERNAME = "admin"
 log = logging.getLogger("hils.app")
@@ -61,6 +63,44 @@ def seed_campaigns(db: Session, models_dir: Path) -> list[str]:
     return added
 
 
+def seed_studies(db: Session, models_dir: Path) -> list[str]:
+    """Insert the demo study files (``models/studies/*.toml``) if there is no study yet, each
+    checked against its campaign (a live one of the console); returns the names added."""
+    import tomllib
+
+    from hils.app.studies import study_store
+    from hils.studies.study_check import check_study
+    from hils.studies.study_spec import parse_study
+
+    if study_store.any_study(db):
+        return []
+    added = []
+    for path in sorted((models_dir / "studies").glob("*.toml")):
+        try:
+            s = parse_study(tomllib.loads(path.read_text()))
+            row = study_store.live_campaign(db, s.campaign)
+            if row is None:
+                raise CampaignError("study.campaign", f"no campaign {s.campaign!r}")
+            check_study(s, parse_campaign(row.document), models_dir)
+            if study_store.name_taken(db, s.name):
+                raise CampaignError("study.name", f"a study {s.name!r} exists")
+        except (CampaignError, OSError, ValueError) as exc:
+            log.warning("demo study %s skipped: %s", path.name, exc)
+            continue
+        study_store.add(db, s, None, _fingerprint(s))
+        audit.record(db, None, "study.seed", f"study:{s.name}", {"file": path.name})
+        added.append(s.name)
+    db.commit()
+    return added
+
+
+def _fingerprint(s: Any) -> str:
+    from hils.studies.design import design_points
+    from hils.studies.results_store import fingerprint
+
+    return fingerprint(design_points(s), [p.key for p in s.parameters])
+
+
 def seed(db: Session, settings: Settings) -> None:
     password = seed_admin(db, settings)
     if password is not None:
@@ -73,3 +113,4 @@ def seed(db: Session, settings: Settings) -> None:
         )
     if settings.seed_demo_campaigns:
         seed_campaigns(db, settings.models_dir)
+        seed_studies(db, settings.models_dir)

@@ -3,7 +3,8 @@
 ``HILS_DATABASE_URL``, ``HILS_DATA_DIR``, ``HILS_RUNS_DIR``, ``HILS_TOKEN_LIFETIME_S``,
 ``HILS_ADMIN_PASSWORD``, ``HILS_HOST``, ``HILS_PORT``, ``HILS_VISER_PORT``, ``HILS_MODELS_DIR``,
 ``HILS_FRONTEND_DIR``, ``HILS_ALLOWED_ORIGINS``, ``HILS_MAX_BODY_BYTES``,
-``HILS_LOGIN_FREE_ATTEMPTS``, ``HILS_LOGIN_BACKOFF_BASE_S``, ``HILS_LOGIN_BACKOFF_MAX_S``, ... (the
+``HILS_LOGIN_FREE_ATTEMPTS``, ``HILS_LOGIN_BACKOFF_BASE_S``, ``HILS_LOGIN_BACKOFF_MAX_S``,
+``HILS_DASK_SCHEDULER``, ``HILS_STUDY_WORKERS``, ``HILS_STUDIES_MODELS_PATH``, ... (the
 fields below). Tests build ``Settings(...)`` with keyword
 arguments instead; nothing else in ``hils.app`` reads the environment.
 """
@@ -104,6 +105,24 @@ class Settings(BaseSettings):
         1.0, ge=0, le=60, description="wait for a hashing slot before answering 503 [s]"
     )
 
+    # studies (hils.app.studies): parameter sweeps run on Dask distributed
+    dask_scheduler: str | None = Field(
+        None,
+        description="address of an existing Dask scheduler (tcp://host:8786) the studies run "
+        "on; unset: an embedded LocalCluster per study run (and no HILS run meanwhile)",
+    )
+    study_workers: int | None = Field(
+        None, ge=1, le=1024, description="worker processes of the embedded cluster; unset: all CPUs"
+    )
+    studies_models_path: Path | None = Field(
+        None,
+        description="a models directory every Dask worker reads (a shared path); unset: the "
+        "model files travel with the study",
+    )
+    studies_dir: Path = Field(
+        Path("data/studies"), description="study results (Parquet); unset: <data_dir>/studies"
+    )
+
     @field_validator("allowed_origins")
     @classmethod
     def _origins(cls, value: str) -> str:
@@ -119,6 +138,8 @@ class Settings(BaseSettings):
             self.database_url = f"sqlite:///{self.data_dir / 'hils.db'}"
         if "runs_dir" not in self.model_fields_set:
             self.runs_dir = self.data_dir / "runs"
+        if "studies_dir" not in self.model_fields_set:
+            self.studies_dir = self.data_dir / "studies"
         if self.login_backoff_max_s < self.login_backoff_base_s:
             raise ValueError("login_backoff_max_s must be at least login_backoff_base_s")
         return self

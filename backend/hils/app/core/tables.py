@@ -314,3 +314,75 @@ class QueueControl(Base):
     changed_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
     changed_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
     pass_started_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+
+
+# ---------------------------------------------------------------------------- studies (issue 16)
+STUDY_STATES = ("idle", "running", "cancelling", "completed", "cancelled", "failed", "interrupted")
+
+
+class Study(Base):
+    """A study document (``hils.studies.study_spec.Study.to_dict()``) and its last run's state
+    (``hils.app.studies.study_manager``). Soft delete like campaigns: ``deleted_at`` set; the
+    name is unique among studies not deleted. ``fingerprint``: the design the stored points
+    (``study_points`` and the Parquet files under ``<studies_dir>/<id>``) belong to."""
+
+    __tablename__ = "studies"
+    __table_args__ = (
+        Index(
+            "uq_studies_name_live",
+            "name",
+            unique=True,
+            sqlite_where=sql_text("deleted_at IS NULL"),
+            postgresql_where=sql_text("deleted_at IS NULL"),
+        ),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(NAME_LENGTH))
+    description: Mapped[str] = mapped_column(Text, default="")
+    campaign_name: Mapped[str] = mapped_column(String(NAME_LENGTH))
+    document: Mapped[dict[str, Any]] = mapped_column(JSON)
+    version: Mapped[int] = mapped_column(Integer, default=1)
+    created_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    deleted_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    state: Mapped[str] = mapped_column(String(16), default="idle", index=True)  # STUDY_STATES
+    progress: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    error: Mapped[str] = mapped_column(Text, default="")
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    ended_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    fingerprint: Mapped[str | None] = mapped_column(String(64), nullable=True)
+
+
+class StudyVersion(Base):
+    """One saved version of a study's document: 1 at creation, +1 per PUT that changes it."""
+
+    __tablename__ = "study_versions"
+    __table_args__ = (UniqueConstraint("study_id", "version"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"))
+    version: Mapped[int] = mapped_column(Integer)
+    document: Mapped[dict[str, Any]] = mapped_column(JSON)
+    changed_by: Mapped[str | None] = mapped_column(String(NAME_LENGTH), nullable=True)
+    changed_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+
+
+class StudyPoint(Base):
+    """One computed point of a study (written as each batch completes; the Parquet files of
+    ``hils.studies.results_store`` are the other copy). NaN figures are stored as null."""
+
+    __tablename__ = "study_points"
+    __table_args__ = (UniqueConstraint("study_id", "index"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"))
+    index: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(16))  # ok | failed
+    error: Mapped[str] = mapped_column(Text, default="")
+    wall_s: Mapped[float | None] = mapped_column(Float, nullable=True)
+    verdict: Mapped[str | None] = mapped_column(String(16), nullable=True)
+    values: Mapped[dict[str, Any]] = mapped_column(JSON)
+    figures: Mapped[dict[str, Any]] = mapped_column(JSON)
+    assessments: Mapped[dict[str, Any]] = mapped_column(JSON)

@@ -25,6 +25,7 @@ from .run_reports import router as run_reports_router
 from .run_traces import router as run_traces_router
 from .runs import router as runs_router
 from .scene import router as scene_router
+from .studies import router as studies_router
 from .trips import router as trips_router
 from .users import router as users_router
 
@@ -49,4 +50,5 @@ ROUTERS: list[APIRouter] = [
     metrics_router,
     host_router,
     queue_router,
+    studies_router,
 ]

@@ -18,13 +18,15 @@ viewer one message per tick, encoded once per distinct subscription:
   a peak that falls between two strided rows still shows (as an envelope or a tick in a
   statistics panel). ``time_s`` is always included. Non-finite values are null.
 - ``{"type": "state", "server_time_s", "run_id", "state": {...}, "health": {...}, "alarms":
-  [...], "latch": {...} | null, "alarm_latch": {...}, "queue": {...} | null}``: when it
+  [...], "latch": {...} | null, "alarm_latch": {...}, "queue": {...} | null, "studies":
+  [...]}``: when it
   changed, and once a second as a heartbeat (also when no rows come, so a viewer always has the
   server's clock: ``server_time_s``); ``latch`` is the server's trip latch
   (``trip_latch.latched``), the same for every viewer; ``alarm_latch`` (``{"active": n,
   "latest": [...]}``) the alarms latched until an operator acknowledges them
   (``alarm_latch.summary``), the same for every viewer too; ``queue`` the bench queue's state
-  and progress (``bench_queue.BenchQueue.publish``). ``state`` is the run manager's
+  and progress (``bench_queue.BenchQueue.publish``), ``studies`` the running study and the
+  last ended one (``study_manager.StudyManager.live``). ``state`` is the run manager's
   ``ActiveRun.live_status`` (``status``, ``phase``, ``phase_since_s``, ``progress``...).
 - ``{"type": "run", "run_id", "mode", "columns", "row_rate_hz", "duration_s", "cycle_duration_s",
   "phases": [{"name", "start_s", "end_s"}]}``: a run started (also sent on connect, in
@@ -80,6 +82,7 @@ from hils.app.schemas.live import (
     LiveRunMessage,
     LiveRunState,
     LiveState,
+    LiveStudy,
 )
 
 DEFAULT_BATCH_HZ = 30.0
@@ -185,6 +188,7 @@ class LiveHub:
             "latch": None,
             "alarm_latch": LiveAlarmLatch(active=0, latest=[]),
             "queue": None,
+            "studies": [],
         }
         self.seq = 0
         self.rows_seen = 0  # rows of the current run pushed so far (the stride's phase)
@@ -308,6 +312,14 @@ class LiveHub:
         valid = None if queue is None else LiveQueue.model_validate(queue)
         with self._lock:
             self.state["queue"] = valid
+            self._state_changed = True
+
+    def set_studies(self, studies: list[dict[str, Any]]) -> None:
+        """The studies' state (``study_manager.StudyManager.live``), sent with every state
+        message."""
+        valid = [LiveStudy.model_validate(s) for s in studies]
+        with self._lock:
+            self.state["studies"] = valid
             self._state_changed = True
 
     # ------------------------------------------------------------------ viewer side

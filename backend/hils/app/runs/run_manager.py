@@ -96,6 +96,7 @@ class RunManager:
         self._lock = threading.Lock()
         self._stopping = False
         self.queue = BenchQueue(self)  # unattended runs, one after another (bench_queue.py)
+        self.studies: Any = None  # the app's study_manager.StudyManager (HILS starts check it)
 
     # ------------------------------------------------------------------ lifetime
     async def start(self) -> None:
@@ -214,6 +215,9 @@ class RunManager:
                 hils = next((r for r in self.active.values() if r.mode == "hils"), None)
                 if hils is not None:
                     raise RunConflict(f"HILS run {hils.run_id} is active on the bench")
+                study = self.studies.hils_blocker() if self.studies is not None else None
+                if study is not None:  # a study on the embedded cluster has the CPUs
+                    raise RunConflict(study)
             else:
                 n = sum(r.mode == "simulation" for r in self.active.values())
                 if n >= MAX_SIMULATION_RUNS:

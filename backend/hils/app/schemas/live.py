@@ -250,6 +250,21 @@ class LiveQueue(LiveModel):
     counts: LiveQueueCounts
 
 
+class LiveStudy(LiveModel):
+    """A study running on the server (``hils.app.studies.study_manager``), or the last one
+    that ended."""
+
+    id: int
+    name: str
+    state: Literal["running", "cancelling", "completed", "cancelled", "failed"]
+    total: int = Field(description="points of the design")
+    done: int = Field(description="points computed (earlier runs included)")
+    failed: int = Field(description="points whose run failed")
+    rate_per_min: float = Field(description="points per minute of this run")
+    eta_s: float | None = Field(description="time left at that rate [s] (null: not known)")
+    workers: int = Field(description="Dask workers")
+
+
 # ---------------------------------------------------------------------------- server messages
 class _StatePayload(LiveModel):
     type: str = Field(description="the message's kind")  # a Literal in every message
@@ -265,6 +280,10 @@ class _StatePayload(LiveModel):
         description="alarms latched until acknowledged (alarms: what is at warning level now)"
     )
     queue: LiveQueue | None = Field(None, description="the bench queue (null: not known yet)")
+    studies: list[LiveStudy] = Field(
+        default_factory=list,
+        description="the running (or cancelling) study and the last one that ended",
+    )
 
 
 class _HelloPayload(_StatePayload):
