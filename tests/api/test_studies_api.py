@@ -214,6 +214,13 @@ def test_versions_and_toml(client, login):
     back = tomllib.loads(r.text)
     assert back["study"]["name"] == "sweep" and back["parameters"][0]["key"] == PAYLOAD
 
+    # its campaign deleted: the study stays, but cannot run
+    cid = campaign_ids(client, eng)["demo-simulation"]
+    assert client.delete(f"/api/campaigns/{cid}", headers=eng).status_code == 204
+    r = client.post(f"/api/studies/{sid}/run", headers=eng)
+    assert r.status_code == 409 and "demo-simulation" in r.json()["detail"], r.text
+    assert client.get(f"/api/studies/{sid}", headers=viewer).json()["state"] == "idle"
+
 
 def test_study_parameters(client, login):
     viewer = login(client, "viewer")

@@ -254,7 +254,7 @@ def replace_study(
     user: EngineerUser,
 ) -> StudyPublic:
     """A new version of the document (an identical one keeps the version); when its design
-    has other points than the stored results', those results are cleared."""
+    has other points than the stored results' (or another campaign), those are cleared."""
     row = live_row(db, study_id, for_update=True)
     _busy(_manager(request), row, "cancel it before editing")
     if body.expected_version is not None and body.expected_version != row.version:
@@ -266,10 +266,10 @@ def replace_study(
     s = validate_study(db, body.document, settings)
     if study_store.name_taken(db, s.name, except_id=row.id):
         raise _conflict(s.name)
-    old = row.document
+    old, old_campaign = row.document, row.campaign_name
     if study_store.replace(db, row, s, user.username):
         fp = fingerprint_of(s)
-        cleared = fp != row.fingerprint
+        cleared = fp != row.fingerprint or s.campaign != old_campaign
         if cleared:
             study_store.clear_results(db, row)
             row.fingerprint, row.state = fp, "idle"

@@ -215,7 +215,10 @@ class StudyManager:
                 fresh=job.fresh,
             )
             job.runner = runner
-            self._backfill(job)
+            try:
+                self._backfill(job)
+            except Exception:  # the points stay in the Parquet files; the study goes on
+                log.exception("study %s: stored points not copied to the database", job.study_id)
             if job.cancel_requested:
                 runner.cancel()
                 state = "cancelled"
@@ -258,9 +261,12 @@ class StudyManager:
             )
             for r in results
         }
-        with self.session_factory() as db:
-            study_store.add_points(db, job.study_id, results, values)
-            db.commit()
+        try:
+            with self.session_factory() as db:
+                study_store.add_points(db, job.study_id, results, values)
+                db.commit()
+        except Exception:  # the Parquet files have the batch: the next run copies it over
+            log.exception("study %s: a batch not stored in the database", job.study_id)
 
     def _on_progress(self, job: StudyJob, p: Progress) -> None:
         job.progress = p.as_dict()
