@@ -1077,6 +1077,263 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/studies": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** List Studies */
+        get: operations["list_studies_api_studies_get"];
+        put?: never;
+        /** Create Study */
+        post: operations["create_study_api_studies_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Study */
+        get: operations["get_study_api_studies__study_id__get"];
+        /**
+         * Replace Study
+         * @description A new version of the document (an identical one keeps the version); when its design
+         *     has other points than the stored results', those results are cleared.
+         */
+        put: operations["replace_study_api_studies__study_id__put"];
+        post?: never;
+        /**
+         * Delete Study
+         * @description Soft delete (the row, its versions and points stay; the API no longer shows it).
+         */
+        delete: operations["delete_study_api_studies__study_id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/versions": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Versions
+         * @description The saved versions, newest first.
+         */
+        get: operations["list_versions_api_studies__study_id__versions_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/study.toml": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Study Toml
+         * @description The study document as a TOML file (``models/studies/*.toml``, ``hils study``).
+         */
+        get: operations["study_toml_api_studies__study_id__study_toml_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/study-parameters": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Study Parameters
+         * @description Every key a study of ``campaign`` may vary: its unit, range and the campaign's value.
+         */
+        get: operations["study_parameters_api_study_parameters_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/run": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Run Study
+         * @description Run the points not stored yet (``fresh``: all of them) on the Dask cluster.
+         */
+        post: operations["run_study_api_studies__study_id__run_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/cancel": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Cancel Study
+         * @description Stop the running study (state cancelling, then cancelled); computed points stay.
+         */
+        post: operations["cancel_study_api_studies__study_id__cancel_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/results": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Study Results
+         * @description The stored points, one row each (columns as ``results_store``'s), sorted by a column
+         *     (nulls last either way).
+         */
+        get: operations["study_results_api_studies__study_id__results_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/results.csv": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Study Results Csv */
+        get: operations["study_results_csv_api_studies__study_id__results_csv_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/results.parquet": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Study Results Parquet */
+        get: operations["study_results_parquet_api_studies__study_id__results_parquet_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/points/{index}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Study Point */
+        get: operations["study_point_api_studies__study_id__points__index__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/points/{index}/campaign": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Point Campaign
+         * @description A new campaign: the study's campaign with the point's machine keys in its
+         *     ``machine_overrides`` and its ``solver.dt_s``, mode unchanged (to run it on the bench).
+         */
+        post: operations["point_campaign_api_studies__study_id__points__index__campaign_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/studies/{study_id}/sensitivity": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Study Sensitivity
+         * @description Sensitivity indices of the study's outputs (``hils.studies.sensitivity``).
+         */
+        get: operations["study_sensitivity_api_studies__study_id__sensitivity_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -2182,6 +2439,16 @@ export interface components {
         } & {
             [key: string]: unknown;
         };
+        /** PointCampaignRequest */
+        PointCampaignRequest: {
+            /**
+             * Name
+             * @description the new campaign's name
+             */
+            name: string;
+            /** Description */
+            description?: string | null;
+        };
         /** QueueItemCreate */
         QueueItemCreate: {
             /**
@@ -2492,6 +2759,21 @@ export interface components {
             message: string;
         } & {
             [key: string]: unknown;
+        };
+        /** ResultColumn */
+        ResultColumn: {
+            /**
+             * Name
+             * @description "index", "status", "error", "wall_s", "verdict", "p:<key>", "f:<figure>", "a:<assessment id>" (measured), "r:<assessment id>" (result)
+             */
+            name: string;
+            /**
+             * Kind
+             * @enum {string}
+             */
+            kind: "index" | "status" | "text" | "parameter" | "figure" | "assessment" | "result";
+            /** Unit */
+            unit: string | null;
         };
         /** ResultEvent */
         ResultEvent: {
@@ -3110,6 +3392,209 @@ export interface components {
             message: string;
         };
         /**
+         * StudyDocument
+         * @description Body of POST /api/studies.
+         */
+        StudyDocument: {
+            /**
+             * Document
+             * @description the study document (study, space, parameters, outputs, execution)
+             */
+            document: {
+                [key: string]: unknown;
+            };
+        };
+        /**
+         * StudyParameterPublic
+         * @description A key a study of the campaign may vary, with its declaration.
+         */
+        StudyParameterPublic: {
+            /** Key */
+            key: string;
+            /** Unit */
+            unit: string;
+            /** Description */
+            description: string;
+            /** Minimum */
+            minimum: number | null;
+            /** Maximum */
+            maximum: number | null;
+            /** Default */
+            default: number | null;
+            /** Positive */
+            positive: boolean;
+            /**
+             * Value
+             * @description the campaign's value: its override, else the machine file's (null: none)
+             */
+            value: number | null;
+        };
+        /** StudyPointPublic */
+        StudyPointPublic: {
+            /** Index */
+            index: number;
+            /** Status */
+            status: string;
+            /** Error */
+            error: string;
+            /** Values */
+            values: {
+                [key: string]: unknown;
+            };
+            /** Figures */
+            figures: {
+                [key: string]: unknown;
+            };
+            /** Assessments */
+            assessments: {
+                [key: string]: unknown;
+            };
+            /** Verdict */
+            verdict: string | null;
+            /** Trace */
+            trace: {
+                [key: string]: (number | null)[];
+            } | null;
+        };
+        /** StudyProgress */
+        StudyProgress: {
+            /** Total */
+            total: number;
+            /** Done */
+            done: number;
+            /** Failed */
+            failed: number;
+            /**
+             * Resumed
+             * @description points stored before this run started
+             */
+            resumed: number;
+            /** Elapsed S */
+            elapsed_s: number;
+            /** Rate Per Min */
+            rate_per_min: number;
+            /** Eta S */
+            eta_s: number | null;
+            /** Workers */
+            workers: number;
+        };
+        /** StudyPublic */
+        StudyPublic: {
+            /** Id */
+            id: number;
+            /** Name */
+            name: string;
+            /** Description */
+            description: string;
+            /** Campaign Name */
+            campaign_name: string;
+            /** Document */
+            document: {
+                [key: string]: unknown;
+            };
+            /** Version */
+            version: number;
+            /**
+             * Points
+             * @description points of the design
+             */
+            points: number;
+            /** Created By */
+            created_by: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Updated At
+             * Format: date-time
+             */
+            updated_at: string;
+            /**
+             * State
+             * @enum {string}
+             */
+            state: "idle" | "running" | "cancelling" | "completed" | "cancelled" | "failed" | "interrupted";
+            progress: components["schemas"]["StudyProgress"] | null;
+            /** Error */
+            error: string;
+            /** Started At */
+            started_at: string | null;
+            /** Ended At */
+            ended_at: string | null;
+        };
+        /**
+         * StudyReplace
+         * @description Body of PUT /api/studies/{id}.
+         */
+        StudyReplace: {
+            /**
+             * Document
+             * @description the study document (study, space, parameters, outputs, execution)
+             */
+            document: {
+                [key: string]: unknown;
+            };
+            /**
+             * Expected Version
+             * @description 409 unless the study is at this version (another edit won)
+             */
+            expected_version?: number | null;
+        };
+        /** StudyResults */
+        StudyResults: {
+            /** Columns */
+            columns: components["schemas"]["ResultColumn"][];
+            /** Rows */
+            rows: {
+                [key: string]: unknown;
+            }[];
+            /**
+             * Total
+             * @description points stored (before limit/offset)
+             */
+            total: number;
+        };
+        /** StudyRunRequest */
+        StudyRunRequest: {
+            /**
+             * Fresh
+             * @description forget the stored points and compute them all
+             * @default false
+             */
+            fresh?: boolean;
+        };
+        /** StudySensitivity */
+        StudySensitivity: {
+            /** Method */
+            method: string;
+            /** Note */
+            note: string;
+            /** Outputs */
+            outputs: {
+                [key: string]: {
+                    [key: string]: unknown;
+                }[];
+            };
+        };
+        /** StudyVersionPublic */
+        StudyVersionPublic: {
+            /** Version */
+            version: number;
+            /** Document */
+            document: {
+                [key: string]: unknown;
+            };
+            /** Changed By */
+            changed_by: string | null;
+            /**
+             * Changed At
+             * Format: date-time
+             */
+            changed_at: string;
+        };
+        /**
          * TestResultDocument
          * @description The result of a judged test run, as ``test-result.json`` in its run directory.
          */
@@ -3544,6 +4029,11 @@ export interface components {
              * @default null
              */
             queue?: components["schemas"]["LiveQueue"] | null;
+            /**
+             * Studies
+             * @description the running (or cancelling) study and the last one that ended
+             */
+            studies?: components["schemas"]["LiveStudy"][];
             /** @description the streaming run (null: none) */
             run: components["schemas"]["LiveRunInfo"] | null;
             /**
@@ -3746,6 +4236,11 @@ export interface components {
              * @default null
              */
             queue?: components["schemas"]["LiveQueue"] | null;
+            /**
+             * Studies
+             * @description the running (or cancelling) study and the last one that ended
+             */
+            studies?: components["schemas"]["LiveStudy"][];
             /** @description the streaming run (null: none) */
             run: components["schemas"]["LiveRunInfo"] | null;
             /**
@@ -3991,6 +4486,57 @@ export interface components {
              * @default null
              */
             queue?: components["schemas"]["LiveQueue"] | null;
+            /**
+             * Studies
+             * @description the running (or cancelling) study and the last one that ended
+             */
+            studies?: components["schemas"]["LiveStudy"][];
+        };
+        /**
+         * LiveStudy
+         * @description A study running on the server (``hils.app.studies.study_manager``), or the last one
+         *     that ended.
+         */
+        LiveStudy: {
+            /** Id */
+            id: number;
+            /** Name */
+            name: string;
+            /**
+             * State
+             * @enum {string}
+             */
+            state: "running" | "cancelling" | "completed" | "cancelled" | "failed";
+            /**
+             * Total
+             * @description points of the design
+             */
+            total: number;
+            /**
+             * Done
+             * @description points computed (earlier runs included)
+             */
+            done: number;
+            /**
+             * Failed
+             * @description points whose run failed
+             */
+            failed: number;
+            /**
+             * Rate Per Min
+             * @description points per minute of this run
+             */
+            rate_per_min: number;
+            /**
+             * Eta S
+             * @description time left at that rate [s] (null: not known)
+             */
+            eta_s: number | null;
+            /**
+             * Workers
+             * @description Dask workers
+             */
+            workers: number;
         };
         /**
          * LiveSubscribe
@@ -6227,6 +6773,681 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+        };
+    };
+    list_studies_api_studies_get: {
+        parameters: {
+            query?: {
+                limit?: number;
+                offset?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyPublic"][];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    create_study_api_studies_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["StudyDocument"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyPublic"];
+                };
+            };
+            /** @description a conflict: detail says which */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description invalid field: detail[].loc and detail[].field name it */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    get_study_api_studies__study_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyPublic"];
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    replace_study_api_studies__study_id__put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["StudyReplace"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyPublic"];
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a conflict: detail says which */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description invalid field: detail[].loc and detail[].field name it */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    delete_study_api_studies__study_id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a conflict: detail says which */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    list_versions_api_studies__study_id__versions_get: {
+        parameters: {
+            query?: {
+                limit?: number;
+                offset?: number;
+            };
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyVersionPublic"][];
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    study_toml_api_studies__study_id__study_toml_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/plain": unknown;
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    study_parameters_api_study_parameters_get: {
+        parameters: {
+            query: {
+                /** @description a campaign's name */
+                campaign: string;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyParameterPublic"][];
+                };
+            };
+            /** @description no such campaign */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    run_study_api_studies__study_id__run_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: {
+            content: {
+                "application/json": components["schemas"]["StudyRunRequest"] | null;
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyPublic"];
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a conflict: detail says which */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    cancel_study_api_studies__study_id__cancel_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyPublic"];
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a conflict: detail says which */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    study_results_api_studies__study_id__results_get: {
+        parameters: {
+            query?: {
+                /** @description a column's name */
+                sort?: string | null;
+                order?: "asc" | "desc";
+                limit?: number;
+                offset?: number;
+            };
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyResults"];
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description invalid field: detail[].loc and detail[].field name it */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    study_results_csv_api_studies__study_id__results_csv_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/csv": unknown;
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    study_results_parquet_api_studies__study_id__results_parquet_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/vnd.apache.parquet": unknown;
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    study_point_api_studies__study_id__points__index__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+                /** @description a point of the design, from 0 */
+                index: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudyPointPublic"];
+                };
+            };
+            /** @description no such study, or the point is not computed */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    point_campaign_api_studies__study_id__points__index__campaign_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+                /** @description a point of the design, from 0 */
+                index: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PointCampaignRequest"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CampaignPublic"];
+                };
+            };
+            /** @description no such study or point */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a conflict: detail says which */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description invalid field: detail[].loc and detail[].field name it */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    study_sensitivity_api_studies__study_id__sensitivity_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                study_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["StudySensitivity"];
+                };
+            };
+            /** @description no such study (or deleted) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a conflict: detail says which */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
             };
         };
     };
