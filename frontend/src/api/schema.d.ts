@@ -1107,7 +1107,7 @@ export interface paths {
         /**
          * Replace Study
          * @description A new version of the document (an identical one keeps the version); when its design
-         *     has other points than the stored results', those results are cleared.
+         *     has other points than the stored results' (or another campaign), those are cleared.
          */
         put: operations["replace_study_api_studies__study_id__put"];
         post?: never;

@@ -155,8 +155,14 @@ def _parsed(row: StudyRow) -> Study | None:
         return None
 
 
-def _public(row: StudyRow) -> StudyPublic:
+def _public(row: StudyRow, manager: StudyManager | None = None) -> StudyPublic:
+    """The row as the API shows it; a running study's progress from its manager (fresher than
+    the row's, which is written at most twice a second)."""
     s = _parsed(row)
+    progress = row.progress
+    job = manager.running() if manager is not None else None
+    if job is not None and job.study_id == row.id and job.progress:
+        progress = job.progress
     return StudyPublic(
         id=row.id,
         name=row.name,
@@ -169,7 +175,7 @@ def _public(row: StudyRow) -> StudyPublic:
         created_at=row.created_at,
         updated_at=row.updated_at,
         state=row.state,
-        progress=StudyProgress.model_validate(row.progress) if row.progress else None,
+        progress=StudyProgress.model_validate(progress) if progress else None,
         error=row.error,
         started_at=row.started_at,
         ended_at=row.ended_at,
@@ -209,12 +215,14 @@ def _busy(manager: StudyManager, row: StudyRow, what: str) -> None:
 # ---------------------------------------------------------------------------- CRUD
 @router.get("/studies", response_model=list[StudyPublic])
 def list_studies(
+    request: Request,
     db: SessionDep,
     _user: ViewerUser,
     limit: Annotated[int, Query(ge=1, le=1000)] = 200,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ) -> list[StudyPublic]:
-    return [_public(r) for r in study_store.list_live(db, limit, offset)]
+    manager = getattr(request.app.state, "study_manager", None)
+    return [_public(r, manager) for r in study_store.list_live(db, limit, offset)]
 
 
 @router.post(
@@ -236,8 +244,8 @@ def create_study(
 
 
 @router.get("/studies/{study_id}", response_model=StudyPublic, responses=NOT_FOUND)
-def get_study(study_id: IdPath, db: SessionDep, _user: ViewerUser) -> StudyPublic:
-    return _public(live_row(db, study_id))
+def get_study(study_id: IdPath, request: Request, db: SessionDep, _user: ViewerUser) -> StudyPublic:
+    return _public(live_row(db, study_id), getattr(request.app.state, "study_manager", None))
 
 
 @router.put(
