@@ -246,8 +246,11 @@ def test_run_to_completion_results_points_and_campaign(client, login):
     assert s["progress"]["total"] == s["progress"]["done"] == 4 and s["progress"]["failed"] == 0
     assert s["progress"]["workers"] == 1 and s["ended_at"] is not None
     assert _db_points(client, sid) == [0, 1, 2, 3]
-    live = client.app.state.run_manager.hub.state["studies"]
-    assert [(x.id, x.state, x.done) for x in live] == [(sid, "completed", 4)]
+    hub = client.app.state.run_manager.hub
+    deadline = time.monotonic() + 10.0
+    while hub.state["studies"][0].state != "completed" and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert [(x.id, x.state, x.done) for x in hub.state["studies"]] == [(sid, "completed", 4)]
     assert {"study.run", "study.end"} <= set(_actions(client))
 
     res = client.get(f"/api/studies/{sid}/results", headers=viewer).json()
@@ -396,7 +399,7 @@ def test_cancel_then_run_again_resumes_the_missing_points(client, login, monkeyp
 
     # the API's cancel while it runs (here: before its first point)
     r = client.post(f"/api/studies/{sid}/run", json={"fresh": True}, headers=eng)
-    assert r.status_code == 202 and r.json()["progress"] is None
+    assert r.status_code == 202 and r.json()["state"] == "running"
     second = client.post(f"/api/studies/{sid}/run", headers=eng)
     assert second.status_code == 409 and "running" in second.json()["detail"]
     r = client.post(f"/api/studies/{sid}/cancel", headers=eng)

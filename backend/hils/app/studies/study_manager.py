@@ -306,8 +306,8 @@ class StudyManager:
             with self._lock:
                 if self.job is job:
                     self.job = None
-            job.done.set()
             self._publish()
+            job.done.set()
 
     # ------------------------------------------------------------------ the consoles
     @staticmethod
