@@ -36,7 +36,7 @@ def test_a_study_from_the_form_to_a_campaign(page_as, server):
     page.get_by_test_id("studies-list").wait_for()
     page.get_by_test_id("new-study").click()
     page.get_by_test_id("study-name").fill("e2e-study")
-    page.get_by_test_id("study-campaign").select_option(label=re.compile("demo-simulation"))
+    page.get_by_test_id("study-campaign").select_option("demo-simulation")
     page.get_by_test_id("study-design").select_option("lhs")
     page.get_by_test_id("study-samples").fill("6")
 

@@ -79,7 +79,7 @@ export function StudyOutputs({ form, errors, disabled, onChange }: Props) {
           field="execution.points_per_task"
           label="Points per task"
           value={form.pointsPerTask}
-          note="points one cluster task runs"
+          note="points one cluster task runs; 0: automatic (about 8 tasks per worker)"
           onInput={(v) => onChange({ pointsPerTask: v })}
           error={errors["execution.points_per_task"]}
           disabled={disabled}

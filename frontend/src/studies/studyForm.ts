@@ -109,11 +109,20 @@ export function newForm(campaign: string): StudyForm {
     samples: "32",
     seed: "0",
     params: [],
-    figures: ["shaft_torque_peak_Nm", "swing_energy_recovered_fraction"],
+    // the server's defaults (studies/study_spec.py DEFAULT_FIGURES) and the recovered fraction
+    figures: [
+      "shaft_torque_peak_Nm",
+      "shaft_torque_rms_Nm",
+      "swing_energy_in_J",
+      "swing_energy_recovered_J",
+      "swing_energy_recovered_fraction",
+      "electrical_energy_drawn_J",
+      "electrical_energy_regenerated_J",
+    ],
     assessments: true,
     traceSignals: "",
-    traceEvery: "0.01",
-    pointsPerTask: "1",
+    traceEvery: "0.05",
+    pointsPerTask: "0", // automatic: about 8 tasks per worker
   };
 }
 
@@ -348,7 +357,7 @@ export function buildStudy(form: StudyForm, infos: readonly StudyParameterInfo[]
   }
   const every = num(form.traceEvery);
   if (every === null || Number.isNaN(every) || every <= 0) bad("outputs.trace_every_s", "a time above 0 [s]", every !== null);
-  const ppt = int("execution.points_per_task", form.pointsPerTask, 1);
+  const ppt = int("execution.points_per_task", form.pointsPerTask, 0);
   if (blocking) return { doc: null, errors };
   const doc: StudyDocument = {
     study: { name: form.name.trim(), description: form.description, campaign: form.campaign },
@@ -358,9 +367,9 @@ export function buildStudy(form: StudyForm, infos: readonly StudyParameterInfo[]
       figures: [...form.figures],
       assessments: form.assessments,
       trace_signals: listOf(form.traceSignals),
-      trace_every_s: every ?? 0.01,
+      trace_every_s: every ?? 0.05,
     },
-    execution: { points_per_task: ppt ?? 1 },
+    execution: { points_per_task: ppt ?? 0 },
   };
   return { doc, errors };
 }
