@@ -190,3 +190,5 @@ assessments_removed  # unused variable (backend/hils/app/schemas/campaigns.py)
 raised_at  # unused variable (backend/hils/app/core/tables.py, backend/hils/app/schemas/alarms.py)
 acknowledged  # unused variable (backend/hils/app/schemas/alarms.py)
 cleared  # unused variable (backend/hils/app/schemas/live.py)
+# studies (issue 16): Dask calls a worker plugin's setup on each worker
+_.setup  # unused method (backend/hils/studies/executor.py: StudyWorkerPlugin)

@@ -66,10 +66,11 @@ def test_a_study_from_the_form_to_a_campaign(page_as, server):
     page.get_by_test_id("run-study").click()
     progress = page.get_by_test_id("study-progress")
     _wait_until(lambda: "6 / 6 points" in progress.inner_text(), 240, "the study's six points")
-    study = server.api("GET", f"/api/studies/{study_id}", token=server.admin())
     _wait_until(
-        lambda: server.api("GET", f"/api/studies/{study_id}", token=server.admin())["state"]
-        == "completed",
+        lambda: (
+            server.api("GET", f"/api/studies/{study_id}", token=server.admin())["state"]
+            == "completed"
+        ),
         60,
         "the study completed",
     )
@@ -80,7 +81,9 @@ def test_a_study_from_the_form_to_a_campaign(page_as, server):
     _wait_until(lambda: table.locator("tbody tr").count() == 6, 30, "six result rows")
     page.get_by_test_id("scatter-plot").wait_for()
     page.get_by_test_id("parallel-plot").wait_for()
-    page.get_by_test_id("sensitivity-bars").or_(page.get_by_test_id("sensitivity-note")).first.wait_for()
+    page.get_by_test_id("sensitivity-bars").or_(
+        page.get_by_test_id("sensitivity-note")
+    ).first.wait_for()
     shot(page, "study-results")
 
     page.get_by_test_id("open-point-0").click()

@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from hils.realtime.campaign import Campaign
@@ -371,8 +370,3 @@ class StudyRunner:
     def _report(self, prog: Progress) -> None:
         if self.on_progress is not None:
             self.on_progress(prog)
-
-
-def points_values(study: Study) -> tuple[list[str], np.ndarray]:
-    """(keys, points) of the study's design: what ``results_store`` rows are keyed by."""
-    return [p.key for p in study.parameters], design_points(study)

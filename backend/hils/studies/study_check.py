@@ -92,7 +92,7 @@ def check_study(study: Study, campaign: Campaign, models_dir: Path | None) -> No
 def _unknown_key(key: str, declared: dict[str, Param]) -> str:
     table, _, leaf = key.rpartition(".")
     for k, p in declared.items():  # the right parameter with another unit token
-        t, _, lf = k.rpartition(".")
+        t = k.rpartition(".")[0]
         if t == table and (leaf == p.name or leaf.startswith(p.name + "_")) and k != key:
             return f"wrong unit: expected key {k!r} (unit {p.unit})"
     close = difflib.get_close_matches(key, list(declared), 3, 0.6)

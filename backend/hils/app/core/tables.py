@@ -317,9 +317,6 @@ class QueueControl(Base):
 
 
 # ---------------------------------------------------------------------------- studies (issue 16)
-STUDY_STATES = ("idle", "running", "cancelling", "completed", "cancelled", "failed", "interrupted")
-
-
 class Study(Base):
     """A study document (``hils.studies.study_spec.Study.to_dict()``) and its last run's state
     (``hils.app.studies.study_manager``). Soft delete like campaigns: ``deleted_at`` set; the
@@ -347,7 +344,7 @@ class Study(Base):
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
     deleted_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
-    state: Mapped[str] = mapped_column(String(16), default="idle", index=True)  # STUDY_STATES
+    state: Mapped[str] = mapped_column(String(16), default="idle", index=True)  # StudyState
     progress: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     error: Mapped[str] = mapped_column(Text, default="")
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
