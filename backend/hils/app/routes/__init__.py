@@ -26,6 +26,8 @@ from .run_traces import router as run_traces_router
 from .runs import router as runs_router
 from .scene import router as scene_router
 from .studies import router as studies_router
+from .study_results import router as study_results_router
+from .study_runs import router as study_runs_router
 from .trips import router as trips_router
 from .users import router as users_router
 
@@ -51,4 +53,6 @@ ROUTERS: list[APIRouter] = [
     host_router,
     queue_router,
     studies_router,
+    study_runs_router,
+    study_results_router,
 ]
