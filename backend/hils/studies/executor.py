@@ -10,21 +10,29 @@ scheduler (``HILS_DASK_SCHEDULER=tcp://host:8786``), batched tasks, results stor
   worker by ``StudyWorkerPlugin``, which also loads the solver's numba kernels there once (a
   short run of the machine), so no point pays for them. ``models_path`` instead names a
   directory every worker reads (a shared path).
-- **Batches**: points go in tasks of ``points_per_task`` (automatic: about 8 tasks per worker,
-  at most ``MAX_AUTO_BATCH`` points), so the scheduler's per-task cost (a few ms) stays small
-  against the points' runs, and a lost worker costs only its tasks: Dask reruns them
-  elsewhere (``retries``), and a batch computed twice is stored once.
+- **Batches**: points go in tasks of ``points_per_task`` (automatic: about
+  ``TASKS_PER_WORKER`` tasks per worker, at most ``MAX_AUTO_BATCH`` points), so the
+  scheduler's per-task cost (a few ms) stays small against the points' runs while the last
+  tasks still spread over every worker (the tail of a study is at most one small task), and a
+  lost worker costs only its tasks: Dask reruns them elsewhere (``retries``), and a batch
+  computed twice is stored once.
 - **Resume**: points already stored in the study directory are not sent again.
-- **Cancel**: ``cancel()`` (any thread) stops sending, cancels the tasks not finished and
-  returns; what finished is stored.
+- **Cancel**: ``cancel()`` (any thread) or Ctrl-C stops sending and cancels the tasks not
+  finished; a running batch sees its task cancelled and stops after its current point, and the
+  run waits for that (``DRAIN_S`` at most) so that no worker is closed under a running point.
+  What finished is stored.
+- **Logs**: an embedded cluster logs warnings and errors only; its scheduler's HTTP endpoint
+  (health, metrics; no dashboard) binds a free loopback port rather than trying 8787.
 """
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 import math
 import os
+import queue
 import tempfile
 import threading
 import time
@@ -34,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
+from distributed.worker import thread_state
 
 from hils.realtime.campaign import Campaign
 
@@ -42,8 +51,10 @@ from .design import design_points
 from .study_spec import Study
 
 SCHEDULER_ENV = "HILS_DASK_SCHEDULER"
-TASKS_PER_WORKER = 8
+TASKS_PER_WORKER = 24  # the tail: at most 1/24 of a worker's share waits on one task
 MAX_AUTO_BATCH = 50
+DRAIN_S = 30.0  # cancel: how long to wait for running batches to stop after their point
+POLL_S = 0.2  # how often the run looks at cancel() while no batch completes
 TASK_RETRIES = 3
 WARM_UP_S = 0.05  # the plugin's run of the machine: enough to load every kernel
 
@@ -128,7 +139,12 @@ class StudyWorkerPlugin(WorkerPlugin):
         self.campaign = campaign
         self.models_path = models_path
 
-    def setup(self, worker: Any) -> None:
+    async def setup(self, worker: Any) -> None:
+        # in a thread: a cold numba cache compiles for minutes, and the worker's event loop
+        # must keep answering the scheduler's heartbeats meanwhile
+        await asyncio.get_running_loop().run_in_executor(None, self._setup, worker)
+
+    def _setup(self, worker: Any) -> None:
         if self.models_path:
             models = Path(self.models_path)
         else:
@@ -163,8 +179,21 @@ def run_batch(
 
     from .point_run import run_point
 
-    models = Path(get_worker().hils_models_dir)  # type: ignore[attr-defined]
-    return [run_point(study, campaign, i, values, models) for i, values in batch]
+    worker = get_worker()
+    models = Path(worker.hils_models_dir)  # type: ignore[attr-defined]
+    key = getattr(thread_state, "key", None)
+    out: list[dict[str, Any]] = []
+    for i, values in batch:
+        ts = worker.state.tasks.get(key) if key is not None else None
+        if ts is not None and ts.state == "cancelled":  # the study was cancelled: stop here
+            break
+        out.append(run_point(study, campaign, i, values, models))
+    return out
+
+
+def _running_keys(dask_worker: Any) -> list[str]:
+    """The keys a worker's threads are running (cancelled ones still finishing included)."""
+    return [str(ts.key) for ts in dask_worker.state.all_running_tasks]
 
 
 def batch_size(n_points: int, n_workers: int, requested: int = 0) -> int:
@@ -232,6 +261,9 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         processes=True,
         host="127.0.0.1",
         dashboard_address=None,
+        # the scheduler's HTTP routes (health, metrics) start even without a dashboard: on a
+        # free loopback port, not 8787 (a UserWarning when another cluster holds it)
+        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
         silence_logs=logging.WARNING,
         security=security,
     )
@@ -244,7 +276,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
 
 
 def _n_workers(client: Any) -> int:
-    return len(client.scheduler_info(n_workers=-1).get("workers", {}))
+    """The workers connected now (the scheduler's count; no per-worker details fetched)."""
+    return int(client.scheduler_info(n_workers=0).get("n_workers", 0))
 
 
 class StudyRunner:
@@ -260,6 +293,7 @@ class StudyRunner:
         on_batch: Callable[[list[dict[str, Any]]], None] | None = None,
         on_progress: Callable[[Progress], None] | None = None,
         fresh: bool = False,
+        on_stage: Callable[[str], None] | None = None,
     ) -> None:
         self.study = study
         self.campaign = campaign
@@ -268,6 +302,7 @@ class StudyRunner:
         self.models_path = models_path
         self.on_batch = on_batch
         self.on_progress = on_progress
+        self.on_stage = on_stage  # a line before each stage (kernels loading, points running)
         self.points = design_points(study)
         self.keys = [p.key for p in study.parameters]
         self._cancel = threading.Event()
@@ -298,9 +333,7 @@ class StudyRunner:
 
     def run(self, client: Any) -> StudyOutcome:
         """Send the missing points, store each batch as it completes; blocks until the study
-        is complete, cancelled, or the cluster failed."""
-        from distributed import as_completed
-
+        is complete, cancelled (``cancel()`` or Ctrl-C), or the cluster failed."""
         t0 = time.perf_counter()
         stored = results_store.read_rows(self.out_dir)
         n_workers = max(1, _n_workers(client))
@@ -316,12 +349,15 @@ class StudyRunner:
         batches = self.batches(n_workers)
         if not batches:
             return out
+        self._stage(f"loading the solver's kernels on {n_workers} worker(s)")
         client.register_plugin(
             StudyWorkerPlugin(
                 model_bundle(self.campaign, self.models_dir), self.campaign, self.models_path
             ),
             name=StudyWorkerPlugin.name,
         )
+        self._stage(f"running {sum(map(len, batches))} points in {len(batches)} tasks")
+        t0 = time.perf_counter()  # the rate counts the points' runs, not the kernels' loading
         futures = client.map(
             run_batch,
             [self.study] * len(batches),
@@ -334,38 +370,76 @@ class StudyRunner:
                 for b in batches
             ],
         )
-        seen: set[int] = set()
         try:
-            for fut in as_completed(futures, loop=client.loop):
-                if self._cancel.is_set():
-                    out.state = "cancelled"
-                    break
-                try:
-                    results = fut.result()
-                except Exception as exc:  # a task failed every retry: the cluster's problem
-                    out.state, out.error = "failed", f"{type(exc).__name__}: {exc}"
-                    break
-                fresh = [r for r in results if r["index"] not in seen]
-                seen.update(r["index"] for r in fresh)
-                if not fresh:
-                    continue
-                out.batches.append(
-                    results_store.write_batch(self.out_dir, fresh, self.keys, self.points)
-                )
-                prog.done += len(fresh)
-                prog.failed += sum(r["status"] != "ok" for r in fresh)
-                prog.elapsed_s = time.perf_counter() - t0
-                prog.workers = max(1, _n_workers(client))
-                if self.on_batch is not None:
-                    self.on_batch(fresh)
-                self._report(prog)
+            self._collect(client, futures, prog, out, t0)
+        except KeyboardInterrupt:  # Ctrl-C: as cancel(); what is stored stays
+            self._cancel.set()
+            out.state = "cancelled"
         finally:
-            client.cancel([f for f in futures if not f.done()])
+            self._drain(client, futures)
         prog.elapsed_s = time.perf_counter() - t0
         if out.state == "completed" and self._cancel.is_set() and prog.done < prog.total:
             out.state = "cancelled"
         self._report(prog)
         return out
+
+    def _collect(
+        self, client: Any, futures: list[Any], prog: Progress, out: StudyOutcome, t0: float
+    ) -> None:
+        finished: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        for f in futures:
+            f.add_done_callback(finished.put)
+        pending, seen = len(futures), set[int]()
+        while pending:
+            if self._cancel.is_set():
+                out.state = "cancelled"
+                return
+            try:
+                fut = finished.get(timeout=POLL_S)
+            except queue.Empty:
+                continue
+            pending -= 1
+            try:
+                results = fut.result()
+            except Exception as exc:  # a task failed every retry: the cluster's problem
+                out.state, out.error = "failed", f"{type(exc).__name__}: {exc}"
+                return
+            fresh = [r for r in results if r["index"] not in seen]
+            seen.update(r["index"] for r in fresh)
+            if not fresh:
+                continue
+            out.batches.append(
+                results_store.write_batch(self.out_dir, fresh, self.keys, self.points)
+            )
+            prog.done += len(fresh)
+            prog.failed += sum(r["status"] != "ok" for r in fresh)
+            prog.elapsed_s = time.perf_counter() - t0
+            prog.workers = max(1, _n_workers(client))
+            if self.on_batch is not None:
+                self.on_batch(fresh)
+            self._report(prog)
+
+    def _drain(self, client: Any, futures: list[Any]) -> None:
+        """Cancel the unfinished tasks and wait (``DRAIN_S`` at most) until no worker runs one:
+        a running batch stops after its current point (``run_batch``)."""
+        left = [f for f in futures if not f.done()]
+        if not left:
+            return
+        client.cancel(left)
+        keys = {f.key for f in left}
+        deadline = time.monotonic() + DRAIN_S
+        while time.monotonic() < deadline:
+            # the workers' own view: the scheduler forgets a cancelled task at once, while the
+            # worker's thread still runs its current point
+            running = client.run(_running_keys)
+            if not any(k in keys for ks in running.values() for k in ks):
+                return
+            time.sleep(0.05)
+        log.warning("study %s: tasks still running %.0f s after cancel", self.study.name, DRAIN_S)
+
+    def _stage(self, text: str) -> None:
+        if self.on_stage is not None:
+            self.on_stage(text)
 
     def _report(self, prog: Progress) -> None:
         if self.on_progress is not None:
