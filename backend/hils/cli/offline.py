@@ -174,7 +174,7 @@ def simulate(
 
 @main.group()
 def study() -> None:
-    """Numerical studies of the solver (the paper's comparisons)."""
+    """Studies: the solver's step sizes (stability) and a campaign's parameters (run, check)."""
 
 
 def _dt_list(ctx: click.Context, param: click.Parameter, value: str) -> tuple[float, ...]:
