@@ -115,6 +115,10 @@ def main() -> None:
 
     sequence_bench.print_section(table, args.quick)
 
+    from tests.benchmarks import study_bench  # studies on Dask: per point vs the bare run
+
+    study_bench.print_section(table, args.quick)
+
     from tests.benchmarks import peers  # solver peers (CVODE, scipy) and the convergence table
 
     peers.print_section(table, args.quick)

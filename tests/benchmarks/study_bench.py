@@ -1,0 +1,197 @@
+"""Studies on Dask (``make bench``): what a point costs on a cluster against the bare run.
+
+Rows, each measured in this one run:
+
+* the bare run: ``Simulation.run`` of the 16 s digging cycle (excavator-20t, simulation mode),
+  median of repeats, at 10 ms and 1 ms: the peer every study row is compared with;
+* a study of the demo campaign at that step (LHS over the reducer stiffness and the payload,
+  ``cycle.time_scale`` left at 1 so every point is the bare run's work) on a ``LocalCluster``
+  of 1 and of 2 worker processes: points per minute from the first task sent to the last
+  result stored (the cluster's start and the workers' kernel loading are a fixed cost, shown
+  apart), the per-point overhead against the bare run (``wall x workers / points - bare``),
+  split into the point's own extras (machine and cycle loaded, figures, trace: the point's
+  ``wall_s`` minus the bare run) and the rest (Dask, storing), and the parallel efficiency
+  (2-worker throughput over twice the 1-worker one);
+* a 1,000-point LHS study at 10 ms on 2 workers, wall time from nothing (cluster start,
+  kernels, points, results stored).
+
+Goals (issue 16): per-point overhead <= 5 % of the bare run at 1 ms, parallel efficiency
+>= 90 % on 2 workers, the 1,000-point study < 2 min. On a 2-core host the client, scheduler and
+both workers share the two cores, so the 2-worker rows measure the host as much as Dask.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hils.physics.model.cycle import load_cycle
+from hils.physics.model.machine import default_models_dir, load_machine
+from hils.physics.simulation import Simulation
+from hils.physics.solver.newmark import NewmarkSettings
+from hils.realtime.campaign import Campaign, load_campaign
+from hils.studies.executor import StudyRunner, dask_client
+from hils.studies.study_spec import Study, parse_study
+
+GOAL_OVERHEAD = 0.05
+GOAL_EFFICIENCY = 0.90
+GOAL_1000_S = 120.0
+
+
+def campaign(dt_s: float) -> Campaign:
+    c = load_campaign(default_models_dir() / "campaigns" / "demo-simulation.toml")
+    return dataclasses.replace(c, dt_s=dt_s)
+
+
+def study(n: int) -> Study:
+    return parse_study(
+        {
+            "study": {"name": f"bench-{n}", "campaign": "demo-simulation"},
+            "space": {"design": "lhs", "samples": n, "seed": 1},
+            "parameters": [
+                {"key": "reducer.torsional_stiffness_N_m_per_rad", "min": 2.5e7, "max": 1e8,
+                 "scale": "log"},
+                {"key": "linkage.bucket.payload_mass_kg", "min": 0.0, "max": 1440.0},
+            ],
+        }
+    )  # fmt: skip
+
+
+def bare_run_s(dt_s: float, repeats: int) -> float:
+    """Median wall time of ``Simulation.run`` of the whole cycle (the machine loaded once)."""
+    m = load_machine("excavator-20t", mode="simulation")
+    c = load_cycle("digging-90deg")
+    Simulation(m, NewmarkSettings(dt_s), cycle=c).run(0.05)  # the kernels loaded
+    walls = []
+    for _ in range(repeats):
+        sim = Simulation(m, NewmarkSettings(dt_s), cycle=c)
+        t0 = time.perf_counter()
+        assert sim.run().completed
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls)
+
+
+@dataclasses.dataclass
+class StudyTiming:
+    points: int
+    workers: int
+    wall_s: float  # first task sent to last result stored
+    start_s: float  # kernels loaded on the workers (the cluster's start not included)
+    point_wall_s: float  # median of the points' own wall_s
+    failed: int
+
+    @property
+    def per_min(self) -> float:
+        return 60.0 * self.points / self.wall_s
+
+
+def time_study(client: Any, s: Study, c: Campaign) -> StudyTiming:
+    walls: list[float] = []
+    stages: list[float] = []
+    with tempfile.TemporaryDirectory(prefix="hils-study-bench-") as tmp:
+        runner = StudyRunner(
+            s,
+            c,
+            Path(tmp),
+            on_batch=lambda rs: walls.extend(r["wall_s"] for r in rs),
+            on_stage=lambda _text: stages.append(time.perf_counter()),
+        )
+        out = runner.run(client)
+    assert out.state == "completed", out.error
+    return StudyTiming(
+        points=out.progress.done,
+        workers=out.progress.workers,
+        wall_s=out.progress.elapsed_s,
+        start_s=stages[1] - stages[0],
+        point_wall_s=statistics.median(walls),
+        failed=out.progress.failed,
+    )
+
+
+def _pct(x: float) -> str:
+    return f"{100.0 * x:+.1f} %"
+
+
+def print_section(table: Callable[[str, list[str], list[list[str]]], None], quick: bool) -> None:
+    steps = {0.01: 32 if quick else 64, 0.001: 8 if quick else 16}  # points per study
+    load_before = os.getloadavg()[0]
+    bare = {dt: bare_run_s(dt, 3 if quick else (9 if dt > 0.005 else 5)) for dt in steps}
+    timings: dict[tuple[float, int], StudyTiming] = {}
+    cluster_start: dict[int, float] = {}
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        with dask_client(workers=workers) as client:
+            cluster_start[workers] = time.perf_counter() - t0
+            for dt, n in steps.items():
+                timings[dt, workers] = time_study(client, study(n), campaign(dt))
+    rows = []
+    for dt in steps:
+        b = bare[dt]
+        one, two = timings[dt, 1], timings[dt, 2]
+        eff = two.per_min / (2.0 * one.per_min)
+        for t in (one, two):
+            per_point = t.wall_s * t.workers / t.points
+            rows.append(
+                [f"{dt * 1e3:g} ms", str(t.workers), str(t.points), f"{b:.3f}",
+                 f"{t.point_wall_s:.3f}", f"{per_point:.3f}", f"{t.per_min:.0f}",
+                 _pct(per_point / b - 1.0), _pct(t.point_wall_s / b - 1.0),
+                 _pct((per_point - t.point_wall_s) / b),
+                 f"{100 * eff:.0f} %" if t.workers == 2 else "-",
+                 f"{t.start_s:.1f}", str(t.failed)]
+            )  # fmt: skip
+    table(
+        "Studies on Dask: the 16 s digging cycle per point vs the bare Simulation.run "
+        "(LocalCluster, 1 thread per worker; medians)",
+        ["dt", "workers", "points", "bare run s", "point wall s", "wall x workers / point s",
+         "points/min", "overhead vs bare", "of it: in the point", "of it: Dask + store",
+         "parallel efficiency", "kernels loaded s", "failed"],
+        rows,
+    )  # fmt: skip
+
+    n_big = 200 if quick else 1000
+    t0 = time.perf_counter()
+    with dask_client(workers=2) as client:
+        big = time_study(client, study(n_big), campaign(0.01))
+    total = time.perf_counter() - t0
+    o1 = timings[0.001, 1]
+    overhead_1ms = o1.wall_s / o1.points / bare[0.001] - 1.0
+    eff_1ms = timings[0.001, 2].per_min / (2.0 * o1.per_min)
+    eff_10ms = timings[0.01, 2].per_min / (2.0 * timings[0.01, 1].per_min)
+    table(
+        "Studies on Dask: the issue's goals (this run)",
+        ["figure", "measured", "goal", "met"],
+        [
+            ["per-point overhead vs bare, 1 ms, 1 worker", _pct(overhead_1ms),
+             f"<= {100 * GOAL_OVERHEAD:.0f} %", "yes" if overhead_1ms <= GOAL_OVERHEAD else "no"],
+            ["parallel efficiency, 2 workers, 1 ms", f"{100 * eff_1ms:.0f} %",
+             f">= {100 * GOAL_EFFICIENCY:.0f} %", "yes" if eff_1ms >= GOAL_EFFICIENCY else "no"],
+            ["parallel efficiency, 2 workers, 10 ms", f"{100 * eff_10ms:.0f} %",
+             f">= {100 * GOAL_EFFICIENCY:.0f} %", "yes" if eff_10ms >= GOAL_EFFICIENCY else "no"],
+            [f"{n_big}-point LHS at 10 ms, 2 workers, wall from nothing", f"{total:.1f} s",
+             f"< {GOAL_1000_S:.0f} s (1,000 points)",
+             ("yes" if total < GOAL_1000_S else "no") if n_big == 1000 else "(quick)"],
+            [f"  of it: cluster start / kernels loaded / points ({big.per_min:.0f} per min)",
+             f"{total - big.start_s - big.wall_s:.1f} / {big.start_s:.1f} / {big.wall_s:.1f} s",
+             "", ""],
+            ["LocalCluster start, 1 / 2 workers",
+             f"{cluster_start[1]:.1f} / {cluster_start[2]:.1f} s", "", ""],
+            [f"host: {os.cpu_count()} CPUs, load average (1 min) before / after",
+             f"{load_before:.1f} / {os.getloadavg()[0]:.1f}", "", ""],
+        ],
+    )  # fmt: skip
+
+
+if __name__ == "__main__":
+    import argparse
+
+    from tests.benchmarks.run_all import table as _table
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="fewer points and repeats")
+    print_section(_table, quick=ap.parse_args().quick)
