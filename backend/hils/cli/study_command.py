@@ -118,7 +118,7 @@ class Console:
         self.lock = threading.Lock()
         self.stage = ""
         self.since = time.monotonic()
-        self.last_line, self.last_text = 0.0, ""
+        self.last_line, self.last_done = 0.0, -1
         self.bar_open = False
         self.stop = threading.Event()
         self.watcher = threading.Thread(target=self._watch, name="study-console", daemon=True)
@@ -142,11 +142,11 @@ class Console:
             if self.tty:
                 click.echo("\r" + line, err=True, nl=False)
                 self.bar_open = True
-            elif line != self.last_text and (
+            elif p.done != self.last_done and (
                 p.done == p.total or self.since - self.last_line >= LINE_EVERY_S
             ):
                 click.echo(line, err=True)
-                self.last_line, self.last_text = self.since, line
+                self.last_line, self.last_done = self.since, p.done
 
     def _watch(self) -> None:
         while not self.stop.wait(1.0):

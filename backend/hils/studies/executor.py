@@ -33,6 +33,7 @@ import logging
 import math
 import os
 import queue
+import signal
 import tempfile
 import threading
 import time
@@ -228,6 +229,21 @@ def cluster_security() -> Any:
 
 
 @contextlib.contextmanager
+def _interrupts_here_only() -> Iterator[None]:
+    """SIGINT ignored while the embedded cluster spawns its worker processes: they inherit
+    it, so a Ctrl-C (sent to the whole foreground process group) reaches this process only,
+    which cancels the study and closes the workers, instead of a traceback from each worker."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
     """A client of the named scheduler (or ``HILS_DASK_SCHEDULER``), else of a fresh
     ``LocalCluster`` of ``workers`` processes on loopback, closed on exit.
@@ -255,18 +271,19 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             client.close()
         return
     security = Security.temporary()
-    cluster = LocalCluster(
-        n_workers=workers or default_workers(),
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        # the scheduler's HTTP routes (health, metrics) start even without a dashboard: on a
-        # free loopback port, not 8787 (a UserWarning when another cluster holds it)
-        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-        silence_logs=logging.WARNING,
-        security=security,
-    )
+    with _interrupts_here_only():
+        cluster = LocalCluster(
+            n_workers=workers or default_workers(),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            # the scheduler's HTTP routes (health, metrics) start even without a dashboard: on a
+            # free loopback port, not 8787 (a UserWarning when another cluster holds it)
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.WARNING,
+            security=security,
+        )
     client = Client(cluster, set_as_default=False, security=security)
     try:
         yield client
