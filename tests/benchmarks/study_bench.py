@@ -2,16 +2,21 @@
 
 Rows, each measured in this one run:
 
-* the bare run: ``Simulation.run`` of the 16 s digging cycle (excavator-20t, simulation mode),
-  median of repeats, at 10 ms and 1 ms: the peer every study row is compared with;
+* the bare run: a ``Simulation`` of the 16 s digging cycle (excavator-20t, simulation mode)
+  built and run (``bare_run_s``), median of repeats, at 10 ms and 1 ms: the peer every study
+  row is compared with, measured here and in the cluster's workers themselves (all of them at
+  once, just before the study: the same processes and host load as the points; the overheads
+  are against this one);
 * a study of the demo campaign at that step (LHS over the reducer stiffness and the payload,
   ``cycle.time_scale`` left at 1 so every point is the bare run's work) on a ``LocalCluster``
   of 1 and of 2 worker processes: points per minute from the first task sent to the last
   result stored (the cluster's start and the workers' kernel loading are a fixed cost, shown
   apart), the per-point overhead against the bare run (``wall x workers / points - bare``),
   split into the point's own extras (machine and cycle loaded, figures, trace: the point's
-  ``wall_s`` minus the bare run) and the rest (Dask, storing), and the parallel efficiency
-  (2-worker throughput over twice the 1-worker one);
+  ``wall_s`` minus the bare run) and the rest (Dask, storing: the workers' share of time in
+  points says how much of the wall Dask leaves idle), and the parallel efficiency (2-worker
+  throughput over twice the 1-worker one; beside it, how much slower the bare run is on both
+  workers at once than on one: what the host's cores, not Dask, cost);
 * a 1,000-point LHS study at 10 ms on 2 workers, wall time from nothing (cluster start,
   kernels, points, results stored).
 
@@ -64,15 +69,16 @@ def study(n: int) -> Study:
 
 
 def bare_run_s(dt_s: float, repeats: int) -> float:
-    """Median wall time of ``Simulation.run`` of the whole cycle (the machine loaded once)."""
+    """Median wall time of a ``Simulation`` of the whole cycle, built (its pre-roll to the
+    initial equilibrium: 300 steps, part of every run) and run, the machine and cycle loaded
+    once: what a point costs without the study (no model files read, no figures, no Dask)."""
     m = load_machine("excavator-20t", mode="simulation")
     c = load_cycle("digging-90deg")
     Simulation(m, NewmarkSettings(dt_s), cycle=c).run(0.05)  # the kernels loaded
     walls = []
     for _ in range(repeats):
-        sim = Simulation(m, NewmarkSettings(dt_s), cycle=c)
         t0 = time.perf_counter()
-        assert sim.run().completed
+        assert Simulation(m, NewmarkSettings(dt_s), cycle=c).run().completed
         walls.append(time.perf_counter() - t0)
     return statistics.median(walls)
 
@@ -84,6 +90,7 @@ class StudyTiming:
     wall_s: float  # first task sent to last result stored
     start_s: float  # kernels loaded on the workers (the cluster's start not included)
     point_wall_s: float  # median of the points' own wall_s
+    point_sum_s: float  # the points' own wall_s, summed
     failed: int
 
     @property
@@ -110,6 +117,7 @@ def time_study(client: Any, s: Study, c: Campaign) -> StudyTiming:
         wall_s=out.progress.elapsed_s,
         start_s=stages[1] - stages[0],
         point_wall_s=statistics.median(walls),
+        point_sum_s=sum(walls),
         failed=out.progress.failed,
     )
 
@@ -124,11 +132,17 @@ def print_section(table: Callable[[str, list[str], list[list[str]]], None], quic
     bare = {dt: bare_run_s(dt, 3 if quick else (9 if dt > 0.005 else 5)) for dt in steps}
     timings: dict[tuple[float, int], StudyTiming] = {}
     cluster_start: dict[int, float] = {}
+    in_worker: dict[tuple[float, int], float] = {}
     for workers in (1, 2):
         t0 = time.perf_counter()
         with dask_client(workers=workers) as client:
             cluster_start[workers] = time.perf_counter() - t0
             for dt, n in steps.items():
+                # the bare run in the workers themselves, all at once, just before the study:
+                # the same processes and the same host load as the points
+                reps = 3 if quick or dt < 0.005 else 7
+                fs = client.map(bare_run_s, [dt] * workers, [reps] * workers, pure=False)
+                in_worker[dt, workers] = statistics.median(client.gather(fs))
                 timings[dt, workers] = time_study(client, study(n), campaign(dt))
     rows = []
     for dt in steps:
@@ -136,21 +150,23 @@ def print_section(table: Callable[[str, list[str], list[list[str]]], None], quic
         one, two = timings[dt, 1], timings[dt, 2]
         eff = two.per_min / (2.0 * one.per_min)
         for t in (one, two):
+            wb = in_worker[dt, t.workers]
             per_point = t.wall_s * t.workers / t.points
             rows.append(
-                [f"{dt * 1e3:g} ms", str(t.workers), str(t.points), f"{b:.3f}",
+                [f"{dt * 1e3:g} ms", str(t.workers), str(t.points), f"{b:.3f}", f"{wb:.3f}",
                  f"{t.point_wall_s:.3f}", f"{per_point:.3f}", f"{t.per_min:.0f}",
-                 _pct(per_point / b - 1.0), _pct(t.point_wall_s / b - 1.0),
-                 _pct((per_point - t.point_wall_s) / b),
-                 f"{100 * eff:.0f} %" if t.workers == 2 else "-",
-                 f"{t.start_s:.1f}", str(t.failed)]
+                 _pct(per_point / wb - 1.0), _pct(t.point_sum_s / t.points / wb - 1.0),
+                 _pct((per_point - t.point_sum_s / t.points) / wb),
+                 f"{100 * t.point_sum_s / (t.wall_s * t.workers):.1f} %",
+                 f"{100 * eff:.0f} %" if t.workers == 2 else "-", str(t.failed)]
             )  # fmt: skip
     table(
         "Studies on Dask: the 16 s digging cycle per point vs the bare Simulation.run "
-        "(LocalCluster, 1 thread per worker; medians)",
-        ["dt", "workers", "points", "bare run s", "point wall s", "wall x workers / point s",
-         "points/min", "overhead vs bare", "of it: in the point", "of it: Dask + store",
-         "parallel efficiency", "kernels loaded s", "failed"],
+        "(LocalCluster, 1 thread per worker; medians; overheads against the bare run in the "
+        "workers)",
+        ["dt", "workers", "points", "bare s (here)", "bare s (in workers)", "point wall s",
+         "wall x workers / point s", "points/min", "overhead vs bare", "of it: in the point",
+         "of it: Dask + store", "workers busy in points", "parallel efficiency", "failed"],
         rows,
     )  # fmt: skip
 
@@ -160,7 +176,9 @@ def print_section(table: Callable[[str, list[str], list[list[str]]], None], quic
         big = time_study(client, study(n_big), campaign(0.01))
     total = time.perf_counter() - t0
     o1 = timings[0.001, 1]
-    overhead_1ms = o1.wall_s / o1.points / bare[0.001] - 1.0
+    overhead_1ms = o1.wall_s / o1.points / in_worker[0.001, 1] - 1.0
+    t2 = timings[0.001, 2]
+    slowdown = in_worker[0.001, 2] / in_worker[0.001, 1]  # the host's share of 2 cores
     eff_1ms = timings[0.001, 2].per_min / (2.0 * o1.per_min)
     eff_10ms = timings[0.01, 2].per_min / (2.0 * timings[0.01, 1].per_min)
     table(
@@ -171,6 +189,10 @@ def print_section(table: Callable[[str, list[str], list[list[str]]], None], quic
              f"<= {100 * GOAL_OVERHEAD:.0f} %", "yes" if overhead_1ms <= GOAL_OVERHEAD else "no"],
             ["parallel efficiency, 2 workers, 1 ms", f"{100 * eff_1ms:.0f} %",
              f">= {100 * GOAL_EFFICIENCY:.0f} %", "yes" if eff_1ms >= GOAL_EFFICIENCY else "no"],
+            ["  of it: 2 workers' bare run vs 1 worker's (host CPU left)", f"{slowdown:.2f}x",
+             "1.00x", ""],
+            ["  of it: workers' time in points, 2 workers, 1 ms",
+             f"{100 * t2.point_sum_s / (t2.wall_s * 2):.1f} %", "", ""],
             ["parallel efficiency, 2 workers, 10 ms", f"{100 * eff_10ms:.0f} %",
              f">= {100 * GOAL_EFFICIENCY:.0f} %", "yes" if eff_10ms >= GOAL_EFFICIENCY else "no"],
             [f"{n_big}-point LHS at 10 ms, 2 workers, wall from nothing", f"{total:.1f} s",
