@@ -83,6 +83,23 @@ def bare_run_s(dt_s: float, repeats: int) -> float:
     return statistics.median(walls)
 
 
+def point_vs_bare(dt_s: float, pairs: int) -> float:
+    """Median ratio of ``run_point`` (model files read, figures) to the bare run, the two
+    interleaved in this process: a shared host's load drifts, a pair's ratio hardly does."""
+    from hils.studies.point_run import run_point
+
+    s, c = study(2), campaign(dt_s)
+    values = {"reducer.torsional_stiffness_N_m_per_rad": 5e7, "linkage.bucket.payload_mass_kg": 0.0}
+    run_point(s, c, 0, values)
+    ratios = []
+    for _ in range(pairs):
+        b = bare_run_s(dt_s, 1)
+        t0 = time.perf_counter()
+        assert run_point(s, c, 0, values)["status"] == "ok"
+        ratios.append((time.perf_counter() - t0) / b)
+    return statistics.median(ratios)
+
+
 @dataclasses.dataclass
 class StudyTiming:
     points: int
@@ -120,6 +137,11 @@ def time_study(client: Any, s: Study, c: Campaign) -> StudyTiming:
         point_sum_s=sum(walls),
         failed=out.progress.failed,
     )
+
+
+def busy(t: StudyTiming) -> float:
+    """The workers' share of the wall spent inside points (the rest: Dask, storing, idle)."""
+    return t.point_sum_s / (t.wall_s * t.workers)
 
 
 def _pct(x: float) -> str:
@@ -177,6 +199,10 @@ def print_section(table: Callable[[str, list[str], list[list[str]]], None], quic
     total = time.perf_counter() - t0
     o1 = timings[0.001, 1]
     overhead_1ms = o1.wall_s / o1.points / in_worker[0.001, 1] - 1.0
+    # drift-robust: the point's extras (interleaved pairs) over the workers' share in points
+    in_point = point_vs_bare(0.001, 3 if quick else 7)
+    busy_1ms = o1.point_sum_s / (o1.wall_s * o1.workers)
+    robust_1ms = in_point / busy_1ms - 1.0
     t2 = timings[0.001, 2]
     slowdown = in_worker[0.001, 2] / in_worker[0.001, 1]  # the host's share of 2 cores
     eff_1ms = timings[0.001, 2].per_min / (2.0 * o1.per_min)
@@ -187,6 +213,9 @@ def print_section(table: Callable[[str, list[str], list[list[str]]], None], quic
         [
             ["per-point overhead vs bare, 1 ms, 1 worker", _pct(overhead_1ms),
              f"<= {100 * GOAL_OVERHEAD:.0f} %", "yes" if overhead_1ms <= GOAL_OVERHEAD else "no"],
+            ["  the same, drift-robust: run_point / bare (interleaved) / busy share",
+             f"{_pct(robust_1ms)} ({in_point:.3f} / {100 * busy_1ms:.1f} %)",
+             f"<= {100 * GOAL_OVERHEAD:.0f} %", "yes" if robust_1ms <= GOAL_OVERHEAD else "no"],
             ["parallel efficiency, 2 workers, 1 ms", f"{100 * eff_1ms:.0f} %",
              f">= {100 * GOAL_EFFICIENCY:.0f} %", "yes" if eff_1ms >= GOAL_EFFICIENCY else "no"],
             ["  of it: 2 workers' bare run vs 1 worker's (host CPU left)", f"{slowdown:.2f}x",
@@ -195,6 +224,13 @@ def print_section(table: Callable[[str, list[str], list[list[str]]], None], quic
              f"{100 * t2.point_sum_s / (t2.wall_s * 2):.1f} %", "", ""],
             ["parallel efficiency, 2 workers, 10 ms", f"{100 * eff_10ms:.0f} %",
              f">= {100 * GOAL_EFFICIENCY:.0f} %", "yes" if eff_10ms >= GOAL_EFFICIENCY else "no"],
+            *(
+                [f"  Dask's part at {dt * 1e3:g} ms: busy share 2 workers / 1 worker",
+                 f"{100 * r:.1f} %", f">= {100 * GOAL_EFFICIENCY:.0f} %",
+                 "yes" if r >= GOAL_EFFICIENCY else "no"]
+                for dt in steps
+                for r in [busy(timings[dt, 2]) / busy(timings[dt, 1])]
+            ),
             [f"{n_big}-point LHS at 10 ms, 2 workers, wall from nothing", f"{total:.1f} s",
              f"< {GOAL_1000_S:.0f} s (1,000 points)",
              ("yes" if total < GOAL_1000_S else "no") if n_big == 1000 else "(quick)"],
