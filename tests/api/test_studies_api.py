@@ -35,6 +35,8 @@ from .runs_support import campaign_ids, use_fake_hils, wait_final
 
 STUDY_S = 300.0  # a few points: seconds on a quiet machine, a minute on a loaded one
 PAYLOAD = "linkage.bucket.payload_mass_kg"
+# the demo studies the first start seeds (models/studies/*.toml, each named as its file)
+DEMO_STUDIES = sorted(p.stem for p in (DEFAULT_MODELS_DIR / "studies").glob("*.toml"))
 
 
 def study_doc(name: str = "sweep", n: int = 4, **over: Any) -> dict[str, Any]:
@@ -89,6 +91,10 @@ def _db_points(client, sid) -> list[int]:
         return list(db.scalars(q))
 
 
+def _names(studies: list[dict[str, Any]]) -> list[str]:
+    return sorted(s["name"] for s in studies)
+
+
 def _actions(client) -> list[str]:
     with client.app.state.session_factory() as db:
         return [a.action for a in db.scalars(select(AuditLog).order_by(AuditLog.id))]
@@ -97,7 +103,7 @@ def _actions(client) -> list[str]:
 def test_roles(client, login):
     viewer, op, eng = (login(client, r) for r in ("viewer", "operator", "engineer"))
     assert client.get("/api/studies").status_code == 401
-    assert client.get("/api/studies", headers=viewer).json() == []
+    assert _names(client.get("/api/studies", headers=viewer).json()) == DEMO_STUDIES
     assert (
         client.post("/api/studies", json={"document": study_doc()}, headers=viewer).status_code
         == 403
@@ -180,7 +186,7 @@ def test_bad_documents_name_the_field(client, login):
     doc["space"]["design"] = "bogus"
     assert ["body", "document", "space", "design"] in _locs(post(doc))
     assert _locs(client.post("/api/studies", json={}, headers=eng)) == [["body", "document"]]
-    assert client.get("/api/studies", headers=eng).json() == []
+    assert _names(client.get("/api/studies", headers=eng).json()) == DEMO_STUDIES  # none added
 
 
 def test_versions_and_toml(client, login):
