@@ -25,6 +25,7 @@ serially.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tempfile
 import time
@@ -60,6 +61,19 @@ def scaled_cycle(cycle: Cycle, scale: float) -> Cycle:
     if scale == 1.0:
         return cycle
     return dataclasses.replace(cycle, time_s=cycle.time_s * scale)
+
+
+@functools.lru_cache(maxsize=8)
+def cached_cycle(name: str, models_dir: Path | None) -> Cycle:
+    """The cycle, read once per process (a worker runs many points of one cycle: reading and
+    checking the CSV is ~5 ms, 6 % of a 10 ms-step point); its arrays are read-only, so no
+    point can change what the next one reads."""
+    from hils.physics.model.cycle import load_cycle
+
+    cycle = load_cycle(name, models_dir)
+    cycle.time_s.flags.writeable = False
+    cycle.values.flags.writeable = False
+    return cycle
 
 
 def decimated(
@@ -130,7 +144,6 @@ def run_point(
 def _run_cycle(
     c: Campaign, scale: float, models_dir: Path | None, out: dict[str, Any]
 ) -> dict[str, np.ndarray]:
-    from hils.physics.model.cycle import load_cycle
     from hils.physics.model.machine import load_machine
     from hils.physics.simulation import Simulation
     from hils.physics.solver.newmark import NewmarkSettings
@@ -139,7 +152,7 @@ def _run_cycle(
 
     mode = "hils-plant" if c.scheme == "cosim" else "simulation"
     machine = load_machine(c.machine, models_dir, mode=mode, overrides=c.machine_overrides)
-    cycle = repeat_cycle(scaled_cycle(load_cycle(c.cycle, models_dir), scale), c.repetitions)
+    cycle = repeat_cycle(scaled_cycle(cached_cycle(c.cycle, models_dir), scale), c.repetitions)
     settings = NewmarkSettings(dt_s=c.dt_s)
     sim = (CoSimulation if c.scheme == "cosim" else Simulation)(machine, settings, cycle=cycle)
     trace = sim.run(cycle.duration_s)

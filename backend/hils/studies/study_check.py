@@ -100,30 +100,30 @@ def _unknown_key(key: str, declared: dict[str, Param]) -> str:
     return f"{key}: not a parameter of the campaign's machine nor a study key{hint}"
 
 
-def _in_range(decl: Param, v: float, field: str, pr: _Problems) -> None:
+def _in_range(decl: Param, key: str, v: float, field: str, pr: _Problems) -> None:
     try:
         decl.check(v, "study", field)
     except ModelFileError as exc:
-        pr.add(field, f"{exc.reason} (the declared range of {decl.key})")
+        pr.add(field, f"{exc.reason} (the declared range of {key})")
 
 
 def _check_values(p: StudyParameter, decl: Param, at: str, pr: _Problems) -> None:
     for j, v in enumerate(p.values):
-        _in_range(decl, v, f"{at}.values[{j}]", pr)
+        _in_range(decl, p.key, v, f"{at}.values[{j}]", pr)
     if p.distribution is None or p.distribution in ("uniform", "triangular"):
         if p.minimum is not None:
-            _in_range(decl, p.minimum, f"{at}.min", pr)
+            _in_range(decl, p.key, p.minimum, f"{at}.min", pr)
         if p.maximum is not None:
-            _in_range(decl, p.maximum, f"{at}.max", pr)
+            _in_range(decl, p.key, p.maximum, f"{at}.max", pr)
         if p.distribution == "triangular" and "mode" in p.shape:
-            _in_range(decl, p.shape["mode"], f"{at}.mode", pr)
+            _in_range(decl, p.key, p.shape["mode"], f"{at}.mode", pr)
         return
     # unbounded distributions: their support, cut at min / max, must lie in the declared range
     low = -math.inf if p.distribution == "normal" else 0.0
     lo = p.minimum if p.minimum is not None else low
     hi = p.maximum if p.maximum is not None else math.inf
     centre = p.shape.get("mean", p.shape.get("median", math.nan))
-    _in_range(decl, centre, f"{at}.{'mean' if p.distribution == 'normal' else 'median'}", pr)
+    _in_range(decl, p.key, centre, f"{at}.{'mean' if p.distribution == 'normal' else 'median'}", pr)
     floor = decl.minimum if decl.minimum is not None else (0.0 if decl.positive else -math.inf)
     if lo < floor or (decl.positive and lo <= 0.0 and p.distribution == "normal"):
         pr.add(
@@ -139,6 +139,6 @@ def _check_values(p: StudyParameter, decl: Param, at: str, pr: _Problems) -> Non
             f"declared range {decl.range_text()}: give max to cut it",
         )
     if p.minimum is not None:
-        _in_range(decl, p.minimum, f"{at}.min", pr)
+        _in_range(decl, p.key, p.minimum, f"{at}.min", pr)
     if p.maximum is not None:
-        _in_range(decl, p.maximum, f"{at}.max", pr)
+        _in_range(decl, p.key, p.maximum, f"{at}.max", pr)
