@@ -66,13 +66,23 @@ def test_morris_effects_of_a_linear_function():
     assert b["mu_star"] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_delta_ranks_an_input_that_does_not_enter_last():
-    st = _study("lhs", 400, 2, 0.0, 1.0)
+def test_rbd_fast_first_order_indices_of_the_ishigami_function_from_an_lhs():
+    st = _study("lhs", 500, 3, -math.pi, math.pi)
+    out = sensitivity_indices(st, _rows(st, _ishigami))
+    assert out["method"] == "rbd_fast" and "rough" not in out["note"]
+    got = [e["S1"] for e in out["outputs"]["f:y"]]
+    for g, s1 in zip(got, ISHIGAMI_S1, strict=True):
+        assert g == pytest.approx(s1, abs=0.06), got  # measured 0.302, 0.491, -0.020
+    again = sensitivity_indices(st, _rows(st, _ishigami))
+    assert again == out  # the same rows: the same indices (SALib's delta failed this)
+
+
+def test_rbd_fast_on_few_points_says_it_is_rough():
+    st = _study("lhs", 40, 2, 0.0, 1.0)
     out = sensitivity_indices(st, _rows(st, lambda x: math.sin(3.0 * x[0])))
-    assert out["method"] == "delta"
     a, b = out["outputs"]["f:y"]
-    assert a["delta"] > 0.4 > 0.1 > b["delta"]
-    assert a["S1"] > 0.8 and b["S1"] < 0.1
+    assert a["S1"] > 0.8 and abs(b["S1"]) < 0.3
+    assert "40 points: rough estimates" in out["note"]
 
 
 def test_a_grid_and_a_partial_sobol_design_give_no_indices_and_say_why():

@@ -304,6 +304,8 @@ def run(
     click.echo(f"  {'wall time':<22} {wall:.1f} s")
     click.echo(f"  {'points per minute':<22} {60.0 * ran / wall if ran else 0.0:.1f}")
     click.echo(f"  written {out / 'results.csv'}, {out / 'results.parquet'}")
+    if len(rows) == len(runner.points):
+        _write_sensitivity(s, rows, out)
     for r in rows:
         if r["status"] != "ok":
             click.echo(f"  failed point {r['index']}: {r['error']}")
@@ -315,6 +317,26 @@ def run(
         sys.exit(1)
     if failed or len(rows) < len(runner.points):
         sys.exit(1)
+
+
+def _write_sensitivity(s: Any, rows: list[dict[str, Any]], out: Path) -> None:
+    """sensitivity.json (``studies.sensitivity``) and, per figure, its most influential
+    parameter (the largest ST, mu* or S1)."""
+    import json
+
+    from ..studies.sensitivity import sensitivity_indices
+
+    sens = sensitivity_indices(s, rows)
+    (out / "sensitivity.json").write_text(json.dumps(sens, indent=1, allow_nan=False))
+    click.echo(f"  written {out / 'sensitivity.json'} ({sens['method']}: {sens['note']})")
+    key = {"sobol": "ST", "morris": "mu_star", "rbd_fast": "S1"}.get(sens["method"])
+    for col, entries in sens["outputs"].items():
+        ranked = sorted(entries, key=lambda e: -(e.get(key) or 0.0)) if key else []
+        if col.startswith("f:") and ranked:
+            top = ranked[0]
+            click.echo(
+                f"    {col[2:]:<34} most sensitive to {top['parameter']} ({key} {top[key]:.3g})"
+            )
 
 
 def _write_results(out: Path) -> None:

@@ -7,20 +7,22 @@
 - ``morris`` design -> **Morris** elementary effects (``SALib.analyze.morris``): mu* (mean
   absolute effect of moving the parameter across its range, in the output's unit) with its
   confidence, sigma (spread: interactions or nonlinearity).
-- ``lhs``, ``random``, ``sobol``, ``montecarlo`` -> **delta** moment-independent indices and a
-  first-order S1 estimate (``SALib.analyze.delta``, Plischke 2013), which take any sample.
+- ``lhs``, ``random``, ``sobol``, ``montecarlo`` -> first-order S1 by **RBD-FAST**
+  (``SALib.analyze.rbd_fast``, Tarantola 2006 / Plischke 2010), which takes any sample: the
+  points are sorted along each parameter and the output's spectrum read at the harmonics. Rough
+  below a few hundred points (the note says so under ``ROUGH_BELOW`` points). (SALib's delta
+  estimator was tried first and dropped: with the same rows and seed it gave other indices on
+  each call, some negative.)
 - ``grid``, ``list``: none (the points are chosen, not sampled: read the table and the plots).
 
 Sobol and Morris need every point of the design (their estimators pair points): an output with
-a failed (NaN) point gets no indices and the note says which; delta uses the finite points.
+a failed (NaN) point gets no indices and the note says which; RBD-FAST uses the finite points.
 The input is the study's stored rows (``results_store.read_rows``: ``p:<key>``, ``f:<figure>``,
 ``a:<assessment id>`` columns).
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 import warnings
 from collections.abc import Mapping, Sequence
@@ -34,14 +36,15 @@ from .study_spec import Study
 METHODS = {
     "saltelli": "sobol",
     "morris": "morris",
-    "lhs": "delta",
-    "random": "delta",
-    "sobol": "delta",
-    "montecarlo": "delta",
+    "lhs": "rbd_fast",
+    "random": "rbd_fast",
+    "sobol": "rbd_fast",
+    "montecarlo": "rbd_fast",
 }
 NUM_RESAMPLES = 100  # bootstrap resamples of the confidence intervals
 SEED = 0  # the bootstrap's seed: the same rows give the same indices
-MIN_DELTA_POINTS = 20  # delta's kernel density estimate needs a sample, not a handful
+MIN_SAMPLED_POINTS = 20  # RBD-FAST reads M harmonics of the sorted output: a sample, not a handful
+ROUGH_BELOW = 200  # points under which RBD-FAST's S1 can be off by 0.1-0.2 (tests: Ishigami)
 
 
 def output_columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -92,8 +95,13 @@ def sensitivity_indices(study: Study, rows: Sequence[Mapping[str, Any]]) -> dict
     note = {
         "sobol": "Sobol indices (first order S1, total order ST, 95 % bootstrap confidence)",
         "morris": "Morris elementary effects (mu* in the output's unit, sigma)",
-        "delta": "delta moment-independent indices and first-order S1 estimates (any sample)",
+        "rbd_fast": "first-order S1 by RBD-FAST (any sample)",
     }[method]
+    if method == "rbd_fast" and len(ordered) < ROUGH_BELOW:
+        note += (
+            f"; {len(ordered)} points: rough estimates (+-0.1-0.2), a saltelli design gives "
+            "numbers to quote"
+        )
     if notes:
         note += "; no indices for " + "; ".join(notes)
     return {"method": method, "note": note, "outputs": outputs}
@@ -140,12 +148,14 @@ def _analyze(
             _entry(k, {f: s[f][j] for f in ("mu", "mu_star", "mu_star_conf", "sigma")})
             for j, k in enumerate(keys)
         ]
-    from SALib.analyze import delta
+    from SALib.analyze import rbd_fast
 
     x = np.array([[_finite(r.get(f"p:{k}")) for k in keys] for r in rows])
     ok = np.isfinite(y) & np.all(np.isfinite(x), axis=1)
-    if ok.sum() < MIN_DELTA_POINTS:
-        raise ValueError(f"{int(ok.sum())} finite points: delta needs at least {MIN_DELTA_POINTS}")
+    if ok.sum() < MIN_SAMPLED_POINTS:
+        raise ValueError(
+            f"{int(ok.sum())} finite points: RBD-FAST needs at least {MIN_SAMPLED_POINTS}"
+        )
     if np.ptp(y[ok]) == 0.0:
         raise ValueError("the output does not vary")
     x, y = x[ok], y[ok]
@@ -155,15 +165,11 @@ def _analyze(
         "names": keys,
         "bounds": [[float(a), float(b if b > a else a + 1.0)] for a, b in zip(lo, hi, strict=True)],
     }
-    with contextlib.redirect_stdout(io.StringIO()):  # SALib prints its binning notices
-        s = delta.analyze(problem, x, y, num_resamples=NUM_RESAMPLES, seed=SEED, method="all")
-    fields = {
-        "delta": "delta_raw",
-        "delta_conf": "delta_raw_conf",
-        "S1": "S1",
-        "S1_conf": "S1_conf",
-    }
-    return [_entry(k, {f: s[g][j] for f, g in fields.items()}) for j, k in enumerate(keys)]
+    # M harmonics: SALib's default 10, fewer on a small sample (its bootstrap draws half the
+    # points and divides by 1 - 2M/N: M < N/4)
+    m = max(2, min(10, len(y) // 8))
+    s = rbd_fast.analyze(problem, x, y, M=m, num_resamples=NUM_RESAMPLES, seed=SEED)
+    return [_entry(k, {f: s[f][j] for f in ("S1", "S1_conf")}) for j, k in enumerate(keys)]
 
 
 def _entry(key: str, values: Mapping[str, Any]) -> dict[str, Any]:
