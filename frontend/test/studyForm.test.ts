@@ -1,6 +1,7 @@
 import { describe, expect, it } from "vitest";
 import { placeFieldErrors } from "../src/api/errors";
-import type { StudyDocument, StudyParameterInfo } from "../src/api/studies";
+import type { StudyParameterInfo } from "../src/api/types";
+import { documentSummary, parametersOf, tableOf } from "../src/studies/studyDocument";
 import {
   type StudyForm,
   buildStudy,
@@ -70,11 +71,11 @@ describe("building the study document", () => {
     const f = form({ design: "lhs", samples: "16", seed: "7", params: [row(K, { min: "1e5", max: "4e5", scale: "log" })], traceSignals: "a, b" });
     const b = buildStudy(f, INFOS);
     expect(b.errors).toEqual({});
-    expect(b.doc!.space).toEqual({ design: "lhs", seed: 7, samples: 16 });
-    expect(b.doc!.parameters).toEqual([{ key: K, min: 1e5, max: 4e5, scale: "log" }]);
-    expect(b.doc!.outputs.trace_signals).toEqual(["a", "b"]);
+    expect(tableOf(b.doc, "space")).toEqual({ design: "lhs", seed: 7, samples: 16 });
+    expect(parametersOf(b.doc!)).toEqual([{ key: K, min: 1e5, max: 4e5, scale: "log" }]);
+    expect(tableOf(b.doc, "outputs").trace_signals).toEqual(["a", "b"]);
     // and back to the same inputs
-    const again = formOf(b.doc as StudyDocument);
+    const again = formOf(b.doc!);
     expect(again.params[0]!.min).toBe("100000");
     expect(again.samples).toBe("16");
   });
@@ -82,7 +83,7 @@ describe("building the study document", () => {
     const f = form({ design: "grid", params: [row(K, { min: "5e6", max: "2e7", levels: "3" })] });
     const b = buildStudy(f, INFOS);
     expect(b.doc).not.toBeNull();
-    expect(b.doc!.space.samples).toBeUndefined();
+    expect(tableOf(b.doc, "space").samples).toBeUndefined();
     expect(b.errors["parameters[0].max"]).toMatch(/above the declared maximum/);
     const c = buildStudy(form({ design: "grid", params: [row(K, { min: "3e5", max: "2e5" })] }), INFOS);
     expect(c.errors["parameters[0].max"]).toBe("must be above min");
@@ -105,7 +106,32 @@ describe("building the study document", () => {
   it("montecarlo distributions", () => {
     const b = buildStudy(form({ design: "montecarlo", params: [row("cycle.time_scale", { distribution: "normal", mean: "1", std: "0" })] }), INFOS);
     expect(b.errors["parameters[0].std"]).toBe("must be above 0");
-    expect(b.doc!.parameters[0]).toEqual({ key: "cycle.time_scale", distribution: "normal", mean: 1, std: 0 });
+    expect(parametersOf(b.doc!)[0]).toEqual({ key: "cycle.time_scale", distribution: "normal", mean: 1, std: 0 });
+  });
+});
+
+describe("reading a stored document (the server's schema types it as a dict)", () => {
+  it("takes what Study.to_dict() stores, its omitted keys as the server's defaults", () => {
+    // to_dict() leaves out samples (grid), a linear scale and an empty values list
+    const doc = {
+      study: { name: "s", description: "", campaign: "c" },
+      space: { design: "grid", seed: 0 },
+      parameters: [{ key: "cycle.time_scale", min: 0.8, max: 1.2, levels: 3 }],
+      outputs: { figures: ["duration_s"], assessments: false, trace_signals: [], trace_every_s: 0.1 },
+      execution: { points_per_task: 4 },
+    };
+    const f = formOf(doc);
+    expect([f.design, f.samples, f.seed, f.assessments, f.traceEvery, f.pointsPerTask]).toEqual(["grid", "", "0", false, "0.1", "4"]);
+    expect(f.params[0]).toMatchObject({ key: "cycle.time_scale", useValues: false, min: "0.8", max: "1.2", levels: "3", scale: "linear" });
+    expect(documentSummary(doc)).toEqual({ design: "grid", samples: undefined, keys: ["cycle.time_scale"] });
+  });
+  it("a missing or odd field reads as empty (the server names it on save)", () => {
+    const f = formOf({ study: "x", space: { design: "nope", samples: "8" }, parameters: [null, { key: 3, values: [1, 2] }] });
+    expect([f.name, f.campaign, f.design, f.samples]).toEqual(["", "", "grid", ""]);
+    expect(f.params).toHaveLength(1);
+    expect(f.params[0]).toMatchObject({ key: "", useValues: true, values: "1, 2" });
+    expect(f.figures.length).toBeGreaterThan(0); // absent outputs: the server's default figures
+    expect(documentSummary({})).toEqual({ design: "–", samples: undefined, keys: [] });
   });
 });
 

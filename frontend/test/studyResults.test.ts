@@ -1,7 +1,8 @@
 import { describe, expect, it, vi } from "vitest";
 import { ApiClient } from "../src/api/client";
 import { ApiError } from "../src/api/errors";
-import { type ResultColumn, StudiesApi } from "../src/api/studies";
+import { StudiesApi } from "../src/api/studies";
+import type { LiveStudy, ResultColumn } from "../src/api/types";
 import { LiveStore } from "../src/live/store";
 import { parallelLayout, rampColor, scaleTo } from "../src/studies/parallelCoordinates";
 import { columnHeader, formatCell, paddedRange, plotColumns, scatterData } from "../src/studies/resultColumns";
@@ -118,7 +119,7 @@ describe("study progress", () => {
   const study = { state: "running" as const, points: 32, progress: { total: 32, done: 12, failed: 1, resumed: 0, elapsed_s: 60, rate_per_min: 12, eta_s: 100, workers: 4 } };
   it("the live entry wins over the polled study", () => {
     expect(pointsText(progressOf(study, null))).toBe("12 / 32 points");
-    const live = { id: 1, name: "s", state: "running", total: 32, done: 20, failed: 0, rate_per_min: 10, eta_s: 72, workers: 3 };
+    const live: LiveStudy = { id: 1, name: "s", state: "running", total: 32, done: 20, failed: 0, rate_per_min: 10, eta_s: 72, workers: 3 };
     expect(progressDetail(progressOf(study, live))).toBe("20 / 32 points · 10.0 points/min · 1 min 12 s left · 3 workers");
     expect(progressDetail(progressOf(study, null))).toBe("12 / 32 points · 12.0 points/min · 1 min 40 s left · 1 failed · 4 workers");
     expect(pointsText(progressOf({ state: "idle", points: 9, progress: null }, null))).toBe("0 / 9 points");

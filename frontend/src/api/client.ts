@@ -27,9 +27,11 @@ export type Success<O> = O extends { responses: infer R }
     ? Json<S>
     : R extends { 201: infer S }
       ? Json<S>
-      : R extends { 204: unknown }
-        ? undefined
-        : unknown
+      : R extends { 202: infer S }
+        ? Json<S>
+        : R extends { 204: unknown }
+          ? undefined
+          : unknown
   : never;
 
 type Params<O> = O extends { parameters: infer X } ? X : object;
@@ -99,14 +101,10 @@ export class ApiClient {
     private readonly base = "",
   ) {}
 
+  /** The URL of a GET path (a download link: the browser sends the cookie), typed by the path. */
   url<P extends PathsFor<"get">>(path: P, ...args: Args<Op<P, "get">>): string {
     const o = (args[0] ?? {}) as { path?: Record<string, string | number>; query?: Record<string, QueryValue> };
     return this.base + buildUrl(path, o.path, o.query);
-  }
-
-  /** A link to a path the schema does not name yet (downloads of api/studies.ts). */
-  href(url: string): string {
-    return this.base + url;
   }
 
   async request<M extends Method, P extends PathsFor<M>>(
@@ -122,14 +120,6 @@ export class ApiClient {
       noAuthRedirect?: boolean;
     };
     return (await this.send(method, buildUrl(path, o.path, o.query), o)) as Success<Op<P, M>>;
-  }
-
-  /**
-   * A request to a path the generated schema does not name yet (hand-typed clients such as
-   * api/studies.ts until the lead regenerates schema.d.ts): the same cookie, errors and hooks.
-   */
-  async untyped<T>(method: Method, url: string, opts: { body?: unknown; signal?: AbortSignal } = {}): Promise<T> {
-    return (await this.send(method, url, opts)) as T;
   }
 
   private async send(

@@ -1,189 +1,76 @@
 /**
- * The studies REST API (issue 16), hand-typed against the agreed contract until the backend's
- * OpenAPI schema lands and `npm run gen:api` takes over (then these become aliases in types.ts
- * and the calls go through the typed `api.get/post/...`). Same cookie, errors and hooks as the
- * generated client (ApiClient.untyped).
+ * The calls of the Studies page (routes/studies.py) through the typed client: every path,
+ * parameter, body and answer type is the generated schema's (schema.d.ts, `npm run gen:api`);
+ * the names the page uses for them are aliases in types.ts.
  */
-import { buildUrl, type ApiClient } from "./client";
-import type { CampaignPublic } from "./types";
+import type { ApiClient } from "./client";
+import type { operations } from "./schema";
+import type {
+  CampaignPublic,
+  StudyDocumentBody,
+  StudyParameterInfo,
+  StudyPoint,
+  StudyPublic,
+  StudyResults,
+  StudySensitivity,
+  StudyVersion,
+} from "./types";
 
-export type StudyDesign = "grid" | "list" | "random" | "lhs" | "sobol" | "montecarlo" | "saltelli" | "morris";
-export type StudyScale = "linear" | "log";
-export type StudyDistribution = "uniform" | "normal" | "lognormal" | "triangular";
-export type StudyState = "idle" | "running" | "cancelling" | "completed" | "cancelled" | "failed" | "interrupted";
+/** Sort, order and paging of GET /api/studies/{study_id}/results. */
+export type ResultsQuery = NonNullable<operations["study_results_api_studies__study_id__results_get"]["parameters"]["query"]>;
 
-export interface StudyParameter {
-  key: string;
-  values?: number[];
-  min?: number;
-  max?: number;
-  levels?: number;
-  scale?: StudyScale;
-  distribution?: StudyDistribution;
-  mean?: number;
-  std?: number;
-  median?: number;
-  sigma?: number;
-  mode?: number;
-}
-
-export interface StudyDocument {
-  study: { name: string; description: string; campaign: string };
-  space: { design: StudyDesign; samples?: number; seed: number };
-  parameters: StudyParameter[];
-  outputs: { figures: string[]; assessments: boolean; trace_signals: string[]; trace_every_s: number };
-  execution: { points_per_task: number };
-}
-
-export interface StudyProgress {
-  total: number;
-  done: number;
-  failed: number;
-  resumed: number;
-  elapsed_s: number;
-  rate_per_min: number;
-  eta_s: number | null;
-  workers: number;
-}
-
-export interface StudyPublic {
-  id: number;
-  name: string;
-  description: string;
-  campaign_name: string;
-  document: StudyDocument;
-  version: number;
-  points: number; // the design's size
-  created_by: string | null;
-  created_at: string;
-  updated_at: string;
-  state: StudyState;
-  progress: StudyProgress | null;
-  error: string | null;
-  started_at: string | null;
-  ended_at: string | null;
-}
-
-export interface StudyVersion {
-  version: number;
-  changed_by: string | null;
-  changed_at: string;
-  document: StudyDocument;
-}
-
-/** One parameter a study may vary (GET /api/study-parameters?campaign=). */
-export interface StudyParameterInfo {
-  key: string;
-  unit: string;
-  description: string;
-  minimum: number | null;
-  maximum: number | null;
-  default: number | null;
-  positive: boolean;
-  value: number | null; // the campaign's value
-}
-
-export type ResultColumnKind = "index" | "status" | "text" | "parameter" | "figure" | "assessment" | "result";
-
-export interface ResultColumn {
-  name: string; // "index", "status", "error", "wall_s", "verdict", "p:<key>", "f:<figure>", "a:<id>", "r:<id>"
-  kind: ResultColumnKind;
-  unit: string | null;
-}
-
-export type ResultRow = Record<string, number | string | boolean | null>;
-
-export interface StudyResults {
-  columns: ResultColumn[];
-  rows: ResultRow[];
-  total: number;
-}
-
-export interface ResultsQuery {
-  sort?: string;
-  order?: "asc" | "desc";
-  limit?: number;
-  offset?: number;
-}
-
-export interface StudyPoint {
-  index: number;
-  status: string;
-  error: string | null;
-  values: Record<string, number>;
-  figures: Record<string, number | null>;
-  assessments: Record<string, { measured: number | null; result: string }>;
-  verdict: string | null;
-  trace: ({ time_s: number[] } & Record<string, number[]>) | null;
-}
-
-export interface SensitivityEntry {
-  parameter: string;
-  S1?: number | null;
-  S1_conf?: number | null;
-  ST?: number | null;
-  ST_conf?: number | null;
-  mu_star?: number | null;
-  mu_star_conf?: number | null;
-  sigma?: number | null;
-}
-
-export interface StudySensitivity {
-  method: string; // "sobol" | "morris" | "none" | ...
-  note: string;
-  outputs: Record<string, SensitivityEntry[]>;
-}
-
-/** The calls of the Studies page. */
 export class StudiesApi {
   constructor(private readonly api: ApiClient) {}
 
   list(): Promise<StudyPublic[]> {
-    return this.api.untyped("get", "/api/studies");
+    return this.api.get("/api/studies");
   }
   get(id: number): Promise<StudyPublic> {
-    return this.api.untyped("get", `/api/studies/${id}`);
+    return this.api.get("/api/studies/{study_id}", { path: { study_id: id } });
   }
-  create(document: StudyDocument): Promise<StudyPublic> {
-    return this.api.untyped("post", "/api/studies", { body: { document } });
+  create(document: StudyDocumentBody): Promise<StudyPublic> {
+    return this.api.post("/api/studies", { body: { document } });
   }
-  update(id: number, document: StudyDocument, expected_version: number): Promise<StudyPublic> {
-    return this.api.untyped("put", `/api/studies/${id}`, { body: { document, expected_version } });
+  update(id: number, document: StudyDocumentBody, expected_version: number): Promise<StudyPublic> {
+    return this.api.put("/api/studies/{study_id}", { path: { study_id: id }, body: { document, expected_version } });
   }
-  remove(id: number): Promise<void> {
-    return this.api.untyped("delete", `/api/studies/${id}`);
+  async remove(id: number): Promise<void> {
+    await this.api.delete("/api/studies/{study_id}", { path: { study_id: id } });
   }
   versions(id: number): Promise<StudyVersion[]> {
-    return this.api.untyped("get", `/api/studies/${id}/versions`);
+    return this.api.get("/api/studies/{study_id}/versions", { path: { study_id: id } });
   }
   parameters(campaign: string): Promise<StudyParameterInfo[]> {
-    return this.api.untyped("get", buildUrl("/api/study-parameters", undefined, { campaign }));
+    return this.api.get("/api/study-parameters", { query: { campaign } });
   }
   run(id: number, fresh: boolean): Promise<StudyPublic> {
-    return this.api.untyped("post", `/api/studies/${id}/run`, { body: { fresh } });
+    return this.api.post("/api/studies/{study_id}/run", { path: { study_id: id }, body: { fresh } });
   }
   cancel(id: number): Promise<StudyPublic> {
-    return this.api.untyped("post", `/api/studies/${id}/cancel`);
+    return this.api.post("/api/studies/{study_id}/cancel", { path: { study_id: id } });
   }
-  results(id: number, q: ResultsQuery = {}, signal?: AbortSignal): Promise<StudyResults> {
-    const url = buildUrl(`/api/studies/${id}/results`, undefined, { ...q });
-    return this.api.untyped("get", url, signal ? { signal } : {});
+  results(id: number, query: ResultsQuery = {}, signal?: AbortSignal): Promise<StudyResults> {
+    return this.api.get("/api/studies/{study_id}/results", { path: { study_id: id }, query, ...(signal ? { signal } : {}) });
   }
   point(id: number, index: number): Promise<StudyPoint> {
-    return this.api.untyped("get", `/api/studies/${id}/points/${index}`);
+    return this.api.get("/api/studies/{study_id}/points/{index}", { path: { study_id: id, index } });
   }
   campaignFromPoint(id: number, index: number, name: string, description = ""): Promise<CampaignPublic> {
-    return this.api.untyped("post", `/api/studies/${id}/points/${index}/campaign`, { body: { name, description } });
+    return this.api.post("/api/studies/{study_id}/points/{index}/campaign", {
+      path: { study_id: id, index },
+      body: { name, description },
+    });
   }
   sensitivity(id: number): Promise<StudySensitivity> {
-    return this.api.untyped("get", `/api/studies/${id}/sensitivity`);
+    return this.api.get("/api/studies/{study_id}/sensitivity", { path: { study_id: id } });
   }
   /** Download links (the browser sends the cookie). */
   links(id: number): { csv: string; parquet: string; toml: string } {
+    const path = { study_id: id };
     return {
-      csv: this.api.href(`/api/studies/${id}/results.csv`),
-      parquet: this.api.href(`/api/studies/${id}/results.parquet`),
-      toml: this.api.href(`/api/studies/${id}/study.toml`),
+      csv: this.api.url("/api/studies/{study_id}/results.csv", { path }),
+      parquet: this.api.url("/api/studies/{study_id}/results.parquet", { path }),
+      toml: this.api.url("/api/studies/{study_id}/study.toml", { path }),
     };
   }
 }

@@ -36,3 +36,20 @@ export type QueueItemPublic = S["QueueItemPublic"];
 export type QueueItemCreate = S["QueueItemCreate"];
 export type QueueSummary = S["QueueSummary"];
 export type QueueSummaryRun = S["QueueSummaryRun"];
+// Studies (routes/studies.py, schemas/studies.py). The study document itself is `dict[str, Any]`
+// in the server's schema (parse_study checks it), so it is `{[key: string]: unknown}` here: the
+// form reads it field by field (studies/studyDocument.ts) instead of trusting a shape.
+export type StudyPublic = S["StudyPublic"];
+export type StudyState = StudyPublic["state"];
+export type StudyProgress = S["StudyProgress"];
+export type StudyDocumentBody = S["StudyDocument"]["document"];
+export type StudyVersion = S["StudyVersionPublic"];
+export type StudyParameterInfo = S["StudyParameterPublic"];
+export type ResultColumn = S["ResultColumn"];
+export type ResultColumnKind = ResultColumn["kind"];
+export type StudyResults = S["StudyResults"];
+export type ResultRow = StudyResults["rows"][number];
+export type StudyPoint = S["StudyPointPublic"];
+export type StudySensitivity = S["StudySensitivity"];
+export type SensitivityEntry = StudySensitivity["outputs"][string][number];
+export type LiveStudy = S["LiveStudy"];

@@ -29,22 +29,8 @@ export type LiveLatchedAlarm = Schemas["LiveLatchedAlarm"];
 /** `queue`: the bench queue (hils.app.runs.bench_queue), its state and progress, for every viewer. */
 export type LiveQueue = Schemas["LiveQueue"];
 
-/**
- * `studies`: the studies running (or just ended) on the Dask cluster, the same for every
- * viewer (issue 16). Hand-typed until the server's schema carries it; optional in the state
- * message, so an older server that sends none still works.
- */
-export interface LiveStudy {
-  id: number;
-  name: string;
-  state: string;
-  total: number;
-  done: number;
-  failed: number;
-  rate_per_min: number;
-  eta_s: number | null;
-  workers: number;
-}
+/** `studies`: the study running (or cancelling) on the Dask cluster and the last one that ended, the same for every viewer. */
+export type LiveStudy = Schemas["LiveStudy"];
 
 /** The first message of a connection, or the same after this viewer was too slow (`resync`). */
 export type HelloMessage = Schemas["LiveHello"] | Schemas["LiveResync"];

@@ -2,7 +2,7 @@
  * Parallel coordinates (SVG): one axis per parameter and output, each scaled to its data, a
  * polyline per point coloured by the chosen output (blue low, orange high); a line opens its point.
  */
-import type { ResultColumn, ResultRow } from "../api/studies";
+import type { ResultColumn, ResultRow } from "../api/types";
 import { columnLabel, formatCell } from "./resultColumns";
 import { parallelLayout, rampColor } from "./parallelCoordinates";
 

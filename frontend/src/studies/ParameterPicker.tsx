@@ -3,7 +3,7 @@
  * without its last part: "hydraulics.branches.p1_main_relief.relief"), each with its unit.
  */
 import { useState } from "preact/hooks";
-import type { StudyParameterInfo } from "../api/studies";
+import type { StudyParameterInfo } from "../api/types";
 import { fieldId } from "../components/Field";
 import { groupParameters } from "./studyForm";
 

@@ -2,10 +2,10 @@
  * One parameter of the study: which one (ParameterPicker), its unit and declared range, and
  * the inputs its design needs (min/max/levels/scale, a list of values, or a distribution).
  */
-import type { StudyDesign, StudyDistribution, StudyParameterInfo, StudyScale } from "../api/studies";
+import type { StudyParameterInfo } from "../api/types";
 import { ParameterPicker } from "./ParameterPicker";
 import { StudyInput } from "./StudyInput";
-import { DISTRIBUTIONS, type ParamRow, declaredRange, paramField, rowFields } from "./studyForm";
+import { DISTRIBUTIONS, type ParamRow, type StudyDesign, type StudyDistribution, type StudyScale, declaredRange, paramField, rowFields } from "./studyForm";
 
 interface Props {
   index: number;

@@ -4,11 +4,13 @@
  * point" (engineers: a name, then the new campaign's editor).
  */
 import { useEffect, useState } from "preact/hooks";
-import type { StudiesApi, StudyPoint } from "../api/studies";
+import type { StudiesApi } from "../api/studies";
+import type { StudyPoint } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import { PALETTE } from "../plots/StaticPlot";
 import { MiniPlot } from "../results/MiniPlot";
 import { navigate } from "../router";
+import { pointAssessments, pointNumbers, pointTrace } from "./pointView";
 import { formatCell, paddedRange } from "./resultColumns";
 
 interface Props {
@@ -50,7 +52,8 @@ export function PointPanel({ studies, studyId, studyName, index, canEdit, onClos
     }
   };
 
-  const signals = point?.trace ? Object.keys(point.trace).filter((k) => k !== "time_s") : [];
+  const trace = point ? pointTrace(point.trace) : null;
+  const assessments = point ? pointAssessments(point.assessments) : [];
   return (
     <section class="point-panel" data-testid="point-panel" data-index={index} aria-labelledby="point-title">
       <div class="page-head">
@@ -74,16 +77,16 @@ export function PointPanel({ studies, studyId, studyName, index, canEdit, onClos
         <>
           {point.error ? <p class="error">{point.error}</p> : null}
           <div class="point-cols">
-            <KeyValues title="Parameters" values={point.values} testId="point-values" />
-            <KeyValues title="Figures" values={point.figures} testId="point-figures" />
-            {Object.keys(point.assessments).length ? (
+            <KeyValues title="Parameters" entries={pointNumbers(point.values)} testId="point-values" />
+            <KeyValues title="Figures" entries={pointNumbers(point.figures)} testId="point-figures" />
+            {assessments.length ? (
               <div>
                 <h4>Assessments</h4>
                 <table class="list compact" data-testid="point-assessments">
                   <tbody>
-                    {Object.entries(point.assessments).map(([id, a]) => (
-                      <tr key={id}>
-                        <th scope="row">{id}</th>
+                    {assessments.map((a) => (
+                      <tr key={a.id}>
+                        <th scope="row">{a.id}</th>
                         <td class="num">{formatCell(a.measured)}</td>
                         <td class={`status ${a.result}`}>{a.result}</td>
                       </tr>
@@ -93,18 +96,17 @@ export function PointPanel({ studies, studyId, studyName, index, canEdit, onClos
               </div>
             ) : null}
           </div>
-          {point.trace && signals.length ? (
+          {trace ? (
             <div class="point-trace" data-testid="point-trace">
               <h4>Trace</h4>
-              {signals.map((s, i) => {
-                const vals = point.trace![s] ?? [];
+              {trace.signals.map(([s, vals], i) => {
                 return (
                   <div key={s} class="point-trace-plot">
                     <div class="sub">{s}</div>
                     <MiniPlot
-                      x={point.trace!.time_s}
+                      x={trace.time}
                       series={[{ label: s, color: PALETTE[i % PALETTE.length]!, values: vals }]}
-                      yRange={paddedRange(vals.filter((v) => Number.isFinite(v)))}
+                      yRange={paddedRange(vals.filter((v): v is number => v !== null && Number.isFinite(v)))}
                       xLabel="time [s]"
                       height={130}
                       label={`${s} of point ${index} over time`}
@@ -120,8 +122,7 @@ export function PointPanel({ studies, studyId, studyName, index, canEdit, onClos
   );
 }
 
-function KeyValues({ title, values, testId }: { title: string; values: Record<string, number | null>; testId: string }) {
-  const entries = Object.entries(values);
+function KeyValues({ title, entries, testId }: { title: string; entries: [string, number | null][]; testId: string }) {
   if (!entries.length) return null;
   return (
     <div>

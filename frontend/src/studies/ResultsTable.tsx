@@ -1,5 +1,5 @@
 /** The results table: the server sorts and pages; headers with units; a row opens its point. */
-import type { ResultColumn, ResultRow } from "../api/studies";
+import type { ResultColumn, ResultRow } from "../api/types";
 import { columnHeader, columnKindText, formatCell } from "./resultColumns";
 
 interface Props {

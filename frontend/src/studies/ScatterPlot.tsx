@@ -1,5 +1,5 @@
 /** An output against a parameter, one dot per point (SVG); a dot opens its point. */
-import type { ResultColumn, ResultRow } from "../api/studies";
+import type { ResultColumn, ResultRow } from "../api/types";
 import { niceTicks, tickLabels } from "../plots/ticks";
 import { columnHeader, scatterData } from "./resultColumns";
 

@@ -3,7 +3,7 @@
  * their confidence whiskers, or Morris's mu* (with its confidence) and sigma; the server's note
  * when the design gives no indices.
  */
-import type { StudySensitivity } from "../api/studies";
+import type { StudySensitivity } from "../api/types";
 import { niceTicks, tickLabels } from "../plots/ticks";
 import { columnLabel } from "./resultColumns";
 import { sensitivityChart, sensitivityOutputs } from "./sensitivityData";
@@ -14,7 +14,18 @@ interface Props {
   onOutput: (o: string) => void;
 }
 
-const COLORS: Record<string, string> = { S1: "var(--c-measured)", ST: "var(--c-target)", "mu*": "var(--c-measured)", sigma: "var(--c-target)" };
+const COLORS: Record<string, string> = {
+  S1: "var(--c-measured)",
+  ST: "var(--c-target)",
+  "mu*": "var(--c-measured)",
+  sigma: "var(--c-target)",
+  delta: "var(--c-target)",
+};
+const LEGEND: Record<string, string> = {
+  sobol: "(first order, total; whiskers: 95 % confidence)",
+  morris: "(mean absolute elementary effect in the output's unit, its spread)",
+  delta: "(moment-independent delta, first-order estimate; whiskers: 95 % confidence)",
+};
 const W = 520;
 const LEFT = 200;
 const RIGHT = 16;
@@ -59,7 +70,7 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
               <span class="bar-swatch" style={{ background: COLORS[s] }} /> {s}
             </span>
           ))}
-          <span class="sub"> {data.method === "morris" ? "(mean absolute elementary effect, its spread)" : "(first order, total; whiskers: confidence)"}</span>
+          <span class="sub"> {LEGEND[data.method] ?? ""}</span>
         </span>
       </div>
       {data.note ? <p class="hint">{data.note}</p> : null}

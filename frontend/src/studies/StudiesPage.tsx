@@ -3,13 +3,15 @@
  * poll), "New study" for engineers, delete for engineers (the server checks the role).
  */
 import { useEffect, useMemo, useState } from "preact/hooks";
-import { StudiesApi, type StudyPublic } from "../api/studies";
+import { StudiesApi } from "../api/studies";
+import type { StudyPublic } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import type { LiveStore } from "../live/store";
 import { useObservable } from "../observable";
 import { onLinkClick } from "../router";
 import type { Session } from "../session";
 import { StudyProgressBar, StudyStateBadge } from "./StudyProgress";
+import { documentSummary } from "./studyDocument";
 import { ACTIVE_STATES, progressOf } from "./studyProgress";
 import "./studies.css";
 
@@ -106,7 +108,7 @@ export function StudiesPage({ session, store }: { session: Session; store: LiveS
                     {s.description ? <div class="sub">{s.description}</div> : null}
                   </td>
                   <td>{s.campaign_name}</td>
-                  <td>{s.document.space.design}</td>
+                  <td>{documentSummary(s.document).design}</td>
                   <td class="num">{s.points}</td>
                   <td>
                     <StudyStateBadge state={p.state} />

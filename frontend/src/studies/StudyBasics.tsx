@@ -1,8 +1,7 @@
 /** The study's name, campaign and design with the fields it needs, and its point count as typed. */
-import type { StudyDesign } from "../api/studies";
 import type { CampaignPublic } from "../api/types";
 import { StudyInput } from "./StudyInput";
-import { DESIGNS, type StudyForm, isSampled, samplesLabel } from "./studyForm";
+import { DESIGNS, type StudyDesign, type StudyForm, isSampled, samplesLabel } from "./studyForm";
 
 interface Props {
   form: StudyForm;

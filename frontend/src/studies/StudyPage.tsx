@@ -7,8 +7,8 @@
  */
 import { useEffect, useMemo, useRef, useState } from "preact/hooks";
 import { ApiError, placeFieldErrors } from "../api/errors";
-import { StudiesApi, type StudyParameterInfo, type StudyPublic } from "../api/studies";
-import type { CampaignPublic } from "../api/types";
+import { StudiesApi } from "../api/studies";
+import type { CampaignPublic, StudyParameterInfo, StudyPublic } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import { visibleErrors } from "../forms/bounds";
 import type { LiveStore } from "../live/store";

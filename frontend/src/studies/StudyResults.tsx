@@ -4,7 +4,8 @@
  * export links. Fetched again as points complete (at most every 2 s).
  */
 import { useEffect, useMemo, useState } from "preact/hooks";
-import type { ResultColumn, ResultRow, StudiesApi, StudyPublic, StudyResults as Results, StudySensitivity } from "../api/studies";
+import type { StudiesApi } from "../api/studies";
+import type { ResultColumn, ResultRow, StudyResults as Results, StudyPublic, StudySensitivity } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import type { Session } from "../session";
 import { ParallelPlot } from "./ParallelPlot";

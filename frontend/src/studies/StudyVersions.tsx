@@ -1,7 +1,9 @@
 /** The study's saved versions (who changed it, when, and the design it had), fetched when opened. */
 import { useState } from "preact/hooks";
-import type { StudiesApi, StudyVersion } from "../api/studies";
+import type { StudiesApi } from "../api/studies";
+import type { StudyVersion } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
+import { documentSummary } from "./studyDocument";
 
 export function StudyVersions({ studies, studyId, version }: { studies: StudiesApi; studyId: number; version: number }) {
   const [rows, setRows] = useState<StudyVersion[] | null>(null);
@@ -37,18 +39,21 @@ export function StudyVersions({ studies, studyId, version }: { studies: StudiesA
             </tr>
           </thead>
           <tbody>
-            {rows.map((v) => (
+            {rows.map((v) => {
+              const d = documentSummary(v.document);
+              return (
               <tr key={v.version}>
                 <td class="num">{v.version}</td>
                 <td>{v.changed_by ?? "–"}</td>
                 <td>{new Date(v.changed_at).toLocaleString()}</td>
                 <td>
-                  {v.document.space.design}
-                  {v.document.space.samples !== undefined ? ` (${v.document.space.samples})` : ""}
+                  {d.design}
+                  {d.samples !== undefined ? ` (${d.samples})` : ""}
                 </td>
-                <td>{v.document.parameters.map((p) => p.key).join(", ")}</td>
+                <td>{d.keys.join(", ")}</td>
               </tr>
-            ))}
+              );
+            })}
           </tbody>
         </table>
       ) : null}

@@ -3,7 +3,7 @@
  * scaled to its own data's range (0 at the bottom, 1 at the top; an axis whose values are all
  * equal puts them in the middle), one polyline per point, coloured by a chosen output.
  */
-import type { ResultColumn, ResultRow } from "../api/studies";
+import type { ResultColumn, ResultRow } from "../api/types";
 import { columnHeader, numberAt } from "./resultColumns";
 
 export interface ParallelAxis {

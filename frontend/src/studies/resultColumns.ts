@@ -3,7 +3,7 @@
  * ("p:reducer.torsional_stiffness_N_m_per_rad" -> "reducer.torsional_stiffness_N_m_per_rad
  * [N m/rad]"), numbers at a readable precision, and which columns the plots may use.
  */
-import type { ResultColumn, ResultRow } from "../api/studies";
+import type { ResultColumn, ResultRow } from "../api/types";
 
 const PREFIX: Record<string, string> = { "p:": "parameter", "f:": "figure", "a:": "assessment", "r:": "result" };
 
@@ -25,10 +25,11 @@ export function columnKindText(c: ResultColumn): string {
 }
 
 /** A number at 4 significant digits (exponent form when very large or small); text as is. */
-export function formatCell(v: number | string | boolean | null | undefined): string {
+export function formatCell(v: unknown): string {
   if (v === null || v === undefined || v === "") return "–";
   if (typeof v === "boolean") return v ? "yes" : "no";
   if (typeof v === "string") return v;
+  if (typeof v !== "number") return String(v);
   if (!Number.isFinite(v)) return String(v);
   if (Number.isInteger(v) && Math.abs(v) < 1e6) return String(v);
   const a = Math.abs(v);

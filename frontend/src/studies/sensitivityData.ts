@@ -1,12 +1,15 @@
 /**
  * The sensitivity bars of one output: per parameter, Sobol's S1 and ST with their confidence
- * half-widths as whiskers, or Morris's mu* (with its confidence) and sigma; sorted by the
- * total effect (ST or mu*), largest first; the scale's top from the largest bar or whisker.
+ * half-widths as whiskers, Morris's mu* (with its confidence) and sigma, or (lhs, random, sobol
+ * and montecarlo designs) the delta index and an S1 estimate, each with its confidence; sorted
+ * by the ranking index (ST, mu* or delta), largest first; the scale's top from the largest bar
+ * or whisker. The entries are `{"parameter": key, index: number | null, ...}` as
+ * hils.studies.sensitivity gives them (`dict[str, Any]` in the server's schema).
  */
-import type { SensitivityEntry, StudySensitivity } from "../api/studies";
+import type { SensitivityEntry, StudySensitivity } from "../api/types";
 
 export interface SensitivityBar {
-  label: string; // "S1", "ST", "mu*", "sigma"
+  label: string; // "S1", "ST", "mu*", "sigma", "delta"
   value: number;
   lo: number | null; // whisker ends (null: no confidence given)
   hi: number | null;
@@ -24,29 +27,50 @@ export interface SensitivityChart {
   series: string[];
 }
 
-const fin = (v: number | null | undefined): v is number => typeof v === "number" && Number.isFinite(v);
+const fin = (v: unknown): v is number => typeof v === "number" && Number.isFinite(v);
 
-function bar(label: string, v: number | null | undefined, conf?: number | null): SensitivityBar | null {
+function bar(label: string, v: unknown, conf?: unknown): SensitivityBar | null {
   if (!fin(v)) return null;
   return { label, value: v, lo: fin(conf) ? v - conf : null, hi: fin(conf) ? v + conf : null };
 }
 
+/** Per method: the bars drawn (label, index key, confidence key), top to bottom, and the one that ranks. */
+const METHODS: Record<string, { bars: [string, string, string | null][]; rank: string }> = {
+  sobol: {
+    bars: [
+      ["S1", "S1", "S1_conf"],
+      ["ST", "ST", "ST_conf"],
+    ],
+    rank: "ST",
+  },
+  morris: {
+    bars: [
+      ["mu*", "mu_star", "mu_star_conf"],
+      ["sigma", "sigma", null],
+    ],
+    rank: "mu*",
+  },
+  delta: {
+    bars: [
+      ["delta", "delta", "delta_conf"],
+      ["S1", "S1", "S1_conf"],
+    ],
+    rank: "delta",
+  },
+};
+
 export function sensitivityChart(method: string, entries: readonly SensitivityEntry[]): SensitivityChart {
-  const morris = method === "morris";
-  const series = morris ? ["mu*", "sigma"] : ["S1", "ST"];
+  const spec = METHODS[method] ?? METHODS.sobol!;
   const groups: SensitivityGroup[] = entries.map((e) => ({
-    parameter: e.parameter,
-    bars: (morris
-      ? [bar("mu*", e.mu_star, e.mu_star_conf), bar("sigma", e.sigma)]
-      : [bar("S1", e.S1, e.S1_conf), bar("ST", e.ST, e.ST_conf)]
-    ).filter((b): b is SensitivityBar => b !== null),
+    parameter: typeof e.parameter === "string" ? e.parameter : "?",
+    bars: spec.bars.map(([label, key, conf]) => bar(label, e[key], conf ? e[conf] : null)).filter((b): b is SensitivityBar => b !== null),
   }));
-  const total = (g: SensitivityGroup) => g.bars.find((b) => b.label === (morris ? "mu*" : "ST"))?.value ?? -Infinity;
+  const total = (g: SensitivityGroup) => g.bars.find((b) => b.label === spec.rank)?.value ?? -Infinity;
   groups.sort((a, b) => total(b) - total(a));
   const ends = groups.flatMap((g) => g.bars.flatMap((b) => [b.value, b.hi ?? b.value, b.lo ?? b.value]));
-  const max = Math.max(morris ? 0 : 1e-9, ...ends);
+  const max = Math.max(method === "morris" ? 0 : 1e-9, ...ends);
   const min = Math.min(0, ...ends);
-  return { groups, max: max > min ? max : min + 1, min, series };
+  return { groups, max: max > min ? max : min + 1, min, series: spec.bars.map(([l]) => l) };
 }
 
 /** The outputs that have indices, and whether the design gives any at all. */

@@ -5,7 +5,23 @@
  * server's 422s name (`parameters[1].min`), so every message lands at its input.
  */
 import { fieldErrorsOf } from "../api/errors";
-import type { StudyDesign, StudyDistribution, StudyDocument, StudyParameter, StudyParameterInfo, StudyScale } from "../api/studies";
+import type { StudyDocumentBody, StudyParameterInfo } from "../api/types";
+import { boolOf, numberOf, numbersOf, parametersOf, tableOf, textOf, textsOf } from "./studyDocument";
+
+/*
+ * The server's schema does not describe the document (`dict[str, Any]`), so its vocabulary is
+ * the form's own: hils.studies.study_spec's DESIGNS, SCALES and DISTRIBUTIONS, which parse_study
+ * checks (an unknown one is a 422 at its field).
+ */
+export const DESIGN_NAMES = ["grid", "list", "random", "lhs", "sobol", "montecarlo", "saltelli", "morris"] as const;
+export type StudyDesign = (typeof DESIGN_NAMES)[number];
+export const SCALES = ["linear", "log"] as const;
+export type StudyScale = (typeof SCALES)[number];
+export const DISTRIBUTIONS = ["uniform", "normal", "lognormal", "triangular"] as const;
+export type StudyDistribution = (typeof DISTRIBUTIONS)[number];
+
+const oneOf = <T extends string>(choices: readonly T[], v: string | undefined, fallback: T): T =>
+  choices.includes(v as T) ? (v as T) : fallback;
 
 export const DESIGNS: { value: StudyDesign; label: string }[] = [
   { value: "grid", label: "Grid (full factorial)" },
@@ -17,8 +33,6 @@ export const DESIGNS: { value: StudyDesign; label: string }[] = [
   { value: "saltelli", label: "Saltelli (Sobol indices)" },
   { value: "morris", label: "Morris (elementary effects)" },
 ];
-
-export const DISTRIBUTIONS: StudyDistribution[] = ["uniform", "normal", "lognormal", "triangular"];
 
 /** The figures a study may record (hils.studies: one number per point). */
 export const FIGURES = [
@@ -128,35 +142,44 @@ export function newForm(campaign: string): StudyForm {
 
 const str = (v: number | undefined | null): string => (v === undefined || v === null ? "" : String(v));
 
-/** The inputs' text for a stored document. */
-export function formOf(doc: StudyDocument): StudyForm {
+/** The inputs' text for a stored document (read field by field: its type is the server's `dict`). */
+export function formOf(doc: StudyDocumentBody): StudyForm {
+  const head = tableOf(doc, "study");
+  const space = tableOf(doc, "space");
+  const outputs = tableOf(doc, "outputs");
+  const execution = tableOf(doc, "execution");
+  const defaults = newForm(textOf(head, "campaign") ?? "");
   return {
-    name: doc.study.name,
-    description: doc.study.description ?? "",
-    campaign: doc.study.campaign,
-    design: doc.space.design,
-    samples: str(doc.space.samples),
-    seed: str(doc.space.seed),
-    params: doc.parameters.map((p) => ({
-      key: p.key,
-      useValues: p.values !== undefined && p.values !== null,
-      values: (p.values ?? []).join(", "),
-      min: str(p.min),
-      max: str(p.max),
-      levels: str(p.levels),
-      scale: p.scale ?? "linear",
-      distribution: p.distribution ?? "uniform",
-      mean: str(p.mean),
-      std: str(p.std),
-      median: str(p.median),
-      sigma: str(p.sigma),
-      mode: str(p.mode),
-    })),
-    figures: [...doc.outputs.figures],
-    assessments: doc.outputs.assessments,
-    traceSignals: doc.outputs.trace_signals.join(", "),
-    traceEvery: str(doc.outputs.trace_every_s),
-    pointsPerTask: str(doc.execution.points_per_task),
+    name: textOf(head, "name") ?? "",
+    description: textOf(head, "description") ?? "",
+    campaign: defaults.campaign,
+    design: oneOf(DESIGN_NAMES, textOf(space, "design"), "grid"),
+    samples: str(numberOf(space, "samples")),
+    seed: str(numberOf(space, "seed") ?? 0),
+    params: parametersOf(doc).map((p) => {
+      const values = numbersOf(p, "values");
+      return {
+        key: textOf(p, "key") ?? "",
+        useValues: values !== undefined,
+        values: (values ?? []).join(", "),
+        min: str(numberOf(p, "min")),
+        max: str(numberOf(p, "max")),
+        levels: str(numberOf(p, "levels")),
+        scale: oneOf(SCALES, textOf(p, "scale"), "linear"),
+        distribution: oneOf(DISTRIBUTIONS, textOf(p, "distribution"), "uniform"),
+        mean: str(numberOf(p, "mean")),
+        std: str(numberOf(p, "std")),
+        median: str(numberOf(p, "median")),
+        sigma: str(numberOf(p, "sigma")),
+        mode: str(numberOf(p, "mode")),
+      };
+    }),
+    // absent: the server's defaults (study_spec.StudyOutputs)
+    figures: textsOf(outputs, "figures") ?? defaults.figures.filter((f) => f !== "swing_energy_recovered_fraction"),
+    assessments: boolOf(outputs, "assessments") ?? true,
+    traceSignals: (textsOf(outputs, "trace_signals") ?? []).join(", "),
+    traceEvery: str(numberOf(outputs, "trace_every_s") ?? 0.05),
+    pointsPerTask: str(numberOf(execution, "points_per_task") ?? 0),
   };
 }
 
@@ -310,7 +333,7 @@ function rangeCheck(v: number, info: StudyParameterInfo | undefined, log: boolea
 }
 
 export interface BuiltStudy {
-  doc: StudyDocument | null; // null: some input cannot be sent (text that is not a number)
+  doc: StudyDocumentBody | null; // null: some input cannot be sent (text that is not a number)
   errors: Record<string, string>; // the browser's messages, at their fields
 }
 
@@ -359,7 +382,7 @@ export function buildStudy(form: StudyForm, infos: readonly StudyParameterInfo[]
   if (every === null || Number.isNaN(every) || every <= 0) bad("outputs.trace_every_s", "a time above 0 [s]", every !== null);
   const ppt = int("execution.points_per_task", form.pointsPerTask, 0);
   if (blocking) return { doc: null, errors };
-  const doc: StudyDocument = {
+  const doc: StudyDocumentBody = {
     study: { name: form.name.trim(), description: form.description, campaign: form.campaign },
     space: { design: form.design, seed: seed ?? 0, ...(samples !== undefined ? { samples } : {}) },
     parameters,
@@ -376,6 +399,11 @@ export function buildStudy(form: StudyForm, infos: readonly StudyParameterInfo[]
 
 type Report = (field: string, msg: string, blocks?: boolean) => void;
 
+/** A `[[parameters]]` table as the form sends it (study_spec.PARAMETER_KEYS; the server checks it). */
+type ParameterTable = { key: string; values?: number[]; levels?: number; scale?: StudyScale; distribution?: StudyDistribution } & Partial<
+  Record<"min" | "max" | "mean" | "std" | "median" | "sigma" | "mode", number>
+>;
+
 const SPREADS = new Set<keyof ParamRow>(["std", "sigma"]);
 
 /** A row's number input (null: empty or not a number, reported). */
@@ -388,10 +416,10 @@ function numberInput(text: string, field: string, bad: Report): number | null {
 }
 
 /** One row's parameter, its checks reported through `bad` (blocks: cannot be sent). */
-function buildParam(design: StudyDesign, row: ParamRow, i: number, infos: readonly StudyParameterInfo[], bad: Report): StudyParameter {
+function buildParam(design: StudyDesign, row: ParamRow, i: number, infos: readonly StudyParameterInfo[], bad: Report): ParameterTable {
   const f = (name: string) => paramField(i, name);
     const info = infos.find((p) => p.key === row.key);
-    const p: StudyParameter = { key: row.key.trim() };
+    const p: ParameterTable = { key: row.key.trim() };
     if (!p.key) bad(f("key"), "choose a parameter");
     else if (!info && infos.length) bad(f("key"), "not a parameter of this campaign");
     const fields = rowFields(design, row);

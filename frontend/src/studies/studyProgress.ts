@@ -2,7 +2,7 @@
  * A study's progress as the page shows it: the live store's entry when the server sends one
  * (every viewer at once), else the study's own `progress` (GET /api/studies/{id}, polled).
  */
-import type { StudyPublic } from "../api/studies";
+import type { StudyPublic } from "../api/types";
 import type { LiveStudy } from "../live/messages";
 
 export interface ProgressView {
