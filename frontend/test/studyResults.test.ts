@@ -5,7 +5,7 @@ import { StudiesApi } from "../src/api/studies";
 import type { LiveStudy, ResultColumn } from "../src/api/types";
 import { LiveStore } from "../src/live/store";
 import { parallelLayout, rampColor, scaleTo } from "../src/studies/parallelCoordinates";
-import { columnHeader, formatCell, paddedRange, plotColumns, scatterData } from "../src/studies/resultColumns";
+import { columnHeader, exponentColumn, formatCell, inputNumber, paddedRange, plotColumns, scatterData } from "../src/studies/resultColumns";
 import { sensitivityChart, sensitivityOutputs } from "../src/studies/sensitivityData";
 import { durationText, progressDetail, progressOf, pointsText } from "../src/studies/studyProgress";
 
@@ -13,16 +13,16 @@ const COLUMNS: ResultColumn[] = [
   { name: "index", kind: "index", unit: null },
   { name: "status", kind: "status", unit: null },
   { name: "wall_s", kind: "result", unit: "s" },
-  { name: "p:reducer.torsional_stiffness_N_m_per_rad", kind: "parameter", unit: "N m/rad" },
+  { name: "p:reducer.torsional_stiffness_N_m_per_rad", kind: "parameter", unit: "N_m_per_rad" },
   { name: "p:cycle.time_scale", kind: "parameter", unit: "" },
   { name: "f:shaft_torque_peak_Nm", kind: "figure", unit: "N m" },
-  { name: "a:peak_torque", kind: "assessment", unit: "N m" },
+  { name: "a:peak_torque", kind: "assessment", unit: null },
   { name: "r:peak_torque", kind: "result", unit: null },
 ];
 
 const ROWS = [
-  { index: 0, status: "done", "p:reducer.torsional_stiffness_N_m_per_rad": 1e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 400 },
-  { index: 1, status: "done", "p:reducer.torsional_stiffness_N_m_per_rad": 3e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 600 },
+  { index: 0, status: "ok", "p:reducer.torsional_stiffness_N_m_per_rad": 1e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 400 },
+  { index: 1, status: "ok", "p:reducer.torsional_stiffness_N_m_per_rad": 3e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 600 },
   { index: 2, status: "failed", "p:reducer.torsional_stiffness_N_m_per_rad": 2e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": null },
 ];
 
@@ -38,10 +38,33 @@ describe("results columns", () => {
     expect(formatCell(42)).toBe("42");
     expect(formatCell(0.123456)).toBe("0.1235");
     expect(formatCell(123456.789)).toBe("123500");
-    expect(formatCell(2.5e7 + 0.5)).toBe("2.500e+7");
-    expect(formatCell(2e-5)).toBe("2.000e-5");
+    expect(formatCell(2.5e7 + 0.5)).toBe("2.5e7");
+    expect(formatCell(5e7)).toBe("5e7");
+    expect(formatCell(123456789)).toBe("1.235e8");
+    expect(formatCell(2e-5)).toBe("2e-5");
+    expect(formatCell(0.714)).toBe("0.714");
+    expect(formatCell(0.71428571)).toBe("0.7143");
+    expect(formatCell(-0.0004)).toBe("-4e-4");
     expect(formatCell("pass")).toBe("pass");
     expect(formatCell(true)).toBe("yes");
+  });
+  it("a column's numbers read alike; inputs keep full precision", () => {
+    expect(exponentColumn([2.5e7, 5e5, null, "x"])).toBe(true);
+    expect(exponentColumn([0.714, 0.5, 0])).toBe(false);
+    expect(exponentColumn([2e-5, 4e-4, 0])).toBe(true);
+    expect(formatCell(5e5, true)).toBe("5e5");
+    expect(formatCell(0, true)).toBe("0");
+    expect(inputNumber(25000000)).toBe("2.5e7");
+    expect(inputNumber(123456789.5)).toBe("1.234567895e8");
+    expect(inputNumber(1440)).toBe("1440");
+    expect(inputNumber(0.05)).toBe("0.05");
+  });
+  it("the server's unit tokens read as units", () => {
+    expect(columnHeader({ name: "p:reducer.torsional_stiffness_N_m_per_rad", kind: "parameter", unit: "N_m_per_rad" })).toBe(
+      "reducer.torsional_stiffness_N_m_per_rad [N m/rad]",
+    );
+    expect(columnHeader({ name: "f:swing_energy_recovered_fraction", kind: "figure", unit: "1" })).toBe("swing_energy_recovered_fraction");
+    expect(columnHeader({ name: "a:peak_torque", kind: "assessment", unit: null })).toBe("peak_torque");
   });
   it("plots use parameters as inputs and figures, assessments, wall time as outputs", () => {
     const { inputs, outputs } = plotColumns(COLUMNS);
@@ -108,6 +131,22 @@ describe("sensitivity bars", () => {
     ]);
     expect(c.max).toBe(10);
     expect(c.min).toBe(0);
+  });
+  it("delta (lhs, random, sobol, montecarlo designs): delta and S1, ranked by delta", () => {
+    // hils.studies.sensitivity: {"parameter", "delta", "delta_conf", "S1", "S1_conf"}
+    const c = sensitivityChart("delta", [
+      { parameter: "a", delta: 0.1, delta_conf: 0.02, S1: 0.05, S1_conf: 0.01 },
+      { parameter: "b", delta: 0.4, delta_conf: null, S1: 0.3, S1_conf: 0.1 },
+    ]);
+    expect(c.series).toEqual(["delta", "S1"]);
+    expect(c.groups.map((g) => g.parameter)).toEqual(["b", "a"]);
+    expect(c.groups[0]!.bars.map((b) => b.label)).toEqual(["delta", "S1"]);
+    expect(c.groups[0]!.bars[0]!.lo).toBeNull();
+    expect(c.groups[1]!.bars[0]!.hi).toBeCloseTo(0.12);
+  });
+  it("an index the server gives as null (not finite) is left out", () => {
+    const c = sensitivityChart("sobol", [{ parameter: "a", S1: null, S1_conf: null, ST: 0.3, ST_conf: 0.1 }]);
+    expect(c.groups[0]!.bars.map((b) => b.label)).toEqual(["ST"]);
   });
   it("no indices: no outputs (the page shows the note)", () => {
     expect(sensitivityOutputs({ method: "none", note: "a grid gives no indices", outputs: {} })).toEqual([]);

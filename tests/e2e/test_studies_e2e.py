@@ -43,7 +43,7 @@ def test_a_study_from_the_form_to_a_campaign(page_as, server):
     rows = page.get_by_test_id("param-row")
     page.get_by_test_id("add-param").click()
     rows.nth(0).get_by_test_id("param-key").select_option(STIFFNESS)
-    assert "N_m_per_rad" in rows.nth(0).get_by_test_id("param-unit").inner_text()
+    assert "N m/rad" in rows.nth(0).get_by_test_id("param-unit").inner_text()  # N_m_per_rad
     rows.nth(0).get_by_test_id("param-min").fill("-1")  # outside the declared range (> 0)
     rows.nth(0).get_by_test_id("param-max").fill("1e8")
     page.get_by_test_id("add-param").click()

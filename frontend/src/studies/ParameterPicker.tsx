@@ -5,6 +5,7 @@
 import { useState } from "preact/hooks";
 import type { StudyParameterInfo } from "../api/types";
 import { fieldId } from "../components/Field";
+import { unitText } from "../forms/bounds";
 import { groupParameters } from "./studyForm";
 
 interface Props {
@@ -57,7 +58,7 @@ export function ParameterPicker({ field, value, infos, taken, error, disabled, o
             {list.map((p) => (
               <option key={p.key} value={p.key} disabled={p.key !== value && taken.includes(p.key)} title={p.description}>
                 {p.key.slice(table === "(top level)" ? 0 : table.length + 1)}
-                {p.unit ? ` [${p.unit}]` : ""}
+                {unitText(p.unit) ? ` [${unitText(p.unit)}]` : ""}
               </option>
             ))}
           </optgroup>

@@ -3,7 +3,9 @@
  * the inputs its design needs (min/max/levels/scale, a list of values, or a distribution).
  */
 import type { StudyParameterInfo } from "../api/types";
+import { unitText } from "../forms/bounds";
 import { ParameterPicker } from "./ParameterPicker";
+import { formatNumber } from "./resultColumns";
 import { StudyInput } from "./StudyInput";
 import { DISTRIBUTIONS, type ParamRow, type StudyDesign, type StudyDistribution, type StudyScale, declaredRange, paramField, rowFields } from "./studyForm";
 
@@ -36,7 +38,8 @@ export function ParameterRow({ index, row, design, infos, taken, errors, disable
   const f = (name: string) => paramField(index, name);
   const fields = rowFields(design, row);
   const set = (patch: Partial<ParamRow>) => onChange({ ...row, ...patch });
-  const unitOf = (name: string) => (name === "levels" || name === "sigma" ? undefined : info?.unit || undefined);
+  const unit = info ? unitText(info.unit) : "";
+  const unitOf = (name: string) => (name === "levels" || name === "sigma" ? undefined : unit || undefined);
   return (
     <fieldset class="param-row" data-testid="param-row" data-key={row.key}>
       <legend class="sr-only">{`Parameter ${index + 1}${row.key ? `: ${row.key}` : ""}`}</legend>
@@ -56,7 +59,7 @@ export function ParameterRow({ index, row, design, infos, taken, errors, disable
             <>
               {" "}
               <span class="unit" data-testid="param-unit">
-                {info.unit ? `[${info.unit}]` : "[–]"}
+                {unit ? `[${unit}]` : "[–]"}
               </span>{" "}
               <span class="field-bound" data-testid="param-range">
                 {declaredRange(info)}
@@ -108,7 +111,7 @@ export function ParameterRow({ index, row, design, infos, taken, errors, disable
               error={errors[f(n)]}
               disabled={disabled}
               wide={n === "values"}
-              placeholder={n === "values" ? "e.g. 1e5, 2e5, 4e5" : info?.value != null && (n === "min" || n === "max") ? `campaign: ${info.value}` : undefined}
+              placeholder={n === "values" ? "e.g. 1e5, 2e5, 4e5" : info?.value != null && (n === "min" || n === "max") ? `campaign: ${formatNumber(info.value)}` : undefined}
               testId={n === "min" ? "param-min" : n === "max" ? "param-max" : n === "values" ? "param-values" : `param-${n}`}
             />
           ))}

@@ -1,6 +1,6 @@
 /** The results table: the server sorts and pages; headers with units; a row opens its point. */
 import type { ResultColumn, ResultRow } from "../api/types";
-import { columnHeader, columnKindText, formatCell } from "./resultColumns";
+import { columnHeader, columnKindText, columnLabel, columnUnit, exponentColumn, formatCell } from "./resultColumns";
 
 interface Props {
   columns: ResultColumn[];
@@ -18,6 +18,8 @@ interface Props {
 
 export function ResultsTable({ columns, rows, total, sort, order, offset, limit, selected, onSort, onPage, onOpen }: Props) {
   const last = Math.min(total, offset + rows.length);
+  // a column's numbers alike: all in exponent form when one of them needs it
+  const exponent = new Map(columns.map((c) => [c.name, exponentColumn(rows.map((r) => r[c.name]))]));
   return (
     <div class="results-table-wrap">
       <div class="table-scroll">
@@ -30,11 +32,12 @@ export function ResultsTable({ columns, rows, total, sort, order, offset, limit,
                   scope="col"
                   class={`col-${c.kind}`}
                   aria-sort={sort === c.name ? (order === "asc" ? "ascending" : "descending") : undefined}
-                  title={`${columnKindText(c)}: ${c.name}`}
+                  title={`${columnKindText(c)}: ${columnHeader(c)}`}
                 >
                   <button type="button" class="link sort" onClick={() => onSort(c.name)} data-column={c.name}>
-                    {columnHeader(c)}
+                    <span class="col-name">{columnLabel(c.name)}</span>
                     {sort === c.name ? (order === "asc" ? " ▲" : " ▼") : ""}
+                    {columnUnit(c) ? <span class="col-unit">{columnUnit(c)}</span> : null}
                   </button>
                 </th>
               ))}
@@ -49,8 +52,12 @@ export function ResultsTable({ columns, rows, total, sort, order, offset, limit,
               return (
                 <tr key={index} data-index={index} class={`${selected === index ? "selected" : ""} ${r.status === "failed" ? "failed" : ""}`}>
                   {columns.map((c) => (
-                    <td key={c.name} class={typeof r[c.name] === "number" ? "num" : ""} title={c.name === "error" && r[c.name] ? String(r[c.name]) : undefined}>
-                      {formatCell(r[c.name])}
+                    <td
+                      key={c.name}
+                      class={`${typeof r[c.name] === "number" ? "num" : ""} ${c.kind === "status" && r[c.name] ? `status ${r[c.name]}` : ""}`}
+                      title={typeof r[c.name] === "number" ? String(r[c.name]) : c.name === "error" && r[c.name] ? String(r[c.name]) : undefined}
+                    >
+                      {formatCell(r[c.name], exponent.get(c.name))}
                     </td>
                   ))}
                   <td>

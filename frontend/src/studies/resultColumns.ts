@@ -1,9 +1,11 @@
 /**
  * The results table's columns and cells: a header that says what a column is and its unit
- * ("p:reducer.torsional_stiffness_N_m_per_rad" -> "reducer.torsional_stiffness_N_m_per_rad
- * [N m/rad]"), numbers at a readable precision, and which columns the plots may use.
+ * ("p:reducer.torsional_stiffness_N_m_per_rad" with the server's unit token "N_m_per_rad" ->
+ * "reducer.torsional_stiffness_N_m_per_rad [N m/rad]"; figures come as "N m", a fraction as
+ * "1": no unit shown), numbers at a readable precision, and which columns the plots may use.
  */
 import type { ResultColumn, ResultRow } from "../api/types";
+import { unitText } from "../forms/bounds";
 
 const PREFIX: Record<string, string> = { "p:": "parameter", "f:": "figure", "a:": "assessment", "r:": "result" };
 
@@ -13,10 +15,15 @@ export function columnLabel(name: string): string {
   return pre in PREFIX ? name.slice(2) : name;
 }
 
+/** A column's unit as text ("N_m_per_rad" -> "N m/rad"; "" when it has none or is "1"). */
+export function columnUnit(c: ResultColumn): string {
+  return c.unit && c.unit !== "-" ? unitText(c.unit) : "";
+}
+
 /** The header text: the label and the unit in brackets (none when it has no unit). */
 export function columnHeader(c: ResultColumn): string {
-  const unit = c.unit && c.unit !== "1" && c.unit !== "-" ? ` [${c.unit}]` : "";
-  return `${columnLabel(c.name)}${unit}`;
+  const unit = columnUnit(c);
+  return `${columnLabel(c.name)}${unit ? ` [${unit}]` : ""}`;
 }
 
 /** What the header's tooltip says the column is. */
@@ -24,17 +31,49 @@ export function columnKindText(c: ResultColumn): string {
   return PREFIX[c.name.slice(0, 2)] ?? c.kind;
 }
 
-/** A number at 4 significant digits (exponent form when very large or small); text as is. */
-export function formatCell(v: unknown): string {
+const LARGE = 1e6;
+const SMALL = 1e-3;
+
+/** `v` in exponent form at `digits` significant digits, no trailing zeros: 5e7, 2.5e7, 2e-5. */
+function exponentText(v: number, digits: number): string {
+  const [m, e] = v.toExponential(digits - 1).split("e");
+  return `${Number(m)}e${Number(e)}`;
+}
+
+/**
+ * A number at 4 significant digits, in exponent form when very large or small (5e7, 2.5e7,
+ * 2e-5; whole numbers below a million as they are; 0.714; 123500): `exponent` forces or
+ * forbids that form (a column's numbers read alike).
+ */
+export function formatNumber(v: number, exponent?: boolean): string {
+  if (!Number.isFinite(v)) return String(v);
+  const a = Math.abs(v);
+  const exp = exponent ?? (a !== 0 && (a < SMALL || a >= LARGE));
+  if (exp && a !== 0) return exponentText(v, 4);
+  if (Number.isInteger(v) && a < LARGE) return String(v);
+  return String(Number(v.toPrecision(4)));
+}
+
+/** A cell: a number by formatNumber, text as is, nothing as "–". */
+export function formatCell(v: unknown, exponent?: boolean): string {
   if (v === null || v === undefined || v === "") return "–";
   if (typeof v === "boolean") return v ? "yes" : "no";
-  if (typeof v === "string") return v;
-  if (typeof v !== "number") return String(v);
-  if (!Number.isFinite(v)) return String(v);
-  if (Number.isInteger(v) && Math.abs(v) < 1e6) return String(v);
+  if (typeof v === "number") return formatNumber(v, exponent);
+  return String(v);
+}
+
+/** Whether a column's numbers read best in exponent form (one of them is ≥ 1e6, or all nonzero ones < 1e-3). */
+export function exponentColumn(values: readonly unknown[]): boolean {
+  const nums = values.filter((v): v is number => typeof v === "number" && Number.isFinite(v) && v !== 0).map(Math.abs);
+  if (!nums.length) return false;
+  return nums.some((a) => a >= LARGE) || nums.every((a) => a < SMALL);
+}
+
+/** A number as an input's text: full precision, exponent form when large or small (2.5e7, not 25000000). */
+export function inputNumber(v: number): string {
   const a = Math.abs(v);
-  if (a !== 0 && (a < 1e-3 || a >= 1e6)) return v.toExponential(3);
-  return String(Number(v.toPrecision(4)));
+  if (!Number.isFinite(v) || a === 0 || (a >= 1e-4 && a < LARGE)) return String(v);
+  return v.toExponential().replace("e+", "e");
 }
 
 /** Columns that hold a number per point: what the plots may use. */

@@ -6,6 +6,8 @@
  */
 import { fieldErrorsOf } from "../api/errors";
 import type { StudyDocumentBody, StudyParameterInfo } from "../api/types";
+import { unitText } from "../forms/bounds";
+import { formatNumber, inputNumber } from "./resultColumns";
 import { boolOf, numberOf, numbersOf, parametersOf, tableOf, textOf, textsOf } from "./studyDocument";
 
 /*
@@ -140,7 +142,7 @@ export function newForm(campaign: string): StudyForm {
   };
 }
 
-const str = (v: number | undefined | null): string => (v === undefined || v === null ? "" : String(v));
+const str = (v: number | undefined | null): string => (v === undefined || v === null ? "" : inputNumber(v));
 
 /** The inputs' text for a stored document (read field by field: its type is the server's `dict`). */
 export function formOf(doc: StudyDocumentBody): StudyForm {
@@ -161,7 +163,7 @@ export function formOf(doc: StudyDocumentBody): StudyForm {
       return {
         key: textOf(p, "key") ?? "",
         useValues: values !== undefined,
-        values: (values ?? []).join(", "),
+        values: (values ?? []).map(inputNumber).join(", "),
         min: str(numberOf(p, "min")),
         max: str(numberOf(p, "max")),
         levels: str(numberOf(p, "levels")),
@@ -478,12 +480,14 @@ export function groupParameters(infos: readonly StudyParameterInfo[], search: st
   return [...groups.entries()].sort(([a], [b]) => a.localeCompare(b));
 }
 
-/** "0.1 … 10 N m/rad" for a parameter's declared range (empty: none declared). */
+/** "range > 0 … 1e10 N m/rad · campaign: 5e7 N m/rad" for a parameter (empty: not declared). */
 export function declaredRange(info: StudyParameterInfo | undefined): string {
   if (!info) return "";
-  const lo = info.minimum ?? (info.positive ? "> 0" : "−∞");
-  const hi = info.maximum ?? "∞";
-  const unit = info.unit ? ` ${info.unit}` : "";
-  const val = info.value !== null ? ` · campaign: ${info.value}${unit}` : info.default !== null ? ` · default: ${info.default}${unit}` : "";
+  const n = (v: number) => formatNumber(v);
+  const lo = info.minimum !== null ? (info.positive && info.minimum <= 0 ? "> 0" : n(info.minimum)) : info.positive ? "> 0" : "−∞";
+  const hi = info.maximum !== null ? n(info.maximum) : "∞";
+  const u = unitText(info.unit);
+  const unit = u ? ` ${u}` : "";
+  const val = info.value !== null ? ` · campaign: ${n(info.value)}${unit}` : info.default !== null ? ` · default: ${n(info.default)}${unit}` : "";
   return `range ${lo} … ${hi}${unit}${val}`;
 }
