@@ -5,8 +5,19 @@ import { StudiesApi } from "../src/api/studies";
 import type { LiveStudy, ResultColumn } from "../src/api/types";
 import { LiveStore } from "../src/live/store";
 import { parallelLayout, rampColor, scaleTo } from "../src/studies/parallelCoordinates";
-import { columnHeader, exponentColumn, formatCell, inputNumber, paddedRange, plotColumns, scatterData } from "../src/studies/resultColumns";
-import { sensitivityChart, sensitivityOutputs } from "../src/studies/sensitivityData";
+import {
+  axisLabels,
+  columnHeader,
+  exponentColumn,
+  formatCell,
+  inputNumber,
+  paddedRange,
+  plotColumns,
+  scatterData,
+  shortLabel,
+  wrapLabel,
+} from "../src/studies/resultColumns";
+import { sensitivityChart, sensitivityNote, sensitivityOutputs } from "../src/studies/sensitivityData";
 import { durationText, progressDetail, progressOf, pointsText } from "../src/studies/studyProgress";
 
 const COLUMNS: ResultColumn[] = [
@@ -58,6 +69,14 @@ describe("results columns", () => {
     expect(inputNumber(123456789.5)).toBe("1.234567895e8");
     expect(inputNumber(1440)).toBe("1440");
     expect(inputNumber(0.05)).toBe("0.05");
+  });
+  it("plot axes: exponent ticks when large, short wrapped names", () => {
+    expect(axisLabels([3e7, 4e7, 5e7])).toEqual(["3e7", "4e7", "5e7"]);
+    expect(axisLabels([0, 0.5, 1])).toEqual(["0.0", "0.5", "1.0"]);
+    expect(shortLabel("p:reducer.torsional_stiffness_N_m_per_rad")).toBe("torsional_stiffness_N_m_per_rad");
+    expect(wrapLabel("torsional_stiffness_N_m_per_rad", 22, 2)).toEqual(["torsional_stiffness_N_", "m_per_rad"]);
+    expect(wrapLabel("a_very_long_name_that_goes_on_and_on_and_on", 12, 2)).toEqual(["a_very_long_", "name_that_…"]);
+    expect(wrapLabel("wall_s", 22, 2)).toEqual(["wall_s"]);
   });
   it("the server's unit tokens read as units", () => {
     expect(columnHeader({ name: "p:reducer.torsional_stiffness_N_m_per_rad", kind: "parameter", unit: "N_m_per_rad" })).toBe(
@@ -147,6 +166,17 @@ describe("sensitivity bars", () => {
   it("an index the server gives as null (not finite) is left out", () => {
     const c = sensitivityChart("sobol", [{ parameter: "a", S1: null, S1_conf: null, ST: 0.3, ST_conf: 0.1 }]);
     expect(c.groups[0]!.bars.map((b) => b.label)).toEqual(["ST"]);
+  });
+  it("the note: its head, and the outputs without indices grouped by why", () => {
+    const n = sensitivityNote(
+      "delta moment-independent indices and first-order S1 estimates (any sample); no indices for f:a_J: 6 finite points: delta needs at least 20; a:REQ-1: the output does not vary; f:b_Nm: 6 finite points: delta needs at least 20",
+    );
+    expect(n.head).toBe("delta moment-independent indices and first-order S1 estimates (any sample)");
+    expect(n.missing).toEqual([
+      { reason: "6 finite points: delta needs at least 20", outputs: ["f:a_J", "f:b_Nm"] },
+      { reason: "the output does not vary", outputs: ["a:REQ-1"] },
+    ]);
+    expect(sensitivityNote("a grid design gives no sensitivity indices").missing).toEqual([]);
   });
   it("no indices: no outputs (the page shows the note)", () => {
     expect(sensitivityOutputs({ method: "none", note: "a grid gives no indices", outputs: {} })).toEqual([]);

@@ -81,6 +81,7 @@ def test_a_study_from_the_form_to_a_campaign(page_as, server):
     page.get_by_test_id("scatter-plot").wait_for()
     page.get_by_test_id("parallel-plot").wait_for()
     page.get_by_test_id("sensitivity-bars").or_(page.get_by_test_id("sensitivity-note")).first.wait_for()
+    page.locator("#results-title").evaluate("e => e.scrollIntoView()")  # the results, not the form
     shot(page, "study-results")
 
     page.get_by_test_id("open-point-0").click()

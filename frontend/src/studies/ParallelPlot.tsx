@@ -3,7 +3,7 @@
  * polyline per point coloured by the chosen output (blue low, orange high); a line opens its point.
  */
 import type { ResultColumn, ResultRow } from "../api/types";
-import { columnLabel, formatCell } from "./resultColumns";
+import { columnLabel, formatCell, shortLabel, wrapLabel } from "./resultColumns";
 import { parallelLayout, rampColor } from "./parallelCoordinates";
 
 interface Props {
@@ -14,10 +14,11 @@ interface Props {
   onOpen: (index: number) => void;
 }
 
-const H = 300;
-const M = { top: 48, bottom: 28, side: 90 };
+const H = 320;
+const M = { top: 66, bottom: 28, side: 80 };
 const STEP = 150;
-const LABEL_CHARS = 24;
+const LABEL_CHARS = 22; // per line, at the step between axes
+const LINE = 12;
 
 export function ParallelPlot({ rows, columns, colorBy, selected, onOpen }: Props) {
   const { axes, lines } = parallelLayout(rows, columns, colorBy);
@@ -62,12 +63,24 @@ export function ParallelPlot({ rows, columns, colorBy, selected, onOpen }: Props
               <title>point {l.index}</title>
             </path>
           ))}
-          {axes.map((a, i) => (
+          {axes.map((a, i) => {
+            const name = wrapLabel(shortLabel(a.name), LABEL_CHARS, 2);
+            const lines = name.length + (a.unit ? 1 : 0);
+            return (
             <g key={a.name} class="paxis">
               <line x1={ax(i)} x2={ax(i)} y1={M.top} y2={M.top + ph} />
-              <text class="axis-label" x={ax(i)} y={M.top - (i % 2 ? 20 : 34)} text-anchor="middle">
-                {a.label.length > LABEL_CHARS ? `…${a.label.slice(-(LABEL_CHARS - 1))}` : a.label}
+              <text class="axis-label" x={ax(i)} y={M.top - 20 - (lines - 1) * LINE} text-anchor="middle">
                 <title>{a.label}</title>
+                {name.map((line, k) => (
+                  <tspan key={line} x={ax(i)} dy={k === 0 ? 0 : LINE}>
+                    {line}
+                  </tspan>
+                ))}
+                {a.unit ? (
+                  <tspan class="axis-unit" x={ax(i)} dy={LINE}>
+                    [{a.unit}]
+                  </tspan>
+                ) : null}
               </text>
               <text class="tick" x={ax(i)} y={M.top - 6} text-anchor="middle">
                 {formatCell(a.max)}
@@ -76,7 +89,8 @@ export function ParallelPlot({ rows, columns, colorBy, selected, onOpen }: Props
                 {formatCell(a.min)}
               </text>
             </g>
-          ))}
+            );
+          })}
         </svg>
       </div>
     </figure>

@@ -5,15 +5,16 @@
  */
 import { useEffect, useState } from "preact/hooks";
 import type { StudiesApi } from "../api/studies";
-import type { StudyPoint } from "../api/types";
+import type { ResultColumn, StudyPoint } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import { PALETTE } from "../plots/StaticPlot";
 import { MiniPlot } from "../results/MiniPlot";
 import { navigate } from "../router";
 import { pointAssessments, pointNumbers, pointTrace } from "./pointView";
-import { formatCell, paddedRange } from "./resultColumns";
+import { columnUnit, formatCell, paddedRange } from "./resultColumns";
 
 interface Props {
+  columns: ResultColumn[]; // the results' columns: the units of its values and figures
   studies: StudiesApi;
   studyId: number;
   studyName: string;
@@ -22,7 +23,7 @@ interface Props {
   onClose: () => void;
 }
 
-export function PointPanel({ studies, studyId, studyName, index, canEdit, onClose }: Props) {
+export function PointPanel({ columns, studies, studyId, studyName, index, canEdit, onClose }: Props) {
   const [point, setPoint] = useState<StudyPoint | null>(null);
   const [error, setError] = useState<unknown>(null);
   const [makeError, setMakeError] = useState<unknown>(null);
@@ -53,6 +54,10 @@ export function PointPanel({ studies, studyId, studyName, index, canEdit, onClos
   };
 
   const trace = point ? pointTrace(point.trace) : null;
+  const unitOf = (column: string) => {
+    const c = columns.find((x) => x.name === column);
+    return c ? columnUnit(c) : "";
+  };
   const assessments = point ? pointAssessments(point.assessments) : [];
   return (
     <section class="point-panel" data-testid="point-panel" data-index={index} aria-labelledby="point-title">
@@ -77,8 +82,8 @@ export function PointPanel({ studies, studyId, studyName, index, canEdit, onClos
         <>
           {point.error ? <p class="error">{point.error}</p> : null}
           <div class="point-cols">
-            <KeyValues title="Parameters" entries={pointNumbers(point.values)} testId="point-values" />
-            <KeyValues title="Figures" entries={pointNumbers(point.figures)} testId="point-figures" />
+            <KeyValues title="Parameters" entries={pointNumbers(point.values)} unitOf={(k) => unitOf(`p:${k}`)} testId="point-values" />
+            <KeyValues title="Figures" entries={pointNumbers(point.figures)} unitOf={(k) => unitOf(`f:${k}`)} testId="point-figures" />
             {assessments.length ? (
               <div>
                 <h4>Assessments</h4>
@@ -122,7 +127,7 @@ export function PointPanel({ studies, studyId, studyName, index, canEdit, onClos
   );
 }
 
-function KeyValues({ title, entries, testId }: { title: string; entries: [string, number | null][]; testId: string }) {
+function KeyValues({ title, entries, unitOf, testId }: { title: string; entries: [string, number | null][]; unitOf: (key: string) => string; testId: string }) {
   if (!entries.length) return null;
   return (
     <div>
@@ -133,6 +138,7 @@ function KeyValues({ title, entries, testId }: { title: string; entries: [string
             <tr key={k}>
               <th scope="row">{k}</th>
               <td class="num">{formatCell(v)}</td>
+              <td class="unit">{unitOf(k)}</td>
             </tr>
           ))}
         </tbody>

@@ -16,6 +16,11 @@ interface Props {
   onOpen: (index: number) => void;
 }
 
+/** A column name with line-break chances after "_" and "." (not inside a word). */
+function breakable(text: string) {
+  return text.split(/(?<=[_.])/).flatMap((part, i) => (i ? [<wbr key={i} />, part] : [part]));
+}
+
 export function ResultsTable({ columns, rows, total, sort, order, offset, limit, selected, onSort, onPage, onOpen }: Props) {
   const last = Math.min(total, offset + rows.length);
   // a column's numbers alike: all in exponent form when one of them needs it
@@ -35,7 +40,7 @@ export function ResultsTable({ columns, rows, total, sort, order, offset, limit,
                   title={`${columnKindText(c)}: ${columnHeader(c)}`}
                 >
                   <button type="button" class="link sort" onClick={() => onSort(c.name)} data-column={c.name}>
-                    <span class="col-name">{columnLabel(c.name)}</span>
+                    <span class="col-name">{breakable(columnLabel(c.name))}</span>
                     {sort === c.name ? (order === "asc" ? " ▲" : " ▼") : ""}
                     {columnUnit(c) ? <span class="col-unit">{columnUnit(c)}</span> : null}
                   </button>

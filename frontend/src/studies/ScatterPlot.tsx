@@ -1,7 +1,7 @@
 /** An output against a parameter, one dot per point (SVG); a dot opens its point. */
 import type { ResultColumn, ResultRow } from "../api/types";
-import { niceTicks, tickLabels } from "../plots/ticks";
-import { columnHeader, scatterData } from "./resultColumns";
+import { niceTicks } from "../plots/ticks";
+import { axisLabels, columnHeader, formatNumber, scatterData } from "./resultColumns";
 
 interface Props {
   rows: ResultRow[];
@@ -23,8 +23,8 @@ export function ScatterPlot({ rows, x, y, selected, onOpen }: Props) {
   const sy = (v: number) => M.top + ph - ((v - yRange[0]) / (yRange[1] - yRange[0])) * ph;
   const xt = niceTicks(xRange[0], xRange[1], pw, 60);
   const yt = niceTicks(yRange[0], yRange[1], ph, 28);
-  const xl = tickLabels(xt);
-  const yl = tickLabels(yt);
+  const xl = axisLabels(xt);
+  const yl = axisLabels(yt);
   return (
     <figure class="study-plot" data-testid="scatter-plot" data-points={points.length}>
       <figcaption>
@@ -67,7 +67,7 @@ export function ScatterPlot({ rows, x, y, selected, onOpen }: Props) {
             data-index={p.index}
           >
             <title>
-              point {p.index}: {p.x} → {p.y}
+              point {p.index}: {formatNumber(p.x)} → {formatNumber(p.y)}
             </title>
           </circle>
         ))}

@@ -4,9 +4,9 @@
  * when the design gives no indices.
  */
 import type { StudySensitivity } from "../api/types";
-import { niceTicks, tickLabels } from "../plots/ticks";
-import { columnLabel } from "./resultColumns";
-import { sensitivityChart, sensitivityOutputs } from "./sensitivityData";
+import { niceTicks } from "../plots/ticks";
+import { axisLabels, columnLabel, formatNumber } from "./resultColumns";
+import { sensitivityChart, sensitivityNote, sensitivityOutputs } from "./sensitivityData";
 
 interface Props {
   data: StudySensitivity | null;
@@ -38,9 +38,9 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
   if (!outputs.length) {
     return (
       <div class="sensitivity" data-testid="sensitivity-bars" data-method={data.method}>
-        <p class="hint" data-testid="sensitivity-note">
-          {data.note || "This design gives no sensitivity indices (a Saltelli design gives Sobol indices, a Morris design elementary effects)."}
-        </p>
+        <div class="hint" data-testid="sensitivity-note">
+          <Note note={data.note || "This design gives no sensitivity indices (a Saltelli design gives Sobol indices, a Morris design elementary effects)."} />
+        </div>
       </div>
     );
   }
@@ -50,7 +50,7 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
   const H = 30 + chart.groups.length * ROW + 24;
   const sx = (v: number) => LEFT + ((v - chart.min) / (chart.max - chart.min)) * pw;
   const ticks = niceTicks(chart.min, chart.max, pw, 60);
-  const labels = tickLabels(ticks);
+  const labels = axisLabels(ticks);
   return (
     <div class="sensitivity" data-testid="sensitivity-bars" data-method={data.method}>
       <div class="toolbar">
@@ -73,7 +73,11 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
           <span class="sub"> {LEGEND[data.method] ?? ""}</span>
         </span>
       </div>
-      {data.note ? <p class="hint">{data.note}</p> : null}
+      {data.note ? (
+        <div class="hint">
+          <Note note={data.note} />
+        </div>
+      ) : null}
       <svg viewBox={`0 0 ${W} ${H}`} width={W} height={H} role="img" aria-label={`Sensitivity of ${columnLabel(chosen)} (${data.method})`}>
         {ticks.map((t, i) => (
           <g key={t}>
@@ -101,8 +105,8 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
                   <g key={b.label} data-bar={b.label}>
                     <rect x={a} y={y} width={Math.max(1, z - a)} height={BAR} fill={COLORS[b.label]}>
                       <title>
-                        {g.parameter} {b.label} = {b.value.toPrecision(3)}
-                        {b.lo !== null && b.hi !== null ? ` (±${((b.hi - b.lo) / 2).toPrecision(2)})` : ""}
+                        {g.parameter} {b.label} = {formatNumber(b.value)}
+                        {b.lo !== null && b.hi !== null ? ` (±${formatNumber((b.hi - b.lo) / 2)})` : ""}
                       </title>
                     </rect>
                     {b.lo !== null && b.hi !== null ? (
@@ -120,5 +124,26 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
         })}
       </svg>
     </div>
+  );
+}
+
+const sentence = (t: string) => (t ? `${t[0]!.toUpperCase()}${t.slice(1)}${t.endsWith(".") ? "" : "."}` : "");
+
+/** The server's note: its head, then the outputs without indices, grouped by why. */
+function Note({ note }: { note: string }) {
+  const { head, missing } = sensitivityNote(note);
+  return (
+    <>
+      <p>{sentence(head)}</p>
+      {missing.length ? (
+        <ul class="sensitivity-missing">
+          {missing.map((m) => (
+            <li key={m.reason}>
+              No indices for {m.outputs.length ? m.outputs.map(columnLabel).join(", ") : "some outputs"}: {m.reason}.
+            </li>
+          ))}
+        </ul>
+      ) : null}
+    </>
   );
 }

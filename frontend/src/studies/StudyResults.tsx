@@ -18,6 +18,7 @@ import { columnHeader, plotColumns } from "./resultColumns";
 const PAGE = 25;
 const PLOT_LIMIT = 5000; // points drawn at most
 const THROTTLE_MS = 2000;
+const OPTIONAL = new Set(["error", "verdict"]);
 
 interface Props {
   session: Session;
@@ -83,6 +84,8 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
   }, [study.id, key]);
 
   const columns = page?.columns ?? [];
+  // "error" and "verdict" only when a point has one (a verdict: a test campaign's points)
+  const shown = columns.filter((c) => !OPTIONAL.has(c.name) || all.length === 0 || all.some((r) => r[c.name] !== null && r[c.name] !== ""));
   const { inputs, outputs } = useMemo(() => plotColumns(columns), [columns.map((c) => c.name).join(",")]);
   const x = inputs.find((c) => c.name === xName) ?? inputs[0];
   const y = outputs.find((c) => c.name === yName) ?? outputs[0];
@@ -119,7 +122,7 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
       <ErrorText error={error} />
       {page ? (
         <ResultsTable
-          columns={page.columns}
+          columns={shown}
           rows={page.rows}
           total={page.total}
           sort={sort}
@@ -135,7 +138,7 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
         <p>Loading…</p>
       )}
       {selected !== null ? (
-        <PointPanel studies={studies} studyId={study.id} studyName={study.name} index={selected} canEdit={canEdit} onClose={() => setSelected(null)} />
+        <PointPanel columns={columns} studies={studies} studyId={study.id} studyName={study.name} index={selected} canEdit={canEdit} onClose={() => setSelected(null)} />
       ) : null}
       {x && y ? (
         <div class="study-plots">

@@ -4,11 +4,12 @@
  * equal puts them in the middle), one polyline per point, coloured by a chosen output.
  */
 import type { ResultColumn, ResultRow } from "../api/types";
-import { columnHeader, numberAt } from "./resultColumns";
+import { columnHeader, columnUnit, numberAt } from "./resultColumns";
 
 export interface ParallelAxis {
   name: string;
   label: string;
+  unit: string;
   min: number;
   max: number;
 }
@@ -35,6 +36,7 @@ export function parallelLayout(
     return {
       name: c.name,
       label: columnHeader(c),
+      unit: columnUnit(c),
       min: vals.length ? Math.min(...vals) : 0,
       max: vals.length ? Math.max(...vals) : 1,
     };

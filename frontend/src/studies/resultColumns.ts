@@ -6,6 +6,7 @@
  */
 import type { ResultColumn, ResultRow } from "../api/types";
 import { unitText } from "../forms/bounds";
+import { tickLabels } from "../plots/ticks";
 
 const PREFIX: Record<string, string> = { "p:": "parameter", "f:": "figure", "a:": "assessment", "r:": "result" };
 
@@ -67,6 +68,41 @@ export function exponentColumn(values: readonly unknown[]): boolean {
   const nums = values.filter((v): v is number => typeof v === "number" && Number.isFinite(v) && v !== 0).map(Math.abs);
   if (!nums.length) return false;
   return nums.some((a) => a >= LARGE) || nums.every((a) => a < SMALL);
+}
+
+/** An axis' tick labels: exponent form for large or small ticks (3e7, 4e7, not 30000000), else plain with the step's decimals. */
+export function axisLabels(ticks: number[]): string[] {
+  return exponentColumn(ticks) ? ticks.map((t) => formatNumber(t, true)) : tickLabels(ticks);
+}
+
+/** A column's short name for a plot axis: the key's last part ("reducer.torsional_stiffness_N_m_per_rad" -> "torsional_stiffness_N_m_per_rad"). */
+export function shortLabel(name: string): string {
+  const label = columnLabel(name);
+  return label.includes(".") ? label.slice(label.lastIndexOf(".") + 1) : label;
+}
+
+/**
+ * A label broken into at most `lines` lines of about `width` characters, at "_" or "." (the
+ * last line cut with "…" when the text is longer): the parallel plot's axis names.
+ */
+export function wrapLabel(text: string, width: number, lines: number): string[] {
+  const parts = text.split(/(?<=[_.])/);
+  const out: string[] = [];
+  let cur = "";
+  for (const p of parts) {
+    if (cur && cur.length + p.length > width) {
+      out.push(cur);
+      cur = "";
+    }
+    cur += p;
+  }
+  if (cur) out.push(cur);
+  const wide = out.map((l) => (l.length > width ? `${l.slice(0, width - 1)}…` : l));
+  if (wide.length <= lines) return wide;
+  const kept = wide.slice(0, lines);
+  const last = kept[lines - 1]!;
+  kept[lines - 1] = `${last.slice(0, Math.max(1, width - 1))}…`;
+  return kept;
 }
 
 /** A number as an input's text: full precision, exponent form when large or small (2.5e7, not 25000000). */

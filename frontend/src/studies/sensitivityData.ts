@@ -73,6 +73,24 @@ export function sensitivityChart(method: string, entries: readonly SensitivityEn
   return { groups, max: max > min ? max : min + 1, min, series: spec.bars.map(([l]) => l) };
 }
 
+/**
+ * The server's note split for reading: its head, and the outputs without indices grouped by
+ * the reason ("...; no indices for f:a: 6 finite points: delta needs at least 20; f:b: ...").
+ */
+export function sensitivityNote(note: string): { head: string; missing: { reason: string; outputs: string[] }[] } {
+  const at = note.indexOf("; no indices for ");
+  if (at < 0) return { head: note, missing: [] };
+  const groups = new Map<string, string[]>();
+  for (const item of note.slice(at + "; no indices for ".length).split("; ")) {
+    const m = /^([fa]:[^:]+): (.*)$/.exec(item);
+    const [output, reason] = m ? [m[1]!, m[2]!] : ["", item];
+    const list = groups.get(reason) ?? [];
+    if (output) list.push(output);
+    groups.set(reason, list);
+  }
+  return { head: note.slice(0, at), missing: [...groups].map(([reason, outputs]) => ({ reason, outputs })) };
+}
+
 /** The outputs that have indices, and whether the design gives any at all. */
 export function sensitivityOutputs(s: StudySensitivity | null): string[] {
   if (!s || s.method === "none") return [];
