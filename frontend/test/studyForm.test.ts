@@ -5,6 +5,7 @@ import { documentSummary, parametersOf, tableOf } from "../src/studies/studyDocu
 import {
   type StudyForm,
   buildStudy,
+  fieldTitle,
   formOf,
   groupParameters,
   knownFields,
@@ -17,7 +18,7 @@ import {
 } from "../src/studies/studyForm";
 
 const INFOS: StudyParameterInfo[] = [
-  { key: "reducer.torsional_stiffness_N_m_per_rad", unit: "N m/rad", description: "reducer stiffness", minimum: 1e4, maximum: 1e7, default: 2e5, positive: true, value: 2.5e5 },
+  { key: "reducer.torsional_stiffness_N_m_per_rad", unit: "N_m_per_rad", description: "reducer stiffness", minimum: 1e4, maximum: 1e7, default: 2e5, positive: true, value: 2.5e5 },
   { key: "hydraulics.branches.p1_main_relief.relief.set_pressure_Pa", unit: "Pa", description: "relief set pressure", minimum: 1e6, maximum: 4e7, default: null, positive: true, value: 3e7 },
   { key: "solver.dt_s", unit: "s", description: "step", minimum: null, maximum: null, default: 0.001, positive: true, value: 0.001 },
   { key: "cycle.time_scale", unit: "", description: "cycle speed", minimum: 0.5, maximum: 2, default: 1, positive: false, value: 1 },
@@ -169,5 +170,15 @@ describe("the parameter picker", () => {
     expect(g.map(([t]) => t)).toEqual(["cycle", "hydraulics.branches.p1_main_relief.relief", "reducer", "solver"]);
     expect(groupParameters(INFOS, "relief").map(([t]) => t)).toEqual(["hydraulics.branches.p1_main_relief.relief"]);
     expect(groupParameters(INFOS, "STIFFNESS")[0]![1][0]!.key).toBe("reducer.torsional_stiffness_N_m_per_rad");
+  });
+});
+
+describe("the error summary names fields as the form labels them", () => {
+  it("a parameter's input by its key's last part, the rest by their labels", () => {
+    const params = [newParamRow("reducer.torsional_stiffness_N_m_per_rad"), newParamRow()];
+    expect(fieldTitle("parameters[0].min", { params })).toBe("torsional_stiffness_N_m_per_rad: min");
+    expect(fieldTitle("parameters[1].key", { params })).toBe("parameter 2: parameter");
+    expect(fieldTitle("space.samples", { params })).toBe("Samples");
+    expect(fieldTitle("expected_version", { params })).toBe("expected_version");
   });
 });

@@ -30,6 +30,7 @@ import {
   knownFields,
   newForm,
   newParamRow,
+  fieldTitle,
   pointCount,
   renameStudyErrors,
 } from "./studyForm";
@@ -275,7 +276,9 @@ export function StudyPage({ session, store, id }: Props) {
         ) : null}
         {errorCount ? (
           <p class="error validation" role="alert" data-testid="form-invalid">
-            {errorCount === 1 ? "1 field needs" : `${errorCount} fields need`} a change, each marked at its input ({Object.keys(errors).join(", ")}).
+            {errorCount === 1 ? "1 field needs" : `${errorCount} fields need`} a change, each marked at its input ({Object.keys(errors)
+              .map((f) => fieldTitle(f, form))
+              .join(", ")}).
           </p>
         ) : null}
         <ErrorText error={error} />

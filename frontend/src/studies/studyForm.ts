@@ -209,6 +209,46 @@ const NUMERIC: (keyof ParamRow)[] = ["min", "max", "mean", "std", "median", "sig
 /** The dotted field of a row's input (what the server's 422 names). */
 export const paramField = (i: number, name: string) => `parameters[${i}].${name}`;
 
+const FIELD_TITLES: Record<string, string> = {
+  "study.name": "Name",
+  "study.description": "Description",
+  "study.campaign": "Campaign",
+  "space.design": "Design",
+  "space.samples": "Samples",
+  "space.seed": "Seed",
+  parameters: "Parameters",
+  "outputs.figures": "Figures",
+  "outputs.assessments": "Assessments",
+  "outputs.trace_signals": "Trace signals",
+  "outputs.trace_every_s": "Trace every [s]",
+  "execution.points_per_task": "Points per task",
+};
+const PARAM_TITLES: Record<string, string> = {
+  key: "parameter",
+  values: "values",
+  min: "min",
+  max: "max",
+  levels: "levels",
+  scale: "scale",
+  distribution: "distribution",
+  mean: "mean",
+  std: "std dev",
+  median: "median",
+  sigma: "sigma",
+  mode: "mode",
+};
+
+/** A field as the form's labels name it ("parameters[0].min" -> "torsional_stiffness_N_m_per_rad: min"; "space.samples" -> "Samples"). */
+export function fieldTitle(field: string, form: Pick<StudyForm, "params">): string {
+  const m = /^parameters\[(\d+)\]\.(\w+)$/.exec(field);
+  if (m) {
+    const key = form.params[Number(m[1])]?.key ?? "";
+    const who = key ? key.slice(key.lastIndexOf(".") + 1) : `parameter ${Number(m[1]) + 1}`;
+    return `${who}: ${PARAM_TITLES[m[2]!] ?? m[2]}`;
+  }
+  return FIELD_TITLES[field] ?? field;
+}
+
 /** Every input's dotted field (to place the server's messages). */
 export function knownFields(form: StudyForm): string[] {
   const out = [
