@@ -4,7 +4,7 @@ import { ApiError } from "../src/api/errors";
 import { StudiesApi } from "../src/api/studies";
 import type { LiveStudy, ResultColumn } from "../src/api/types";
 import { LiveStore } from "../src/live/store";
-import { parallelLayout, rampColor, scaleTo } from "../src/studies/parallelCoordinates";
+import { brushOf, brushText, brushedIndices, inBrushes, parallelLayout, rampColor, scaleTo, withBrush } from "../src/studies/parallelCoordinates";
 import {
   axisLabels,
   columnHeader,
@@ -117,6 +117,34 @@ describe("parallel coordinates", () => {
     expect(scaleTo(20, 0, 10)).toBe(1);
     expect(rampColor(0)).toBe("rgb(0, 114, 178)");
     expect(rampColor(null)).toBe("#8c939d");
+  });
+});
+
+describe("brushing the parallel plot", () => {
+  const K = "p:reducer.torsional_stiffness_N_m_per_rad";
+  const F = "f:shaft_torque_peak_Nm";
+  it("a drag covers the range between its ends, either direction, clamped to the axis", () => {
+    const axis = { min: 1e5, max: 3e5 };
+    expect(brushOf(axis, 0.25, 0.75)).toEqual([1.5e5, 2.5e5]);
+    expect(brushOf(axis, 0.75, 0.25)).toEqual([1.5e5, 2.5e5]);
+    expect(brushOf(axis, -0.2, 1.4)).toEqual([1e5, 3e5]); // past the ends: the axis' own ends, exactly
+    expect(brushOf({ min: 1, max: 1 }, 0.1, 0.2)).toEqual([1, 1]); // one value: the brush keeps it
+  });
+  it("a point is highlighted when it is inside every brush; one without a value is not", () => {
+    expect(brushedIndices(ROWS, {})).toBeNull(); // nothing brushed: every point counts
+    let b = withBrush({}, K, [1.5e5, 3e5]);
+    expect([...brushedIndices(ROWS, b)!]).toEqual([1, 2]);
+    b = withBrush(b, F, [500, 700]);
+    expect([...brushedIndices(ROWS, b)!]).toEqual([1]); // point 2 failed: no torque, outside
+    expect(inBrushes(ROWS[2]!, { [F]: [0, 1e9] })).toBe(false);
+    expect(inBrushes(ROWS[0]!, { [K]: [1e5, 1e5] })).toBe(true); // the ends are inside
+    b = withBrush(b, K, null); // a click on the axis removes its brush
+    expect(Object.keys(b)).toEqual([F]);
+    expect([...brushedIndices(ROWS, b)!]).toEqual([1]);
+  });
+  it("the table says the filter in the columns' order, with units", () => {
+    const b = { [F]: [500, 700] as [number, number], [K]: [1.5e5, 3e6] as [number, number] };
+    expect(brushText(b, COLUMNS)).toEqual(["torsional_stiffness_N_m_per_rad 150000 … 3e6 N m/rad", "shaft_torque_peak_Nm 500 … 700 N m"]);
   });
 });
 

@@ -84,6 +84,22 @@ def test_a_study_from_the_form_to_a_campaign(page_as, server):
     page.locator("#results-title").evaluate("e => e.scrollIntoView()")  # the results, not the form
     shot(page, "study-results")
 
+    # brushing: a drag along the first axis (the stiffness) keeps the points inside its range
+    axis = page.get_by_test_id("parallel-axis").first
+    box = axis.bounding_box()
+    cx = box["x"] + box["width"] / 2
+    page.mouse.move(cx, box["y"] + 6)
+    page.mouse.down()
+    page.mouse.move(cx, box["y"] + box["height"] * 0.5, steps=5)
+    page.mouse.up()
+    kept = page.get_by_test_id("brush-filter")
+    kept.wait_for()
+    assert "torsional_stiffness_N_m_per_rad" in kept.inner_text(), kept.inner_text()
+    assert 0 < int(kept.get_attribute("data-count")) <= 6
+    shot(page, "study-brush")
+    page.get_by_test_id("clear-brushes").click()
+    kept.wait_for(state="detached")
+
     page.get_by_test_id("open-point-0").click()
     panel = page.get_by_test_id("point-panel")
     panel.wait_for()

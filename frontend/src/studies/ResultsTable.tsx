@@ -11,6 +11,7 @@ interface Props {
   offset: number;
   limit: number;
   selected: number | null;
+  kept: Set<number> | null; // the parallel plot's filter (null: none): the rows outside it faded
   onSort: (column: string) => void;
   onPage: (offset: number) => void;
   onOpen: (index: number) => void;
@@ -21,7 +22,7 @@ function breakable(text: string) {
   return text.split(/(?<=[_.])/).flatMap((part, i) => (i ? [<wbr key={i} />, part] : [part]));
 }
 
-export function ResultsTable({ columns, rows, total, sort, order, offset, limit, selected, onSort, onPage, onOpen }: Props) {
+export function ResultsTable({ columns, rows, total, sort, order, offset, limit, selected, kept, onSort, onPage, onOpen }: Props) {
   const last = Math.min(total, offset + rows.length);
   // a column's numbers alike: all in exponent form when one of them needs it
   const exponent = new Map(columns.map((c) => [c.name, exponentColumn(rows.map((r) => r[c.name]))]));
@@ -55,7 +56,7 @@ export function ResultsTable({ columns, rows, total, sort, order, offset, limit,
             {rows.map((r) => {
               const index = Number(r.index);
               return (
-                <tr key={index} data-index={index} class={`${selected === index ? "selected" : ""} ${r.status === "failed" ? "failed" : ""}`}>
+                <tr key={index} data-index={index} class={`${selected === index ? "selected" : ""} ${r.status === "failed" ? "failed" : ""} ${kept && !kept.has(index) ? "filtered-out" : ""}`}>
                   {columns.map((c) => (
                     <td
                       key={c.name}

@@ -8,6 +8,7 @@ interface Props {
   x: ResultColumn;
   y: ResultColumn;
   selected: number | null;
+  kept?: Set<number> | null; // the parallel plot's filter: the points outside it faded
   onOpen: (index: number) => void;
 }
 
@@ -15,7 +16,7 @@ const W = 520;
 const H = 300;
 const M = { left: 64, right: 12, top: 10, bottom: 40 };
 
-export function ScatterPlot({ rows, x, y, selected, onOpen }: Props) {
+export function ScatterPlot({ rows, x, y, selected, onOpen, kept = null }: Props) {
   const { points, xRange, yRange } = scatterData(rows, x.name, y.name);
   const pw = W - M.left - M.right;
   const ph = H - M.top - M.bottom;
@@ -55,7 +56,7 @@ export function ScatterPlot({ rows, x, y, selected, onOpen }: Props) {
           // biome-ignore lint/a11y/useSemanticElements: an SVG mark cannot be a <button>; it opens its point
           <circle
             key={p.index}
-            class={`dot ${selected === p.index ? "selected" : ""}`}
+            class={`dot ${selected === p.index ? "selected" : ""} ${kept && !kept.has(p.index) ? "faded" : ""}`}
             cx={sx(p.x)}
             cy={sy(p.y)}
             r={selected === p.index ? 6 : 4}

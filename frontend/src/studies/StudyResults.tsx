@@ -9,6 +9,7 @@ import type { ResultColumn, ResultRow, StudyResults as Results, StudyPublic, Stu
 import { ErrorText } from "../components/ErrorText";
 import type { Session } from "../session";
 import { ParallelPlot } from "./ParallelPlot";
+import { type Brushes, brushText, brushedIndices, withBrush } from "./parallelCoordinates";
 import { PointPanel } from "./PointPanel";
 import { ResultsTable } from "./ResultsTable";
 import { ScatterPlot } from "./ScatterPlot";
@@ -57,6 +58,7 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
   const [yName, setY] = useState("");
   const [colorBy, setColorBy] = useState("");
   const [sensOutput, setSensOutput] = useState("");
+  const [brushes, setBrushes] = useState<Brushes>({}); // the parallel plot's filter
 
   useEffect(() => {
     const ctl = new AbortController();
@@ -92,6 +94,9 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
   const color = outputs.find((c) => c.name === colorBy) ?? outputs[0];
   const links = studies.links(study.id);
 
+  const kept = useMemo(() => brushedIndices(all, brushes), [all, brushes]);
+  const filter = brushText(brushes, columns);
+
   const sortBy = (c: string) => {
     if (c === sort) setOrder(order === "asc" ? "desc" : "asc");
     else {
@@ -120,8 +125,19 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
         </span>
       </div>
       <ErrorText error={error} />
+      {kept ? (
+        <div class="brush-filter info" role="status" data-testid="brush-filter" data-count={kept.size}>
+          <span>
+            Filter from the parallel plot: {filter.join("; ")} — <strong>{kept.size}</strong> of {all.length} points inside (the others faded)
+          </span>
+          <button type="button" class="small" onClick={() => setBrushes({})} data-testid="clear-brushes">
+            Clear filter
+          </button>
+        </div>
+      ) : null}
       {page ? (
         <ResultsTable
+          kept={kept}
           columns={shown}
           rows={page.rows}
           total={page.total}
@@ -147,13 +163,21 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
               <ColumnSelect label="Output" columns={outputs} value={y.name} onChange={setY} testId="scatter-y" />
               <ColumnSelect label="against" columns={inputs} value={x.name} onChange={setX} testId="scatter-x" />
             </div>
-            <ScatterPlot rows={all} x={x} y={y} selected={selected} onOpen={setSelected} />
+            <ScatterPlot rows={all} x={x} y={y} selected={selected} onOpen={setSelected} kept={kept} />
           </div>
           <div>
             <div class="toolbar">
               <ColumnSelect label="Colour by" columns={outputs} value={color?.name ?? ""} onChange={setColorBy} testId="parallel-color" />
             </div>
-            <ParallelPlot rows={all} columns={[...inputs, ...outputs]} colorBy={color?.name ?? null} selected={selected} onOpen={setSelected} />
+            <ParallelPlot
+              rows={all}
+              columns={[...inputs, ...outputs]}
+              colorBy={color?.name ?? null}
+              selected={selected}
+              onOpen={setSelected}
+              brushes={brushes}
+              onBrush={(c, b) => setBrushes((now) => withBrush(now, c, b))}
+            />
           </div>
         </div>
       ) : page && page.total > 0 ? (

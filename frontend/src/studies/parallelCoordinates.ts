@@ -1,10 +1,11 @@
 /**
  * The parallel-coordinates plot's layout: one vertical axis per parameter and output, each
  * scaled to its own data's range (0 at the bottom, 1 at the top; an axis whose values are all
- * equal puts them in the middle), one polyline per point, coloured by a chosen output.
+ * equal puts them in the middle), one polyline per point, coloured by a chosen output; brushes
+ * (a range dragged on an axis) pick the points inside every one of them.
  */
 import type { ResultColumn, ResultRow } from "../api/types";
-import { columnHeader, columnUnit, numberAt } from "./resultColumns";
+import { columnHeader, columnUnit, formatNumber, numberAt, shortLabel } from "./resultColumns";
 
 export interface ParallelAxis {
   name: string;
@@ -65,4 +66,53 @@ export function rampColor(t: number | null): string {
   const b = [213, 94, 0]; // #d55e00
   const mix = a.map((x, i) => Math.round(x + (b[i]! - x) * t));
   return `rgb(${mix[0]}, ${mix[1]}, ${mix[2]})`;
+}
+
+/** A brush on an axis: the range [lo, hi] of the column's values it keeps (the column's unit). */
+export type Brush = [number, number];
+/** The brushes of the plot, by column name: a point is highlighted when it is inside every one. */
+export type Brushes = Record<string, Brush>;
+
+/** The range a drag from t0 to t1 (0..1 up the axis, either direction) covers on `axis`. */
+export function brushOf(axis: Pick<ParallelAxis, "min" | "max">, t0: number, t1: number): Brush {
+  const clamp = (t: number) => Math.min(1, Math.max(0, t));
+  const a = clamp(Math.min(t0, t1));
+  const b = clamp(Math.max(t0, t1));
+  if (!(axis.max > axis.min)) return [axis.min, axis.max]; // one value: the brush keeps it
+  const span = axis.max - axis.min;
+  return [a === 0 ? axis.min : axis.min + a * span, b === 1 ? axis.max : axis.min + b * span];
+}
+
+/** The brushes with `name`'s set to `brush` (null: removed). */
+export function withBrush(brushes: Brushes, name: string, brush: Brush | null): Brushes {
+  const out = { ...brushes };
+  if (brush) out[name] = brush;
+  else delete out[name];
+  return out;
+}
+
+/** Whether a row is inside every brush (a row without a value on a brushed axis is not). */
+export function inBrushes(row: ResultRow, brushes: Brushes): boolean {
+  for (const [name, [lo, hi]] of Object.entries(brushes)) {
+    const v = numberAt(row, name);
+    if (v === null || v < lo || v > hi) return false;
+  }
+  return true;
+}
+
+/** The indices of the rows inside every brush; null when nothing is brushed (every point counts). */
+export function brushedIndices(rows: readonly ResultRow[], brushes: Brushes): Set<number> | null {
+  if (!Object.keys(brushes).length) return null;
+  return new Set(rows.filter((r) => inBrushes(r, brushes)).map((r) => Number(r.index)));
+}
+
+/** The brushes in words: "torsional_stiffness_N_m_per_rad 3e7 … 6e7 N m/rad", in the columns' order. */
+export function brushText(brushes: Brushes, columns: readonly ResultColumn[]): string[] {
+  return columns
+    .filter((c) => brushes[c.name])
+    .map((c) => {
+      const [lo, hi] = brushes[c.name]!;
+      const unit = columnUnit(c);
+      return `${shortLabel(c.name)} ${formatNumber(lo)} … ${formatNumber(hi)}${unit ? ` ${unit}` : ""}`;
+    });
 }
