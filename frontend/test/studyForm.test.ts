@@ -1,9 +1,11 @@
 import { describe, expect, it } from "vitest";
 import { placeFieldErrors } from "../src/api/errors";
-import type { StudyDocument, StudyParameterInfo } from "../src/api/studies";
+import type { StudyParameterInfo } from "../src/api/types";
+import { documentSummary, parametersOf, tableOf } from "../src/studies/studyDocument";
 import {
   type StudyForm,
   buildStudy,
+  fieldTitle,
   formOf,
   groupParameters,
   knownFields,
@@ -16,7 +18,7 @@ import {
 } from "../src/studies/studyForm";
 
 const INFOS: StudyParameterInfo[] = [
-  { key: "reducer.torsional_stiffness_N_m_per_rad", unit: "N m/rad", description: "reducer stiffness", minimum: 1e4, maximum: 1e7, default: 2e5, positive: true, value: 2.5e5 },
+  { key: "reducer.torsional_stiffness_N_m_per_rad", unit: "N_m_per_rad", description: "reducer stiffness", minimum: 1e4, maximum: 1e7, default: 2e5, positive: true, value: 2.5e5 },
   { key: "hydraulics.branches.p1_main_relief.relief.set_pressure_Pa", unit: "Pa", description: "relief set pressure", minimum: 1e6, maximum: 4e7, default: null, positive: true, value: 3e7 },
   { key: "solver.dt_s", unit: "s", description: "step", minimum: null, maximum: null, default: 0.001, positive: true, value: 0.001 },
   { key: "cycle.time_scale", unit: "", description: "cycle speed", minimum: 0.5, maximum: 2, default: 1, positive: false, value: 1 },
@@ -70,11 +72,11 @@ describe("building the study document", () => {
     const f = form({ design: "lhs", samples: "16", seed: "7", params: [row(K, { min: "1e5", max: "4e5", scale: "log" })], traceSignals: "a, b" });
     const b = buildStudy(f, INFOS);
     expect(b.errors).toEqual({});
-    expect(b.doc!.space).toEqual({ design: "lhs", seed: 7, samples: 16 });
-    expect(b.doc!.parameters).toEqual([{ key: K, min: 1e5, max: 4e5, scale: "log" }]);
-    expect(b.doc!.outputs.trace_signals).toEqual(["a", "b"]);
+    expect(tableOf(b.doc, "space")).toEqual({ design: "lhs", seed: 7, samples: 16 });
+    expect(parametersOf(b.doc!)).toEqual([{ key: K, min: 1e5, max: 4e5, scale: "log" }]);
+    expect(tableOf(b.doc, "outputs").trace_signals).toEqual(["a", "b"]);
     // and back to the same inputs
-    const again = formOf(b.doc as StudyDocument);
+    const again = formOf(b.doc!);
     expect(again.params[0]!.min).toBe("100000");
     expect(again.samples).toBe("16");
   });
@@ -82,7 +84,7 @@ describe("building the study document", () => {
     const f = form({ design: "grid", params: [row(K, { min: "5e6", max: "2e7", levels: "3" })] });
     const b = buildStudy(f, INFOS);
     expect(b.doc).not.toBeNull();
-    expect(b.doc!.space.samples).toBeUndefined();
+    expect(tableOf(b.doc, "space").samples).toBeUndefined();
     expect(b.errors["parameters[0].max"]).toMatch(/above the declared maximum/);
     const c = buildStudy(form({ design: "grid", params: [row(K, { min: "3e5", max: "2e5" })] }), INFOS);
     expect(c.errors["parameters[0].max"]).toBe("must be above min");
@@ -105,7 +107,32 @@ describe("building the study document", () => {
   it("montecarlo distributions", () => {
     const b = buildStudy(form({ design: "montecarlo", params: [row("cycle.time_scale", { distribution: "normal", mean: "1", std: "0" })] }), INFOS);
     expect(b.errors["parameters[0].std"]).toBe("must be above 0");
-    expect(b.doc!.parameters[0]).toEqual({ key: "cycle.time_scale", distribution: "normal", mean: 1, std: 0 });
+    expect(parametersOf(b.doc!)[0]).toEqual({ key: "cycle.time_scale", distribution: "normal", mean: 1, std: 0 });
+  });
+});
+
+describe("reading a stored document (the server's schema types it as a dict)", () => {
+  it("takes what Study.to_dict() stores, its omitted keys as the server's defaults", () => {
+    // to_dict() leaves out samples (grid), a linear scale and an empty values list
+    const doc = {
+      study: { name: "s", description: "", campaign: "c" },
+      space: { design: "grid", seed: 0 },
+      parameters: [{ key: "cycle.time_scale", min: 0.8, max: 1.2, levels: 3 }],
+      outputs: { figures: ["duration_s"], assessments: false, trace_signals: [], trace_every_s: 0.1 },
+      execution: { points_per_task: 4 },
+    };
+    const f = formOf(doc);
+    expect([f.design, f.samples, f.seed, f.assessments, f.traceEvery, f.pointsPerTask]).toEqual(["grid", "", "0", false, "0.1", "4"]);
+    expect(f.params[0]).toMatchObject({ key: "cycle.time_scale", useValues: false, min: "0.8", max: "1.2", levels: "3", scale: "linear" });
+    expect(documentSummary(doc)).toEqual({ design: "grid", samples: undefined, keys: ["cycle.time_scale"] });
+  });
+  it("a missing or odd field reads as empty (the server names it on save)", () => {
+    const f = formOf({ study: "x", space: { design: "nope", samples: "8" }, parameters: [null, { key: 3, values: [1, 2] }] });
+    expect([f.name, f.campaign, f.design, f.samples]).toEqual(["", "", "grid", ""]);
+    expect(f.params).toHaveLength(1);
+    expect(f.params[0]).toMatchObject({ key: "", useValues: true, values: "1, 2" });
+    expect(f.figures.length).toBeGreaterThan(0); // absent outputs: the server's default figures
+    expect(documentSummary({})).toEqual({ design: "–", samples: undefined, keys: [] });
   });
 });
 
@@ -143,5 +170,15 @@ describe("the parameter picker", () => {
     expect(g.map(([t]) => t)).toEqual(["cycle", "hydraulics.branches.p1_main_relief.relief", "reducer", "solver"]);
     expect(groupParameters(INFOS, "relief").map(([t]) => t)).toEqual(["hydraulics.branches.p1_main_relief.relief"]);
     expect(groupParameters(INFOS, "STIFFNESS")[0]![1][0]!.key).toBe("reducer.torsional_stiffness_N_m_per_rad");
+  });
+});
+
+describe("the error summary names fields as the form labels them", () => {
+  it("a parameter's input by its key's last part, the rest by their labels", () => {
+    const params = [newParamRow("reducer.torsional_stiffness_N_m_per_rad"), newParamRow()];
+    expect(fieldTitle("parameters[0].min", { params })).toBe("torsional_stiffness_N_m_per_rad: min");
+    expect(fieldTitle("parameters[1].key", { params })).toBe("parameter 2: parameter");
+    expect(fieldTitle("space.samples", { params })).toBe("Samples");
+    expect(fieldTitle("expected_version", { params })).toBe("expected_version");
   });
 });

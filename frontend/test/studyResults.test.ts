@@ -1,27 +1,39 @@
 import { describe, expect, it, vi } from "vitest";
 import { ApiClient } from "../src/api/client";
 import { ApiError } from "../src/api/errors";
-import { type ResultColumn, StudiesApi } from "../src/api/studies";
+import { StudiesApi } from "../src/api/studies";
+import type { LiveStudy, ResultColumn } from "../src/api/types";
 import { LiveStore } from "../src/live/store";
-import { parallelLayout, rampColor, scaleTo } from "../src/studies/parallelCoordinates";
-import { columnHeader, formatCell, paddedRange, plotColumns, scatterData } from "../src/studies/resultColumns";
-import { sensitivityChart, sensitivityOutputs } from "../src/studies/sensitivityData";
+import { brushOf, brushText, brushedIndices, inBrushes, parallelLayout, rampColor, scaleTo, withBrush } from "../src/studies/parallelCoordinates";
+import {
+  axisLabels,
+  columnHeader,
+  exponentColumn,
+  formatCell,
+  inputNumber,
+  paddedRange,
+  plotColumns,
+  scatterData,
+  shortLabel,
+  wrapLabel,
+} from "../src/studies/resultColumns";
+import { sensitivityChart, sensitivityNote, sensitivityOutputs } from "../src/studies/sensitivityData";
 import { durationText, progressDetail, progressOf, pointsText } from "../src/studies/studyProgress";
 
 const COLUMNS: ResultColumn[] = [
   { name: "index", kind: "index", unit: null },
   { name: "status", kind: "status", unit: null },
   { name: "wall_s", kind: "result", unit: "s" },
-  { name: "p:reducer.torsional_stiffness_N_m_per_rad", kind: "parameter", unit: "N m/rad" },
+  { name: "p:reducer.torsional_stiffness_N_m_per_rad", kind: "parameter", unit: "N_m_per_rad" },
   { name: "p:cycle.time_scale", kind: "parameter", unit: "" },
   { name: "f:shaft_torque_peak_Nm", kind: "figure", unit: "N m" },
-  { name: "a:peak_torque", kind: "assessment", unit: "N m" },
+  { name: "a:peak_torque", kind: "assessment", unit: null },
   { name: "r:peak_torque", kind: "result", unit: null },
 ];
 
 const ROWS = [
-  { index: 0, status: "done", "p:reducer.torsional_stiffness_N_m_per_rad": 1e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 400 },
-  { index: 1, status: "done", "p:reducer.torsional_stiffness_N_m_per_rad": 3e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 600 },
+  { index: 0, status: "ok", "p:reducer.torsional_stiffness_N_m_per_rad": 1e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 400 },
+  { index: 1, status: "ok", "p:reducer.torsional_stiffness_N_m_per_rad": 3e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": 600 },
   { index: 2, status: "failed", "p:reducer.torsional_stiffness_N_m_per_rad": 2e5, "p:cycle.time_scale": 1, "f:shaft_torque_peak_Nm": null },
 ];
 
@@ -37,10 +49,41 @@ describe("results columns", () => {
     expect(formatCell(42)).toBe("42");
     expect(formatCell(0.123456)).toBe("0.1235");
     expect(formatCell(123456.789)).toBe("123500");
-    expect(formatCell(2.5e7 + 0.5)).toBe("2.500e+7");
-    expect(formatCell(2e-5)).toBe("2.000e-5");
+    expect(formatCell(2.5e7 + 0.5)).toBe("2.5e7");
+    expect(formatCell(5e7)).toBe("5e7");
+    expect(formatCell(123456789)).toBe("1.235e8");
+    expect(formatCell(2e-5)).toBe("2e-5");
+    expect(formatCell(0.714)).toBe("0.714");
+    expect(formatCell(0.71428571)).toBe("0.7143");
+    expect(formatCell(-0.0004)).toBe("-4e-4");
     expect(formatCell("pass")).toBe("pass");
     expect(formatCell(true)).toBe("yes");
+  });
+  it("a column's numbers read alike; inputs keep full precision", () => {
+    expect(exponentColumn([2.5e7, 5e5, null, "x"])).toBe(true);
+    expect(exponentColumn([0.714, 0.5, 0])).toBe(false);
+    expect(exponentColumn([2e-5, 4e-4, 0])).toBe(true);
+    expect(formatCell(5e5, true)).toBe("5e5");
+    expect(formatCell(0, true)).toBe("0");
+    expect(inputNumber(25000000)).toBe("2.5e7");
+    expect(inputNumber(123456789.5)).toBe("1.234567895e8");
+    expect(inputNumber(1440)).toBe("1440");
+    expect(inputNumber(0.05)).toBe("0.05");
+  });
+  it("plot axes: exponent ticks when large, short wrapped names", () => {
+    expect(axisLabels([3e7, 4e7, 5e7])).toEqual(["3e7", "4e7", "5e7"]);
+    expect(axisLabels([0, 0.5, 1])).toEqual(["0.0", "0.5", "1.0"]);
+    expect(shortLabel("p:reducer.torsional_stiffness_N_m_per_rad")).toBe("torsional_stiffness_N_m_per_rad");
+    expect(wrapLabel("torsional_stiffness_N_m_per_rad", 22, 2)).toEqual(["torsional_stiffness_N_", "m_per_rad"]);
+    expect(wrapLabel("a_very_long_name_that_goes_on_and_on_and_on", 12, 2)).toEqual(["a_very_long_", "name_that_…"]);
+    expect(wrapLabel("wall_s", 22, 2)).toEqual(["wall_s"]);
+  });
+  it("the server's unit tokens read as units", () => {
+    expect(columnHeader({ name: "p:reducer.torsional_stiffness_N_m_per_rad", kind: "parameter", unit: "N_m_per_rad" })).toBe(
+      "reducer.torsional_stiffness_N_m_per_rad [N m/rad]",
+    );
+    expect(columnHeader({ name: "f:swing_energy_recovered_fraction", kind: "figure", unit: "1" })).toBe("swing_energy_recovered_fraction");
+    expect(columnHeader({ name: "a:peak_torque", kind: "assessment", unit: null })).toBe("peak_torque");
   });
   it("plots use parameters as inputs and figures, assessments, wall time as outputs", () => {
     const { inputs, outputs } = plotColumns(COLUMNS);
@@ -77,6 +120,34 @@ describe("parallel coordinates", () => {
   });
 });
 
+describe("brushing the parallel plot", () => {
+  const K = "p:reducer.torsional_stiffness_N_m_per_rad";
+  const F = "f:shaft_torque_peak_Nm";
+  it("a drag covers the range between its ends, either direction, clamped to the axis", () => {
+    const axis = { min: 1e5, max: 3e5 };
+    expect(brushOf(axis, 0.25, 0.75)).toEqual([1.5e5, 2.5e5]);
+    expect(brushOf(axis, 0.75, 0.25)).toEqual([1.5e5, 2.5e5]);
+    expect(brushOf(axis, -0.2, 1.4)).toEqual([1e5, 3e5]); // past the ends: the axis' own ends, exactly
+    expect(brushOf({ min: 1, max: 1 }, 0.1, 0.2)).toEqual([1, 1]); // one value: the brush keeps it
+  });
+  it("a point is highlighted when it is inside every brush; one without a value is not", () => {
+    expect(brushedIndices(ROWS, {})).toBeNull(); // nothing brushed: every point counts
+    let b = withBrush({}, K, [1.5e5, 3e5]);
+    expect([...brushedIndices(ROWS, b)!]).toEqual([1, 2]);
+    b = withBrush(b, F, [500, 700]);
+    expect([...brushedIndices(ROWS, b)!]).toEqual([1]); // point 2 failed: no torque, outside
+    expect(inBrushes(ROWS[2]!, { [F]: [0, 1e9] })).toBe(false);
+    expect(inBrushes(ROWS[0]!, { [K]: [1e5, 1e5] })).toBe(true); // the ends are inside
+    b = withBrush(b, K, null); // a click on the axis removes its brush
+    expect(Object.keys(b)).toEqual([F]);
+    expect([...brushedIndices(ROWS, b)!]).toEqual([1]);
+  });
+  it("the table says the filter in the columns' order, with units", () => {
+    const b = { [F]: [500, 700] as [number, number], [K]: [1.5e5, 3e6] as [number, number] };
+    expect(brushText(b, COLUMNS)).toEqual(["torsional_stiffness_N_m_per_rad 150000 … 3e6 N m/rad", "shaft_torque_peak_Nm 500 … 700 N m"]);
+  });
+});
+
 describe("sensitivity bars", () => {
   it("sobol: S1 and ST with whiskers, the largest total effect first", () => {
     const c = sensitivityChart("sobol", [
@@ -108,6 +179,33 @@ describe("sensitivity bars", () => {
     expect(c.max).toBe(10);
     expect(c.min).toBe(0);
   });
+  it("delta (lhs, random, sobol, montecarlo designs): delta and S1, ranked by delta", () => {
+    // hils.studies.sensitivity: {"parameter", "delta", "delta_conf", "S1", "S1_conf"}
+    const c = sensitivityChart("delta", [
+      { parameter: "a", delta: 0.1, delta_conf: 0.02, S1: 0.05, S1_conf: 0.01 },
+      { parameter: "b", delta: 0.4, delta_conf: null, S1: 0.3, S1_conf: 0.1 },
+    ]);
+    expect(c.series).toEqual(["delta", "S1"]);
+    expect(c.groups.map((g) => g.parameter)).toEqual(["b", "a"]);
+    expect(c.groups[0]!.bars.map((b) => b.label)).toEqual(["delta", "S1"]);
+    expect(c.groups[0]!.bars[0]!.lo).toBeNull();
+    expect(c.groups[1]!.bars[0]!.hi).toBeCloseTo(0.12);
+  });
+  it("an index the server gives as null (not finite) is left out", () => {
+    const c = sensitivityChart("sobol", [{ parameter: "a", S1: null, S1_conf: null, ST: 0.3, ST_conf: 0.1 }]);
+    expect(c.groups[0]!.bars.map((b) => b.label)).toEqual(["ST"]);
+  });
+  it("the note: its head, and the outputs without indices grouped by why", () => {
+    const n = sensitivityNote(
+      "delta moment-independent indices and first-order S1 estimates (any sample); no indices for f:a_J: 6 finite points: delta needs at least 20; a:REQ-1: the output does not vary; f:b_Nm: 6 finite points: delta needs at least 20",
+    );
+    expect(n.head).toBe("delta moment-independent indices and first-order S1 estimates (any sample)");
+    expect(n.missing).toEqual([
+      { reason: "6 finite points: delta needs at least 20", outputs: ["f:a_J", "f:b_Nm"] },
+      { reason: "the output does not vary", outputs: ["a:REQ-1"] },
+    ]);
+    expect(sensitivityNote("a grid design gives no sensitivity indices").missing).toEqual([]);
+  });
   it("no indices: no outputs (the page shows the note)", () => {
     expect(sensitivityOutputs({ method: "none", note: "a grid gives no indices", outputs: {} })).toEqual([]);
     expect(sensitivityOutputs({ method: "sobol", note: "", outputs: { "f:x": [{ parameter: "a", S1: 1 }], "f:y": [] } })).toEqual(["f:x"]);
@@ -118,7 +216,7 @@ describe("study progress", () => {
   const study = { state: "running" as const, points: 32, progress: { total: 32, done: 12, failed: 1, resumed: 0, elapsed_s: 60, rate_per_min: 12, eta_s: 100, workers: 4 } };
   it("the live entry wins over the polled study", () => {
     expect(pointsText(progressOf(study, null))).toBe("12 / 32 points");
-    const live = { id: 1, name: "s", state: "running", total: 32, done: 20, failed: 0, rate_per_min: 10, eta_s: 72, workers: 3 };
+    const live: LiveStudy = { id: 1, name: "s", state: "running", total: 32, done: 20, failed: 0, rate_per_min: 10, eta_s: 72, workers: 3 };
     expect(progressDetail(progressOf(study, live))).toBe("20 / 32 points · 10.0 points/min · 1 min 12 s left · 3 workers");
     expect(progressDetail(progressOf(study, null))).toBe("12 / 32 points · 12.0 points/min · 1 min 40 s left · 1 failed · 4 workers");
     expect(pointsText(progressOf({ state: "idle", points: 9, progress: null }, null))).toBe("0 / 9 points");

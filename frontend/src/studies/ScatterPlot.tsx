@@ -1,13 +1,14 @@
 /** An output against a parameter, one dot per point (SVG); a dot opens its point. */
-import type { ResultColumn, ResultRow } from "../api/studies";
-import { niceTicks, tickLabels } from "../plots/ticks";
-import { columnHeader, scatterData } from "./resultColumns";
+import type { ResultColumn, ResultRow } from "../api/types";
+import { niceTicks } from "../plots/ticks";
+import { axisLabels, columnHeader, formatNumber, scatterData } from "./resultColumns";
 
 interface Props {
   rows: ResultRow[];
   x: ResultColumn;
   y: ResultColumn;
   selected: number | null;
+  kept?: Set<number> | null; // the parallel plot's filter: the points outside it faded
   onOpen: (index: number) => void;
 }
 
@@ -15,7 +16,7 @@ const W = 520;
 const H = 300;
 const M = { left: 64, right: 12, top: 10, bottom: 40 };
 
-export function ScatterPlot({ rows, x, y, selected, onOpen }: Props) {
+export function ScatterPlot({ rows, x, y, selected, onOpen, kept = null }: Props) {
   const { points, xRange, yRange } = scatterData(rows, x.name, y.name);
   const pw = W - M.left - M.right;
   const ph = H - M.top - M.bottom;
@@ -23,8 +24,8 @@ export function ScatterPlot({ rows, x, y, selected, onOpen }: Props) {
   const sy = (v: number) => M.top + ph - ((v - yRange[0]) / (yRange[1] - yRange[0])) * ph;
   const xt = niceTicks(xRange[0], xRange[1], pw, 60);
   const yt = niceTicks(yRange[0], yRange[1], ph, 28);
-  const xl = tickLabels(xt);
-  const yl = tickLabels(yt);
+  const xl = axisLabels(xt);
+  const yl = axisLabels(yt);
   return (
     <figure class="study-plot" data-testid="scatter-plot" data-points={points.length}>
       <figcaption>
@@ -55,7 +56,7 @@ export function ScatterPlot({ rows, x, y, selected, onOpen }: Props) {
           // biome-ignore lint/a11y/useSemanticElements: an SVG mark cannot be a <button>; it opens its point
           <circle
             key={p.index}
-            class={`dot ${selected === p.index ? "selected" : ""}`}
+            class={`dot ${selected === p.index ? "selected" : ""} ${kept && !kept.has(p.index) ? "faded" : ""}`}
             cx={sx(p.x)}
             cy={sy(p.y)}
             r={selected === p.index ? 6 : 4}
@@ -67,7 +68,7 @@ export function ScatterPlot({ rows, x, y, selected, onOpen }: Props) {
             data-index={p.index}
           >
             <title>
-              point {p.index}: {p.x} → {p.y}
+              point {p.index}: {formatNumber(p.x)} → {formatNumber(p.y)}
             </title>
           </circle>
         ))}

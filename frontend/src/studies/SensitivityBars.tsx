@@ -3,10 +3,10 @@
  * their confidence whiskers, or Morris's mu* (with its confidence) and sigma; the server's note
  * when the design gives no indices.
  */
-import type { StudySensitivity } from "../api/studies";
-import { niceTicks, tickLabels } from "../plots/ticks";
-import { columnLabel } from "./resultColumns";
-import { sensitivityChart, sensitivityOutputs } from "./sensitivityData";
+import type { StudySensitivity } from "../api/types";
+import { niceTicks } from "../plots/ticks";
+import { axisLabels, columnLabel, formatNumber } from "./resultColumns";
+import { sensitivityChart, sensitivityNote, sensitivityOutputs } from "./sensitivityData";
 
 interface Props {
   data: StudySensitivity | null;
@@ -14,7 +14,18 @@ interface Props {
   onOutput: (o: string) => void;
 }
 
-const COLORS: Record<string, string> = { S1: "var(--c-measured)", ST: "var(--c-target)", "mu*": "var(--c-measured)", sigma: "var(--c-target)" };
+const COLORS: Record<string, string> = {
+  S1: "var(--c-measured)",
+  ST: "var(--c-target)",
+  "mu*": "var(--c-measured)",
+  sigma: "var(--c-target)",
+  delta: "var(--c-target)",
+};
+const LEGEND: Record<string, string> = {
+  sobol: "(first order, total; whiskers: 95 % confidence)",
+  morris: "(mean absolute elementary effect in the output's unit, its spread)",
+  delta: "(moment-independent delta, first-order estimate; whiskers: 95 % confidence)",
+};
 const W = 520;
 const LEFT = 200;
 const RIGHT = 16;
@@ -27,9 +38,9 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
   if (!outputs.length) {
     return (
       <div class="sensitivity" data-testid="sensitivity-bars" data-method={data.method}>
-        <p class="hint" data-testid="sensitivity-note">
-          {data.note || "This design gives no sensitivity indices (a Saltelli design gives Sobol indices, a Morris design elementary effects)."}
-        </p>
+        <div class="hint" data-testid="sensitivity-note">
+          <Note note={data.note || "This design gives no sensitivity indices (a Saltelli design gives Sobol indices, a Morris design elementary effects)."} />
+        </div>
       </div>
     );
   }
@@ -39,7 +50,7 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
   const H = 30 + chart.groups.length * ROW + 24;
   const sx = (v: number) => LEFT + ((v - chart.min) / (chart.max - chart.min)) * pw;
   const ticks = niceTicks(chart.min, chart.max, pw, 60);
-  const labels = tickLabels(ticks);
+  const labels = axisLabels(ticks);
   return (
     <div class="sensitivity" data-testid="sensitivity-bars" data-method={data.method}>
       <div class="toolbar">
@@ -59,10 +70,14 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
               <span class="bar-swatch" style={{ background: COLORS[s] }} /> {s}
             </span>
           ))}
-          <span class="sub"> {data.method === "morris" ? "(mean absolute elementary effect, its spread)" : "(first order, total; whiskers: confidence)"}</span>
+          <span class="sub"> {LEGEND[data.method] ?? ""}</span>
         </span>
       </div>
-      {data.note ? <p class="hint">{data.note}</p> : null}
+      {data.note ? (
+        <div class="hint">
+          <Note note={data.note} />
+        </div>
+      ) : null}
       <svg viewBox={`0 0 ${W} ${H}`} width={W} height={H} role="img" aria-label={`Sensitivity of ${columnLabel(chosen)} (${data.method})`}>
         {ticks.map((t, i) => (
           <g key={t}>
@@ -90,8 +105,8 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
                   <g key={b.label} data-bar={b.label}>
                     <rect x={a} y={y} width={Math.max(1, z - a)} height={BAR} fill={COLORS[b.label]}>
                       <title>
-                        {g.parameter} {b.label} = {b.value.toPrecision(3)}
-                        {b.lo !== null && b.hi !== null ? ` (±${((b.hi - b.lo) / 2).toPrecision(2)})` : ""}
+                        {g.parameter} {b.label} = {formatNumber(b.value)}
+                        {b.lo !== null && b.hi !== null ? ` (±${formatNumber((b.hi - b.lo) / 2)})` : ""}
                       </title>
                     </rect>
                     {b.lo !== null && b.hi !== null ? (
@@ -109,5 +124,26 @@ export function SensitivityBars({ data, output, onOutput }: Props) {
         })}
       </svg>
     </div>
+  );
+}
+
+const sentence = (t: string) => (t ? `${t[0]!.toUpperCase()}${t.slice(1)}${t.endsWith(".") ? "" : "."}` : "");
+
+/** The server's note: its head, then the outputs without indices, grouped by why. */
+function Note({ note }: { note: string }) {
+  const { head, missing } = sensitivityNote(note);
+  return (
+    <>
+      <p>{sentence(head)}</p>
+      {missing.length ? (
+        <ul class="sensitivity-missing">
+          {missing.map((m) => (
+            <li key={m.reason}>
+              No indices for {m.outputs.length ? m.outputs.map(columnLabel).join(", ") : "some outputs"}: {m.reason}.
+            </li>
+          ))}
+        </ul>
+      ) : null}
+    </>
   );
 }

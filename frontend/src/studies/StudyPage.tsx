@@ -7,8 +7,8 @@
  */
 import { useEffect, useMemo, useRef, useState } from "preact/hooks";
 import { ApiError, placeFieldErrors } from "../api/errors";
-import { StudiesApi, type StudyParameterInfo, type StudyPublic } from "../api/studies";
-import type { CampaignPublic } from "../api/types";
+import { StudiesApi } from "../api/studies";
+import type { CampaignPublic, StudyParameterInfo, StudyPublic } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import { visibleErrors } from "../forms/bounds";
 import type { LiveStore } from "../live/store";
@@ -30,6 +30,7 @@ import {
   knownFields,
   newForm,
   newParamRow,
+  fieldTitle,
   pointCount,
   renameStudyErrors,
 } from "./studyForm";
@@ -275,7 +276,9 @@ export function StudyPage({ session, store, id }: Props) {
         ) : null}
         {errorCount ? (
           <p class="error validation" role="alert" data-testid="form-invalid">
-            {errorCount === 1 ? "1 field needs" : `${errorCount} fields need`} a change, each marked at its input ({Object.keys(errors).join(", ")}).
+            {errorCount === 1 ? "1 field needs" : `${errorCount} fields need`} a change, each marked at its input ({Object.keys(errors)
+              .map((f) => fieldTitle(f, form))
+              .join(", ")}).
           </p>
         ) : null}
         <ErrorText error={error} />

@@ -4,10 +4,12 @@
  * export links. Fetched again as points complete (at most every 2 s).
  */
 import { useEffect, useMemo, useState } from "preact/hooks";
-import type { ResultColumn, ResultRow, StudiesApi, StudyPublic, StudyResults as Results, StudySensitivity } from "../api/studies";
+import type { StudiesApi } from "../api/studies";
+import type { ResultColumn, ResultRow, StudyResults as Results, StudyPublic, StudySensitivity } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import type { Session } from "../session";
 import { ParallelPlot } from "./ParallelPlot";
+import { type Brushes, brushText, brushedIndices, withBrush } from "./parallelCoordinates";
 import { PointPanel } from "./PointPanel";
 import { ResultsTable } from "./ResultsTable";
 import { ScatterPlot } from "./ScatterPlot";
@@ -17,6 +19,7 @@ import { columnHeader, plotColumns } from "./resultColumns";
 const PAGE = 25;
 const PLOT_LIMIT = 5000; // points drawn at most
 const THROTTLE_MS = 2000;
+const OPTIONAL = new Set(["error", "verdict"]);
 
 interface Props {
   session: Session;
@@ -55,6 +58,7 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
   const [yName, setY] = useState("");
   const [colorBy, setColorBy] = useState("");
   const [sensOutput, setSensOutput] = useState("");
+  const [brushes, setBrushes] = useState<Brushes>({}); // the parallel plot's filter
 
   useEffect(() => {
     const ctl = new AbortController();
@@ -82,11 +86,16 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
   }, [study.id, key]);
 
   const columns = page?.columns ?? [];
+  // "error" and "verdict" only when a point has one (a verdict: a test campaign's points)
+  const shown = columns.filter((c) => !OPTIONAL.has(c.name) || all.length === 0 || all.some((r) => r[c.name] !== null && r[c.name] !== ""));
   const { inputs, outputs } = useMemo(() => plotColumns(columns), [columns.map((c) => c.name).join(",")]);
   const x = inputs.find((c) => c.name === xName) ?? inputs[0];
   const y = outputs.find((c) => c.name === yName) ?? outputs[0];
   const color = outputs.find((c) => c.name === colorBy) ?? outputs[0];
   const links = studies.links(study.id);
+
+  const kept = useMemo(() => brushedIndices(all, brushes), [all, brushes]);
+  const filter = brushText(brushes, columns);
 
   const sortBy = (c: string) => {
     if (c === sort) setOrder(order === "asc" ? "desc" : "asc");
@@ -116,9 +125,20 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
         </span>
       </div>
       <ErrorText error={error} />
+      {kept ? (
+        <div class="brush-filter info" role="status" data-testid="brush-filter" data-count={kept.size}>
+          <span>
+            Filter from the parallel plot: {filter.join("; ")} — <strong>{kept.size}</strong> of {all.length} points inside (the others faded)
+          </span>
+          <button type="button" class="small" onClick={() => setBrushes({})} data-testid="clear-brushes">
+            Clear filter
+          </button>
+        </div>
+      ) : null}
       {page ? (
         <ResultsTable
-          columns={page.columns}
+          kept={kept}
+          columns={shown}
           rows={page.rows}
           total={page.total}
           sort={sort}
@@ -134,7 +154,7 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
         <p>Loading…</p>
       )}
       {selected !== null ? (
-        <PointPanel studies={studies} studyId={study.id} studyName={study.name} index={selected} canEdit={canEdit} onClose={() => setSelected(null)} />
+        <PointPanel columns={columns} studies={studies} studyId={study.id} studyName={study.name} index={selected} canEdit={canEdit} onClose={() => setSelected(null)} />
       ) : null}
       {x && y ? (
         <div class="study-plots">
@@ -143,13 +163,21 @@ export function StudyResults({ studies, study, refreshKey, canEdit }: Props) {
               <ColumnSelect label="Output" columns={outputs} value={y.name} onChange={setY} testId="scatter-y" />
               <ColumnSelect label="against" columns={inputs} value={x.name} onChange={setX} testId="scatter-x" />
             </div>
-            <ScatterPlot rows={all} x={x} y={y} selected={selected} onOpen={setSelected} />
+            <ScatterPlot rows={all} x={x} y={y} selected={selected} onOpen={setSelected} kept={kept} />
           </div>
           <div>
             <div class="toolbar">
               <ColumnSelect label="Colour by" columns={outputs} value={color?.name ?? ""} onChange={setColorBy} testId="parallel-color" />
             </div>
-            <ParallelPlot rows={all} columns={[...inputs, ...outputs]} colorBy={color?.name ?? null} selected={selected} onOpen={setSelected} />
+            <ParallelPlot
+              rows={all}
+              columns={[...inputs, ...outputs]}
+              colorBy={color?.name ?? null}
+              selected={selected}
+              onOpen={setSelected}
+              brushes={brushes}
+              onBrush={(c, b) => setBrushes((now) => withBrush(now, c, b))}
+            />
           </div>
         </div>
       ) : page && page.total > 0 ? (
