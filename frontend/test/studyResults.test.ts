@@ -179,29 +179,30 @@ describe("sensitivity bars", () => {
     expect(c.max).toBe(10);
     expect(c.min).toBe(0);
   });
-  it("delta (lhs, random, sobol, montecarlo designs): delta and S1, ranked by delta", () => {
-    // hils.studies.sensitivity: {"parameter", "delta", "delta_conf", "S1", "S1_conf"}
-    const c = sensitivityChart("delta", [
-      { parameter: "a", delta: 0.1, delta_conf: 0.02, S1: 0.05, S1_conf: 0.01 },
-      { parameter: "b", delta: 0.4, delta_conf: null, S1: 0.3, S1_conf: 0.1 },
+  it("rbd_fast (lhs, random, sobol, montecarlo designs): S1 with its confidence, ranked by S1", () => {
+    // hils.studies.sensitivity: {"parameter", "S1", "S1_conf"}
+    const c = sensitivityChart("rbd_fast", [
+      { parameter: "a", S1: 0.05, S1_conf: 0.01 },
+      { parameter: "b", S1: 0.3, S1_conf: null },
+      { parameter: "c", S1: -0.04, S1_conf: 0.2 },
     ]);
-    expect(c.series).toEqual(["delta", "S1"]);
-    expect(c.groups.map((g) => g.parameter)).toEqual(["b", "a"]);
-    expect(c.groups[0]!.bars.map((b) => b.label)).toEqual(["delta", "S1"]);
+    expect(c.series).toEqual(["S1"]);
+    expect(c.groups.map((g) => g.parameter)).toEqual(["b", "a", "c"]);
     expect(c.groups[0]!.bars[0]!.lo).toBeNull();
-    expect(c.groups[1]!.bars[0]!.hi).toBeCloseTo(0.12);
+    expect(c.min).toBeCloseTo(-0.24);
   });
+
   it("an index the server gives as null (not finite) is left out", () => {
     const c = sensitivityChart("sobol", [{ parameter: "a", S1: null, S1_conf: null, ST: 0.3, ST_conf: 0.1 }]);
     expect(c.groups[0]!.bars.map((b) => b.label)).toEqual(["ST"]);
   });
   it("the note: its head, and the outputs without indices grouped by why", () => {
     const n = sensitivityNote(
-      "delta moment-independent indices and first-order S1 estimates (any sample); no indices for f:a_J: 6 finite points: delta needs at least 20; a:REQ-1: the output does not vary; f:b_Nm: 6 finite points: delta needs at least 20",
+      "first-order S1 by RBD-FAST (any sample); no indices for f:a_J: 6 finite points: RBD-FAST needs at least 20; a:REQ-1: the output does not vary; f:b_Nm: 6 finite points: RBD-FAST needs at least 20",
     );
-    expect(n.head).toBe("delta moment-independent indices and first-order S1 estimates (any sample)");
+    expect(n.head).toBe("first-order S1 by RBD-FAST (any sample)");
     expect(n.missing).toEqual([
-      { reason: "6 finite points: delta needs at least 20", outputs: ["f:a_J", "f:b_Nm"] },
+      { reason: "6 finite points: RBD-FAST needs at least 20", outputs: ["f:a_J", "f:b_Nm"] },
       { reason: "the output does not vary", outputs: ["a:REQ-1"] },
     ]);
     expect(sensitivityNote("a grid design gives no sensitivity indices").missing).toEqual([]);

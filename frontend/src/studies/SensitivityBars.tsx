@@ -19,12 +19,11 @@ const COLORS: Record<string, string> = {
   ST: "var(--c-target)",
   "mu*": "var(--c-measured)",
   sigma: "var(--c-target)",
-  delta: "var(--c-target)",
 };
 const LEGEND: Record<string, string> = {
   sobol: "(first order, total; whiskers: 95 % confidence)",
   morris: "(mean absolute elementary effect in the output's unit, its spread)",
-  delta: "(moment-independent delta, first-order estimate; whiskers: 95 % confidence)",
+  rbd_fast: "(RBD-FAST first-order estimate; whiskers: 95 % confidence)",
 };
 const W = 520;
 const LEFT = 200;

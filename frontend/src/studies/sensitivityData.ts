@@ -1,15 +1,15 @@
 /**
  * The sensitivity bars of one output: per parameter, Sobol's S1 and ST with their confidence
  * half-widths as whiskers, Morris's mu* (with its confidence) and sigma, or (lhs, random, sobol
- * and montecarlo designs) the delta index and an S1 estimate, each with its confidence; sorted
- * by the ranking index (ST, mu* or delta), largest first; the scale's top from the largest bar
+ * and montecarlo designs) RBD-FAST's first-order S1 with its confidence; sorted by the ranking
+ * index (ST, mu* or S1), largest first; the scale's top from the largest bar
  * or whisker. The entries are `{"parameter": key, index: number | null, ...}` as
  * hils.studies.sensitivity gives them (`dict[str, Any]` in the server's schema).
  */
 import type { SensitivityEntry, StudySensitivity } from "../api/types";
 
 export interface SensitivityBar {
-  label: string; // "S1", "ST", "mu*", "sigma", "delta"
+  label: string; // "S1", "ST", "mu*", "sigma"
   value: number;
   lo: number | null; // whisker ends (null: no confidence given)
   hi: number | null;
@@ -50,12 +50,9 @@ const METHODS: Record<string, { bars: [string, string, string | null][]; rank: s
     ],
     rank: "mu*",
   },
-  delta: {
-    bars: [
-      ["delta", "delta", "delta_conf"],
-      ["S1", "S1", "S1_conf"],
-    ],
-    rank: "delta",
+  rbd_fast: {
+    bars: [["S1", "S1", "S1_conf"]],
+    rank: "S1",
   },
 };
 
@@ -75,7 +72,7 @@ export function sensitivityChart(method: string, entries: readonly SensitivityEn
 
 /**
  * The server's note split for reading: its head, and the outputs without indices grouped by
- * the reason ("...; no indices for f:a: 6 finite points: delta needs at least 20; f:b: ...").
+ * the reason ("...; no indices for f:a: 6 finite points: RBD-FAST needs at least 20; f:b: ...").
  */
 export function sensitivityNote(note: string): { head: string; missing: { reason: string; outputs: string[] }[] } {
   const at = note.indexOf("; no indices for ");
