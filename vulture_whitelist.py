@@ -191,4 +191,4 @@ raised_at  # unused variable (backend/hils/app/core/tables.py, backend/hils/app/
 acknowledged  # unused variable (backend/hils/app/schemas/alarms.py)
 cleared  # unused variable (backend/hils/app/schemas/live.py)
 # studies (issue 16): Dask calls a worker plugin's setup on each worker
-_.setup  # unused method (backend/hils/studies/executor.py: StudyWorkerPlugin)
+_.setup  # unused method (backend/hils/studies/cluster.py: StudyWorkerPlugin)

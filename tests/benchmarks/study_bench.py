@@ -41,7 +41,8 @@ from hils.physics.model.machine import default_models_dir, load_machine
 from hils.physics.simulation import Simulation
 from hils.physics.solver.newmark import NewmarkSettings
 from hils.realtime.campaign import Campaign, load_campaign
-from hils.studies.executor import StudyRunner, dask_client
+from hils.studies.cluster import dask_client
+from hils.studies.executor import StudyRunner
 from hils.studies.study_spec import Study, parse_study
 
 GOAL_OVERHEAD = 0.05

@@ -28,7 +28,8 @@ import hils
 from hils.physics.model.machine import default_models_dir
 from hils.realtime.campaign import Campaign, load_campaign
 from hils.studies import results_store
-from hils.studies.executor import Progress, StudyRunner, dask_client
+from hils.studies.cluster import dask_client
+from hils.studies.executor import Progress, StudyRunner
 from hils.studies.point_run import run_point
 from hils.studies.study_spec import Study, parse_study
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import pytest
 from distributed import Client
 
-from hils.studies.executor import dask_client
+from hils.studies.cluster import dask_client
 
 
 def _inc(x: int) -> int:

@@ -249,7 +249,8 @@ def run(
 ) -> None:
     """Run STUDY_FILE's points on Dask; exit 0 when every point ran ok, 1 when some failed."""
     from ..studies import results_store
-    from ..studies.executor import StudyRunner, dask_client, default_workers
+    from ..studies.cluster import dask_client, default_workers
+    from ..studies.executor import StudyRunner
 
     s, c = load_checked(study_file, campaign_path, models_path)
     out = out_dir or Path("data") / "studies" / s.name

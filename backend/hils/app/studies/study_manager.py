@@ -196,7 +196,8 @@ class StudyManager:
 
     # ------------------------------------------------------------------ the thread
     def _run(self, job: StudyJob) -> None:
-        from hils.studies.executor import StudyRunner, dask_client
+        from hils.studies.cluster import dask_client
+        from hils.studies.executor import StudyRunner
 
         state, error = "failed", ""
         progress: dict[str, Any] | None = None
