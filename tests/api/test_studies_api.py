@@ -486,48 +486,20 @@ def test_demo_studies_are_seeded(study_settings, tmp_path, login):
 
 @pytest.mark.parametrize("mode", ["positive", "negative"])
 def test_study_routes_never_answer_5xx(client, login, mode):
-    import schemathesis
-    from hypothesis import HealthCheck, Phase, given
-    from hypothesis import settings as hsettings
-    from hypothesis.errors import Unsatisfiable
     from schemathesis import GenerationMode
 
-    from .test_fuzz_core_api import MAX_EXAMPLES, RANDOM, _send
+    from .fuzz_support import fuzz, operations
 
     eng = login(client, "engineer")
     _create(client, eng)  # study 1 exists: the fuzzer reaches past the 404
     gen = GenerationMode.POSITIVE if mode == "positive" else GenerationMode.NEGATIVE
-    schema = schemathesis.openapi.from_dict(client.app.openapi())
     skipped = {"/api/studies/{study_id}/run", "/api/studies/{study_id}/cancel"}  # a cluster each
-    ops = []
-    for result in schema.get_all_operations():
-        op = result.ok()
-        if op.path.startswith(("/api/studies", "/api/study-parameters")) and op.path not in skipped:
-            ops.append(op)
+    ops = operations(
+        client.app,
+        lambda op: (
+            op.path.startswith(("/api/studies", "/api/study-parameters")) and op.path not in skipped
+        ),
+    )
     assert len(ops) >= 12
-    failures = []
-    for op in ops:
-        strategy = op.as_strategy(generation_mode=gen)
-
-        @hsettings(
-            max_examples=MAX_EXAMPLES,
-            deadline=None,
-            database=None,
-            derandomize=not RANDOM,
-            phases=(Phase.explicit, Phase.generate, Phase.shrink),
-            suppress_health_check=list(HealthCheck),
-        )
-        @given(case=strategy)
-        def check(case) -> None:
-            r = _send(client, case, eng)
-            assert r.status_code < 500, (
-                f"{case.method} {case.formatted_path}: {r.status_code} {r.text}"
-            )
-
-        try:
-            check()
-        except Unsatisfiable:
-            assert gen == GenerationMode.NEGATIVE, op.path
-        except Exception as exc:
-            failures.append(f"{op.method.upper()} {op.path}: {exc}")
+    failures = fuzz(client, ops, eng, gen)
     assert not failures, "\n\n".join(failures)
