@@ -8,13 +8,23 @@ import pytest
 from .support import shot
 
 NAV = {
-    "viewer": ["Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
-    "engineer": ["Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
-    "operator": ["Console", "Monitor", "Campaigns", "Runs", "Compare", "Queue", "Alarms"],
+    "viewer": ["Monitor", "Campaigns", "Studies", "Runs", "Compare", "Queue", "Alarms"],
+    "engineer": ["Monitor", "Campaigns", "Studies", "Runs", "Compare", "Queue", "Alarms"],
+    "operator": [
+        "Console",
+        "Monitor",
+        "Campaigns",
+        "Studies",
+        "Runs",
+        "Compare",
+        "Queue",
+        "Alarms",
+    ],
     "admin": [
         "Console",
         "Monitor",
         "Campaigns",
+        "Studies",
         "Runs",
         "Compare",
         "Queue",

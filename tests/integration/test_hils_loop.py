@@ -10,6 +10,7 @@ motor speed and shaft torque must agree within 2.5 % RMS of their ranges.
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -31,10 +32,26 @@ def runs(tmp_path_factory):
     sim = RunSession(load_campaign(DEMO_SIMULATION), base / "simulation")
     sim.start()
     sim_record = sim.wait()
-    hils = RunSession(load_campaign(DEMO_HILS), base / "hils")
+    hils_dir = base / "hils"
+    hils_record = _hils_run(hils_dir)
+    if hils_record["status"] != "completed":
+        # make test reruns a failed real-time test once (a host stall of this VM trips a 20 ms
+        # watchdog about once in 25 runs: README), but a rerun reuses this module's runs: so the
+        # one rerun is a second HILS run here, and the summary says why
+        warnings.warn(
+            f"the HILS run ended {hils_record['status']} ({hils_record.get('cause')}, "
+            f"first trip {hils_record.get('first_trip')}): judged on a second run",
+            stacklevel=1,
+        )
+        hils_dir = base / "hils-rerun"
+        hils_record = _hils_run(hils_dir)
+    return {"sim": (base / "simulation", sim_record), "hils": (hils_dir, hils_record)}
+
+
+def _hils_run(run_dir):
+    hils = RunSession(load_campaign(DEMO_HILS), run_dir)
     hils.start()
-    hils_record = hils.wait(timeout_s=180)
-    return {"sim": (base / "simulation", sim_record), "hils": (base / "hils", hils_record)}
+    return hils.wait(timeout_s=180)
 
 
 def _rms_pct(x: np.ndarray, ref: np.ndarray) -> float:
