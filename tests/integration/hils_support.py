@@ -60,6 +60,19 @@ def run_to(session: RunSession, plant_time_s: float, timeout_s: float = 120.0) -
         time.sleep(0.02)
 
 
+def bench_control(session: RunSession) -> Any:
+    """The running bench's control socket; when the run already ended (a host stall of a
+    loaded VM tripped it before the test's step), a failure that says so with the run's cause
+    instead of an AttributeError on the stopped bench."""
+    if session.bench_proc is None:
+        rec = session.record
+        raise AssertionError(
+            f"the run ended before the test's step: {rec.get('status')} ({rec.get('cause')}), "
+            f"first trip {rec.get('first_trip')}"
+        )
+    return session.bench_proc.control()
+
+
 def trace(run_dir: Path) -> dict[str, np.ndarray]:
     t = pq.read_table(run_dir / "trace.parquet")
     return {n: t.column(n).to_numpy() for n in t.column_names}

@@ -19,7 +19,14 @@ import time
 
 import numpy as np
 import pytest
-from hils_support import SWING_ACCELERATION_T_S, cleanup_sessions, hils_campaign, run_to, start
+from hils_support import (
+    SWING_ACCELERATION_T_S,
+    bench_control,
+    cleanup_sessions,
+    hils_campaign,
+    run_to,
+    start,
+)
 from hils_support import trace as read_trace
 
 from hils.bench.settings import load_bench
@@ -77,7 +84,7 @@ def _report(kind: str, cause: str, detect_ms: float, zero_ms: float, off_ms: flo
 def test_feedback_faults_trip_on_the_watchdog_and_stop_within_the_bounds(tmp_path, kind, inject):
     s = start(hils_campaign(), tmp_path)
     run_to(s, SWING_ACCELERATION_T_S)
-    with s.bench_proc.control() as ctl:
+    with bench_control(s) as ctl:
         ctl.inject(**inject)
     rec = s.wait(timeout_s=60)
     assert rec["status"] == "faulted", (rec["cause"], rec["events"][-6:])
@@ -102,7 +109,7 @@ def test_feedback_faults_trip_on_the_watchdog_and_stop_within_the_bounds(tmp_pat
 def test_drive_faults_trip_with_their_code_meaning_and_recovery(tmp_path, drive, cause):
     s = start(hils_campaign(), tmp_path)
     run_to(s, SWING_ACCELERATION_T_S)
-    with s.bench_proc.control() as ctl:
+    with bench_control(s) as ctl:
         ctl.inject(**{drive: True})
     rec = s.wait(timeout_s=60)
     assert rec["status"] == "faulted" and rec["first_trip"]["cause"] == cause
@@ -139,7 +146,7 @@ def test_killed_bench_trips_bench_link_lost_and_commands_the_drives_off(tmp_path
 def test_killed_worker_is_made_safe_by_the_benchs_own_watchdog(tmp_path):
     s = start(hils_campaign(), tmp_path)
     run_to(s, SWING_ACCELERATION_T_S)
-    ctl = s.bench_proc.control()
+    ctl = bench_control(s)
     os.kill(s.proc.pid, signal.SIGKILL)
     t_kill = time.monotonic()
     off_after = None

@@ -13,6 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 from hils_support import (
     SWING_ACCELERATION_T_S,
+    bench_control,
     cleanup_sessions,
     hils_campaign,
     run_to,
@@ -47,7 +48,7 @@ def test_feedback_stops_torque_at_zero_within_timeout_plus_20_ms(tmp_path):
     s = start(hils_campaign(), tmp_path)
     run_to(s, SWING_ACCELERATION_T_S)
     assert not s.done, (s.record["cause"], s.record["events"][:8])
-    with s.bench_proc.control() as ctl:
+    with bench_control(s) as ctl:
         ctl.inject(stop_answering=True)
     rec = s.wait(timeout_s=60)
     assert rec["status"] == "faulted", (rec["cause"], rec["events"][:8])
@@ -71,7 +72,7 @@ def test_feedback_stops_torque_at_zero_within_timeout_plus_20_ms(tmp_path):
 def test_corrupt_crc_and_frozen_counters_are_rejected_and_counted(tmp_path):
     s = start(hils_campaign(), tmp_path)
     run_to(s, 1.0)
-    with s.bench_proc.control() as ctl:
+    with bench_control(s) as ctl:
         ctl.inject(corrupt_crc=6)  # 6 frames, ~2 ms of feedback: rejected, the run goes on
         run_to(s, 2.0)
         ctl.inject(freeze_counter=True)  # every frame repeats its counter: link dead
@@ -90,7 +91,7 @@ def test_corrupt_crc_and_frozen_counters_are_rejected_and_counted(tmp_path):
 def test_bench_fault_gives_a_controlled_stop(tmp_path):
     s = start(hils_campaign(), tmp_path)
     run_to(s, SWING_ACCELERATION_T_S)
-    with s.bench_proc.control() as ctl:
+    with bench_control(s) as ctl:
         ctl.inject(inverter_fault=True)
     rec = s.wait(timeout_s=60)
     assert rec["status"] == "faulted"
@@ -135,7 +136,7 @@ def test_killed_worker_leaves_a_readable_trace_and_an_aborted_record(tmp_path):
     # the partial trace is readable at any moment (Arrow IPC stream)
     partial = read_ipc_stream(tmp_path / "trace.arrow")
     assert partial.num_rows > 1500
-    ctl = s.bench_proc.control()
+    ctl = bench_control(s)
     time.sleep(BENCH_TIMEOUT_S + 0.1)
     bench = ctl.status()["bench"]
     # the bench's own watchdog removed the torque: no command for 20 ms faults both drives
