@@ -4,7 +4,6 @@ import type { StudyParameterInfo } from "../src/api/types";
 import { documentSummary, parametersOf, tableOf } from "../src/studies/studyDocument";
 import {
   type StudyForm,
-  buildStudy,
   fieldTitle,
   formOf,
   groupParameters,
@@ -16,6 +15,7 @@ import {
   studyField,
   studyFieldErrors,
 } from "../src/studies/studyForm";
+import { buildStudy } from "../src/studies/studyBuild";
 
 const INFOS: StudyParameterInfo[] = [
   { key: "reducer.torsional_stiffness_N_m_per_rad", unit: "N_m_per_rad", description: "reducer stiffness", minimum: 1e4, maximum: 1e7, default: 2e5, positive: true, value: 2.5e5 },

@@ -12,7 +12,7 @@ import {
   type AssessmentModel,
   BOUNDED,
   type KeySpec,
-  assessmentGroups,
+  type assessmentGroups,
   limitChoices,
   newAssessment,
   resolveLimit,

@@ -75,7 +75,7 @@ export function LivePlots({ store, cursor, view, height: fixedHeight }: Props) {
     const cols = charts.map((c) => c.spec.series.map((s) => store.names.indexOf(s.key)));
     const stepCol = store.names.indexOf("step_index");
     let dirty = true;
-    let limitsFor: unknown = undefined;
+    let limitsFor: unknown ;
     let notesLen = -1;
     let stepsFor = store.steps;
     let frame = 0;

@@ -95,7 +95,6 @@ export class TimeChart {
     readonly spec: PlotSpec,
     private readonly opts: ChartOptions,
   ) {
-    const self = this;
     const yRange = spec.yRange;
     const axisInk = cssColor("--plot-axis", "#333");
     this.ink = axisInk;
@@ -103,7 +102,7 @@ export class TimeChart {
     const font = "11px system-ui, sans-serif";
     const splits = (minSpacePx: number, vertical: boolean) => (u: uPlot, _i: number, lo: number, hi: number) => {
       const ticks = niceTicks(lo, hi, (vertical ? u.bbox.height : u.bbox.width) / devicePixelRatio, minSpacePx);
-      if (vertical) self.yTicks = ticks;
+      if (vertical) this.yTicks = ticks;
       return ticks;
     };
     const labels = (_u: uPlot, values: number[]) => tickLabels(values);
@@ -111,7 +110,7 @@ export class TimeChart {
       width: opts.width,
       height: opts.height,
       pxAlign: 0,
-      plugins: [stepBandsPlugin(() => self.steps, axisInk)],
+      plugins: [stepBandsPlugin(() => this.steps, axisInk)],
       legend: { show: true, live: true },
       cursor: {
         drag: { x: true, y: false, setScale: false },
@@ -120,10 +119,10 @@ export class TimeChart {
       },
       select: { show: true, left: 0, top: 0, width: 0, height: 0 },
       scales: {
-        x: { time: false, auto: false, range: () => self.xRange },
+        x: { time: false, auto: false, range: () => this.xRange },
         y: yRange
           ? { auto: false, range: () => yRange }
-          : { auto: true, range: (_u, lo, hi) => padRange(...self.withLimits(lo, hi)) },
+          : { auto: true, range: (_u, lo, hi) => padRange(...this.withLimits(lo, hi)) },
       },
       axes: [
         { size: 26, stroke: axisInk, font, grid, ticks: { size: 4, stroke: grid.stroke }, splits: splits(60, false), values: labels },
@@ -150,7 +149,7 @@ export class TimeChart {
         })),
       ],
       hooks: {
-        draw: [(u) => self.drawOverlays(u)],
+        draw: [(u) => this.drawOverlays(u)],
         setCursor: [
           (u) => {
             const left = u.cursor.left;

@@ -24,7 +24,6 @@ import { StudyRunControls } from "./StudyRunControls";
 import { StudyVersions } from "./StudyVersions";
 import {
   type StudyForm,
-  buildStudy,
   flatForm,
   formOf,
   knownFields,
@@ -34,6 +33,7 @@ import {
   pointCount,
   renameStudyErrors,
 } from "./studyForm";
+import { buildStudy } from "./studyBuild";
 import { ACTIVE_STATES, progressOf } from "./studyProgress";
 import "../forms/campaignForm.css";
 import "./studies.css";
