@@ -373,6 +373,39 @@ def test_a_point_varying_the_time_scale_has_no_campaign(client, login):
     )
 
 
+def test_a_test_campaigns_assessments_are_columns_with_their_units(client, login):
+    eng = login(client, "engineer")
+    doc = study_doc(space={"design": "list"})
+    doc["study"]["campaign"] = "demo-test"
+    doc["parameters"] = [{"key": PAYLOAD, "values": [0.0]}]
+    sid = _create(client, eng, doc)["id"]
+    measured = {"REQ-LT-01": 595.0, "REQ-FB-01": 0.022, "REQ-EN-01": 0.714, "REQ-AG-01": 0.0}
+    with client.app.state.session_factory() as db:  # a judged point, as the manager writes it
+        db.add(
+            StudyPoint(
+                study_id=sid,
+                index=0,
+                status="ok",
+                error="",
+                wall_s=3.5,
+                verdict="pass",
+                values={PAYLOAD: 0.0},
+                figures={"shaft_torque_peak_Nm": 595.0},
+                assessments={k: {"measured": v, "result": "pass"} for k, v in measured.items()},
+            )
+        )
+        db.commit()
+    res = client.get(f"/api/studies/{sid}/results", headers=eng).json()
+    units = {c["name"]: c["unit"] for c in res["columns"]}
+    assert units["a:REQ-LT-01"] == "N m"  # peak load torque
+    assert units["a:REQ-FB-01"] == "s"  # the trip's delay after the fault
+    assert units["a:REQ-AG-01"] == "%"  # HILS against simulation, % of range
+    assert units["a:REQ-EN-01"] == "1"  # recovered / delivered energy
+    assert units["r:REQ-LT-01"] is None
+    row = res["rows"][0]
+    assert row["verdict"] == "pass" and row["a:REQ-FB-01"] == 0.022 and row["r:REQ-FB-01"] == "pass"
+
+
 def test_cancel_then_run_again_resumes_the_missing_points(client, login, monkeypatch):
     eng, viewer = login(client, "engineer"), login(client, "viewer")
     sid = _create(client, eng, study_doc(n=6))["id"]

@@ -83,7 +83,7 @@ def _judge_one(
     out: dict[str, Any] = {
         "id": a.id, "title": a.title, "step": a.step, "kind": a.kind, "severity": a.severity,
         "signal": a.signal, "statistic": a.statistic or a.metric or a.expect or a.figure,
-        "unit": _unit(a), "measured": None, "bound": {}, "margin": None, "window_s": None,
+        "unit": assessment_unit(a), "measured": None, "bound": {}, "margin": None, "window_s": None,
     }  # fmt: skip
     try:
         st = run.step(a.step)
@@ -123,7 +123,9 @@ def _judge_one(
     return out
 
 
-def _unit(a: Assessment) -> str:
+def assessment_unit(a: Assessment) -> str:
+    """The unit of an assessment's measured value (its signal's, %, s, trips, J, N m or
+    "" for a fraction)."""
     if a.kind == "reference":
         return "%"
     if a.kind == "event":

@@ -44,13 +44,19 @@ log = logging.getLogger("hils.app")
 
 
 def _units(db: Session, row: StudyRow, settings: Settings) -> dict[str, str]:
+    """Units by parameter key and by ``a:<assessment id>`` (the campaign's assessments)."""
+    from hils.assessment.evaluate import assessment_unit
+    from hils.realtime.assessment_spec import parse_assessments
+    from hils.realtime.test_sequence import steps_of
     from hils.studies.study_check import declared_parameters
 
     try:
         c = campaign_of(db, row.campaign_name, settings.models_dir)
-        return {k: p.unit for k, p in declared_parameters(c, settings.models_dir).items()}
+        units = {k: p.unit for k, p in declared_parameters(c, settings.models_dir).items()}
+        specs, _errors = parse_assessments(list(c.assessments), [s.name for s in steps_of(c)])
     except Exception:  # the campaign is gone or broken: no units
         return {}
+    return units | {f"a:{a.id}": assessment_unit(a) or "1" for a in specs}
 
 
 def _figure_unit(name: str) -> str | None:
@@ -86,7 +92,7 @@ def results_of(db: Session, row: StudyRow, settings: Settings) -> StudyResults:
             if kind == "f":
                 extra.append(ResultColumn(name=k, kind="figure", unit=_figure_unit(name)))
             elif kind == "a":
-                extra.append(ResultColumn(name=k, kind="assessment", unit=None))
+                extra.append(ResultColumn(name=k, kind="assessment", unit=units.get(k)))
             elif kind == "r":
                 extra.append(ResultColumn(name=k, kind="result", unit=None))
     order = {"figure": 0, "assessment": 1, "result": 2}
