@@ -75,6 +75,18 @@ def new_record(run_id: str, campaign: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def simulation_end(final: dict[str, Any]) -> tuple[str, str]:
+    """(status, cause) of a simulation-mode run from its final statistics: a test's offline
+    loop that tripped is ``faulted`` with the trip's cause, a run to the cycle's end
+    ``completed``, anything else ``faulted`` with the plant's error (the solver diverged)."""
+    trip = final.get("first_trip")
+    if final.get("state") == "faulted" and trip:
+        return "faulted", str(trip.get("cause", "trip"))
+    if final.get("completed"):
+        return "completed", "end of cycle"
+    return "faulted", str(final.get("plant_error") or "solver diverged")
+
+
 def write_record(run_dir: Path, record: dict[str, Any]) -> None:
     """Write run.json atomically: a reader sees the old record or the new one, never half."""
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -36,6 +36,7 @@ from .run_record import (
     TRACE_ARROW,
     TRACE_PARQUET,
     new_record,
+    simulation_end,
     utc_now,
     write_record,
 )
@@ -398,12 +399,8 @@ class RunSession:
         if self.campaign.mode == "simulation":
             if self.stop_requested:
                 status, cause = "stopped", "operator stop"
-            elif state == "faulted" and trip:  # a test's offline loop tripped
-                status, cause = "faulted", trip["cause"]
-            elif f.get("completed"):
-                status, cause = "completed", "end of cycle"
             else:
-                status, cause = "faulted", f.get("plant_error", "solver diverged")
+                status, cause = simulation_end(f)
         elif f.get("start_refused"):
             status, cause = "failed", "start refused: " + f["start_refused"]
         elif state == "faulted":

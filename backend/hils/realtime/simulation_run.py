@@ -104,12 +104,25 @@ def run_in_chunks(
     return Trace(names, np.concatenate(parts), completed)
 
 
-def run_simulation(cfg: SimulationConfig, conn: Any = None) -> dict[str, Any]:
-    from hils.physics.model.cycle import load_cycle
+def simulation_of(c: Any, cycle: Cycle, models_dir: Path | None) -> Any:
+    """The offline solver of campaign ``c`` over ``cycle``: its machine with the campaign's
+    overrides, the monolithic ``Simulation`` (motor simulated) or, ``scheme = "cosim"``, the
+    co-simulation baseline (motor prescribed, hils-plant mode), at the campaign's step."""
     from hils.physics.model.machine import load_machine
     from hils.physics.simulation import Simulation
     from hils.physics.solver.newmark import NewmarkSettings
     from hils.physics.verification.cosim import CoSimulation
+
+    mode = "hils-plant" if c.scheme == "cosim" else "simulation"
+    machine = load_machine(c.machine, models_dir, mode=mode, overrides=c.machine_overrides)
+    settings = NewmarkSettings(dt_s=c.dt_s)
+    if c.scheme == "cosim":
+        return CoSimulation(machine, settings, cycle=cycle)
+    return Simulation(machine, settings, cycle=cycle)
+
+
+def run_simulation(cfg: SimulationConfig, conn: Any = None) -> dict[str, Any]:
+    from hils.physics.model.cycle import load_cycle
     from hils.traces import write_trace
 
     from .campaign import parse_campaign
@@ -119,15 +132,8 @@ def run_simulation(cfg: SimulationConfig, conn: Any = None) -> dict[str, Any]:
     md = Path(cfg.models_dir) if cfg.models_dir else None
     if c.is_test:
         return _run_test_offline(c, md, Path(cfg.run_dir), conn)
-    mode = "hils-plant" if c.scheme == "cosim" else "simulation"
-    machine = load_machine(c.machine, md, mode=mode, overrides=c.machine_overrides)
     cycle = repeat_cycle(load_cycle(c.cycle, md), c.repetitions)
-    settings = NewmarkSettings(dt_s=c.dt_s)
-    sim: Simulation | CoSimulation
-    if c.scheme == "cosim":
-        sim = CoSimulation(machine, settings, cycle=cycle)
-    else:
-        sim = Simulation(machine, settings, cycle=cycle)
+    sim = simulation_of(c, cycle, md)
     t0 = time.perf_counter()
     last_sent = [-PROGRESS_EVERY_S]
 
@@ -143,7 +149,7 @@ def run_simulation(cfg: SimulationConfig, conn: Any = None) -> dict[str, Any]:
     write_trace(
         Path(cfg.run_dir) / TRACE_PARQUET,
         sig,
-        {"machine": machine.name, "cycle": cycle.name, "dt_s": str(c.dt_s), "scheme": c.scheme},
+        {"machine": sim.machine.name, "cycle": cycle.name, "dt_s": str(c.dt_s), "scheme": c.scheme},
     )
     n = len(sig["time_s"])
     return {

@@ -144,18 +144,10 @@ def run_point(
 def _run_cycle(
     c: Campaign, scale: float, models_dir: Path | None, out: dict[str, Any]
 ) -> dict[str, np.ndarray]:
-    from hils.physics.model.machine import load_machine
-    from hils.physics.simulation import Simulation
-    from hils.physics.solver.newmark import NewmarkSettings
-    from hils.physics.verification.cosim import CoSimulation
-    from hils.realtime.simulation_run import repeat_cycle
+    from hils.realtime.simulation_run import repeat_cycle, simulation_of
 
-    mode = "hils-plant" if c.scheme == "cosim" else "simulation"
-    machine = load_machine(c.machine, models_dir, mode=mode, overrides=c.machine_overrides)
     cycle = repeat_cycle(scaled_cycle(cached_cycle(c.cycle, models_dir), scale), c.repetitions)
-    settings = NewmarkSettings(dt_s=c.dt_s)
-    sim = (CoSimulation if c.scheme == "cosim" else Simulation)(machine, settings, cycle=cycle)
-    trace = sim.run(cycle.duration_s)
+    trace = simulation_of(c, cycle, models_dir).run(cycle.duration_s)
     if not trace.completed:
         out["status"], out["error"] = "failed", "the solver diverged before the end of the cycle"
     return trace.as_dict()
@@ -170,7 +162,7 @@ def _run_test(
     from hils.assessment.evaluate import evaluate_run
     from hils.assessment.test_runner import SIMULATION_REFERENCE
     from hils.realtime.offline_loop import run_offline_test
-    from hils.realtime.run_record import TRACE_PARQUET, new_record, write_record
+    from hils.realtime.run_record import TRACE_PARQUET, new_record, simulation_end, write_record
     from hils.traces import write_trace
 
     if scale != 1.0:
@@ -183,14 +175,10 @@ def _run_test(
         meta = {"machine": c.machine, "cycle": c.cycle, "dt_s": str(c.dt_s)}
         write_trace(run_dir / TRACE_PARQUET, trace, meta)
         record = new_record(f"{study.name}-point-{out['index']}", c.to_dict())
-        trip = stats.get("first_trip")
-        if stats.get("state") == "faulted" and trip:
-            status, cause = "faulted", str(trip.get("cause", "trip"))
-        elif stats.get("completed"):
-            status, cause = "completed", "end of cycle"
-        else:
-            status, cause = "faulted", str(stats.get("plant_error") or "solver diverged")
-        record.update(status=status, cause=cause, first_trip=trip, statistics=stats)
+        status, cause = simulation_end(stats)  # as a simulation-mode run's record says it
+        record.update(
+            status=status, cause=cause, first_trip=stats.get("first_trip"), statistics=stats
+        )
         write_record(run_dir, record)
         result, _plots = evaluate_run(run_dir, c, {SIMULATION_REFERENCE: run_dir}, models_dir)
     out["verdict"] = result.get("verdict")

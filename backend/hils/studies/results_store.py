@@ -27,6 +27,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from .study_spec import Study
+
 POINT_COLUMNS = ("index", "status", "error", "wall_s", "verdict")
 STUDY_FILE = "study.json"
 
@@ -40,6 +42,13 @@ def fingerprint(points: np.ndarray, keys: Sequence[str]) -> str:
     h = hashlib.sha256(json.dumps(list(keys)).encode())
     h.update(np.ascontiguousarray(points, dtype=np.float64).tobytes())
     return h.hexdigest()[:16]
+
+
+def design_fingerprint(study: Study) -> str:
+    """The fingerprint of a study's points (what its stored results belong to)."""
+    from .design import design_points
+
+    return fingerprint(design_points(study), [p.key for p in study.parameters])
 
 
 def prepare(out_dir: Path, header: Mapping[str, Any], fresh: bool = False) -> None:

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .design import MORRIS_LEVELS, salib_problem, unit_points
-from .study_spec import Study
+from .study_spec import Study, point_count
 
 METHODS = {
     "saltelli": "sobol",
@@ -69,7 +69,7 @@ def sensitivity_indices(study: Study, rows: Sequence[Mapping[str, Any]]) -> dict
             "chosen, not sampled",
             "outputs": {},
         }
-    n = _design_size(study)
+    n = point_count(study)
     by_index = {int(r["index"]): r for r in rows}
     if method in ("sobol", "morris") and len(by_index) < n:
         return {
@@ -105,12 +105,6 @@ def sensitivity_indices(study: Study, rows: Sequence[Mapping[str, Any]]) -> dict
     if notes:
         note += "; no indices for " + "; ".join(notes)
     return {"method": method, "note": note, "outputs": outputs}
-
-
-def _design_size(study: Study) -> int:
-    from .study_spec import point_count
-
-    return point_count(study)
 
 
 def _analyze(

@@ -11,7 +11,6 @@ from __future__ import annotations
 import logging
 import sys
 from pathlib import Path
-from typing import Any
 
 from sqlalchemy.orm import Session
 
@@ -69,6 +68,7 @@ def seed_studies(db: Session, models_dir: Path) -> list[str]:
     import tomllib
 
     from hils.app.studies import study_store
+    from hils.studies.results_store import design_fingerprint
     from hils.studies.study_check import check_study
     from hils.studies.study_spec import parse_study
 
@@ -87,18 +87,11 @@ def seed_studies(db: Session, models_dir: Path) -> list[str]:
         except (CampaignError, OSError, ValueError) as exc:
             log.warning("demo study %s skipped: %s", path.name, exc)
             continue
-        study_store.add(db, s, None, _fingerprint(s))
+        study_store.add(db, s, None, design_fingerprint(s))
         audit.record(db, None, "study.seed", f"study:{s.name}", {"file": path.name})
         added.append(s.name)
     db.commit()
     return added
-
-
-def _fingerprint(s: Any) -> str:
-    from hils.studies.design import design_points
-    from hils.studies.results_store import fingerprint
-
-    return fingerprint(design_points(s), [p.key for p in s.parameters])
 
 
 def seed(db: Session, settings: Settings) -> None:

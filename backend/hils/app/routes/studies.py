@@ -35,6 +35,7 @@ from hils.app.core.tables import Study as StudyRow
 from hils.app.studies import study_store
 from hils.app.studies.study_manager import StudyManager, remove_results
 from hils.realtime.campaign import Campaign, CampaignError, CampaignErrors
+from hils.studies.results_store import design_fingerprint
 from hils.studies.study_spec import Study, parse_study, point_count
 
 from ..schemas.studies import (
@@ -122,13 +123,6 @@ def validate_study(db: Session, doc: Mapping[str, Any], settings: Settings) -> S
         why = f"cannot be checked against the model files: {exc}"
         raise document_error("study.campaign", why) from exc
     return s
-
-
-def fingerprint_of(s: Study) -> str:
-    from hils.studies.design import design_points
-    from hils.studies.results_store import fingerprint
-
-    return fingerprint(design_points(s), [p.key for p in s.parameters])
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -228,7 +222,7 @@ def create_study(
     s = validate_study(db, body.document, settings)
     if study_store.name_taken(db, s.name):
         raise name_taken(s.name)
-    row = study_store.add(db, s, user.username, fingerprint_of(s))
+    row = study_store.add(db, s, user.username, design_fingerprint(s))
     audit.record(db, user, "study.create", f"study:{row.id}", {"name": s.name})
     commit_named(db, s.name)
     return study_public(row)
@@ -267,7 +261,7 @@ def replace_study(
         raise name_taken(s.name)
     old, old_campaign = row.document, row.campaign_name
     if study_store.replace(db, row, s, user.username):
-        fp = fingerprint_of(s)
+        fp = design_fingerprint(s)
         cleared = fp != row.fingerprint or s.campaign != old_campaign
         if cleared:
             study_store.clear_results(db, row)
