@@ -34,6 +34,20 @@ ALLOWED: dict[str, set[str]] = {
         "model_names",
         "hils",
     },
+    "fielddata": {"fielddata", "physics", "traces", "model_names", "hils"},
+    "calibration": {
+        "calibration",
+        "fielddata",
+        "studies",
+        "assessment",
+        "realtime",
+        "bench",
+        "physics",
+        "timing",
+        "traces",
+        "model_names",
+        "hils",
+    },
     "studies": {
         "studies",
         "assessment",
@@ -47,6 +61,8 @@ ALLOWED: dict[str, set[str]] = {
     },
     "app": {
         "app",
+        "calibration",
+        "fielddata",
         "studies",
         "assessment",
         "realtime",
@@ -60,6 +76,8 @@ ALLOWED: dict[str, set[str]] = {
     "warm_up": {"physics", "bench", "timing"},
     "cli": {
         "app",
+        "calibration",
+        "fielddata",
         "studies",
         "assessment",
         "realtime",
