@@ -49,10 +49,29 @@ _UNIT_TOKENS = ("rad_per_s", "rad", "Pa", "s")  # unit tokens used in cycle and 
 _STEMS = {name[: -len(unit) - 1]: name for name, unit, _ in CYCLE_COLUMNS}
 
 # Sidecar schema: str / float (any number) / nested table / ("map", table) keyed by column name /
-# ("array", table) array of tables.
+# ("array", table) array of tables / ("strings",) array of strings.
 _COLUMN_META = {"unit": str, "description": str, "sign": str}
 _PHASE = {"name": str, "start_s": float, "end_s": float, "description": str, "source": str}
 _LEVER = {"dead_band_Pa": float, "full_stroke_Pa": float, "ramp_s": float, "mapping": str}
+_BRIDGED_GAP = {"channel": str, "start_s": float, "end_s": float}
+# [provenance] of a cycle imported from a measured log (hils.fielddata.importer): the log's file
+# name, SHA-256, format and size, when and by whom, the mapping document (TOML text), the
+# window taken from the log [s, log time], the gaps bridged (cycle time [s]), the signals of the
+# measured reference (<name>.reference.parquet) and the machine whose ranges were applied.
+_PROVENANCE = {
+    "source_file": str,
+    "source_sha256": str,
+    "source_format": str,
+    "source_size_bytes": float,
+    "imported_at": str,
+    "imported_by": str,
+    "mapping": str,
+    "machine": str,
+    "log_start_s": float,
+    "log_end_s": float,
+    "bridged_gaps": ("array", _BRIDGED_GAP),
+    "reference_signals": ("strings",),
+}
 SIDECAR_SCHEMA: dict[str, Any] = {
     "title": str,
     "description": str,
@@ -67,6 +86,7 @@ SIDECAR_SCHEMA: dict[str, Any] = {
     "lever": _LEVER,
     "columns": ("map", _COLUMN_META),
     "phases": ("array", _PHASE),
+    "provenance": _PROVENANCE,
 }
 
 
@@ -273,6 +293,9 @@ def _check_value(file: Path, value: Any, spec: Any, path: str) -> None:
         if not isinstance(value, dict):
             raise ModelFileError(file, path, f"must be a table (got {type(value).__name__})")
         _check_table(file, value, spec, path + ".")
+    elif spec[0] == "strings":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise ModelFileError(file, path, "must be an array of strings")
     elif spec[0] == "map":
         _check_value(file, value, {name: spec[1] for name in _ALL}, path)
     else:  # ("array", table)
