@@ -179,7 +179,8 @@ def check_unit(unit: str, to_si_token: str, name: str | None = None) -> Unit:
     u = lookup(unit)
     if u.si_token != to_si_token:
         what = name or f"the target ({quantity_of_token(to_si_token)})"
-        raise UnitError(f"unit {unit!r} is a {u.quantity}, {what} needs {to_si_token}")
+        article = "an" if u.quantity[0] in "aeiou" else "a"
+        raise UnitError(f"unit {unit!r} is {article} {u.quantity}, {what} needs {to_si_token}")
     return u
 
 
