@@ -157,6 +157,6 @@ def resample_channel(
         out.values = np.interp(grid_s, tv, yv)
     outside = (grid_s < tv[0] - tol) | (grid_s > tv[-1] + tol)
     for a, b in unbridged:
-        outside |= (grid_s > a) & (grid_s < b)
+        outside |= (grid_s > a + 1e-9) & (grid_s < b - 1e-9)
     out.values[outside] = np.nan
     return out
