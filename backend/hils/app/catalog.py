@@ -33,6 +33,7 @@ from .schemas.catalog import (
     CycleColumn,
     CycleDetail,
     CyclePhase,
+    CycleProvenance,
     CyclePreview,
     CycleSummary,
     FieldBoundPublic,
@@ -172,6 +173,22 @@ def cycle_detail(name: str, models_dir: Path) -> CycleDetail:
         sample_period_s=float(period) if period is not None else None,
         columns=columns,
         phases=phases,
+        provenance=_provenance(meta.get("provenance")),
+    )
+
+
+def _provenance(p: Any) -> CycleProvenance | None:
+    """The sidecar's ``[provenance]`` of an imported cycle (``hils.fielddata.cycle_files``)."""
+    if not isinstance(p, Mapping):
+        return None
+    return CycleProvenance(
+        source_file=str(p.get("source_file", "")),
+        source_sha256=str(p.get("source_sha256", "")),
+        source_format=str(p.get("source_format", "")),
+        imported_at=str(p.get("imported_at", "")),
+        imported_by=str(p.get("imported_by", "")),
+        mapping=str(p.get("mapping", "")),
+        reference_signals=[str(s) for s in p.get("reference_signals", [])],
     )
 
 

@@ -220,7 +220,12 @@ def _harden(app: FastAPI, settings: Settings) -> None:
         forget_after_s=settings.login_forget_after_s,
     )
     app.add_exception_handler(PasswordHashingBusy, _hashing_busy)
-    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(
+        BodyLimit,
+        max_bytes=settings.max_body_bytes,
+        # a measured log's upload, that path only (its /preview and /save are JSON)
+        exact_paths={"/api/cycle-imports": settings.max_import_bytes},
+    )
     app.add_middleware(OriginCheck, allowed_origins=settings.allowed_origins)
     # outside Starlette's ServerErrorMiddleware (which add_middleware cannot wrap), so that a
     # 500 carries the headers too; Starlette builds the stack on the first request

@@ -93,9 +93,16 @@ def sha256_of(path: Path) -> str:
 
 
 def preview_import(
-    log_path: Path, mapping: dict[str, Any], models_dir: Path, *, log: LogData | None = None
+    log_path: Path,
+    mapping: dict[str, Any],
+    models_dir: Path,
+    *,
+    log: LogData | None = None,
+    source_name: str | None = None,
 ) -> ImportResult:
-    """The import of ``log_path`` under ``mapping`` computed, nothing written."""
+    """The import of ``log_path`` under ``mapping`` computed, nothing written. ``log``: the
+    log already read (with the mapping's time column); ``source_name``: the log's file name
+    for the provenance when it is stored under another (an upload)."""
     m = parse_mapping(mapping)
     log = log if log is not None else read_log(log_path, m.time_channel, m.time_unit)
     try:
@@ -105,7 +112,7 @@ def preview_import(
     issues = check_against_log(m, log, ranges.signals)
     if issues:
         raise MappingError(issues)
-    return _compute(log_path, m, log, ranges)
+    return _compute(log_path, m, log, ranges, source_name or Path(log_path).name)
 
 
 def import_log(
@@ -116,12 +123,16 @@ def import_log(
     *,
     imported_by: str = "cli",
     title: str | None = None,
+    log: LogData | None = None,
+    source_name: str | None = None,
 ) -> ImportResult:
     """Import ``log_path`` as cycle ``name`` of ``models_dir`` (module docstring)."""
     from .cycle_files import check_new_name, write_cycle_files
 
     check_new_name(name, models_dir)
-    result = preview_import(Path(log_path), mapping, models_dir)
+    result = preview_import(
+        Path(log_path), mapping, models_dir, log=log, source_name=source_name
+    )
     result.name = name
     result.files = write_cycle_files(result, models_dir, name, imported_by, title)
     return result
@@ -163,7 +174,9 @@ def _grid(ch_name: str, log: LogData, grid: np.ndarray, m: ImportMapping, output
     )
 
 
-def _compute(log_path: Path, m: ImportMapping, log: LogData, ranges: MachineRanges) -> ImportResult:
+def _compute(
+    log_path: Path, m: ImportMapping, log: LogData, ranges: MachineRanges, source_name: str
+) -> ImportResult:
     issues: list[Issue] = []
     used: dict[str, tuple[str, ...]] = {}
     for col, s in m.inputs.items():
@@ -187,7 +200,7 @@ def _compute(log_path: Path, m: ImportMapping, log: LogData, ranges: MachineRang
     t = np.arange(n_rows, dtype=np.float64) * dt
     grid = start + t
     result = ImportResult(
-        name=None, source_file=log_path.name, source_format=log_format(log_path),
+        name=None, source_file=source_name, source_format=log_format(log_path),
         source_sha256=sha256_of(log_path), source_size_bytes=log_path.stat().st_size,
         machine=ranges.name, reducer_ratio=ranges.reducer_ratio, sample_period_s=dt,
         log_start_s=start, log_end_s=float(grid[-1]), time_s=t, cycle={}, reference={},

@@ -10,7 +10,9 @@
 
 The limit is ``Settings.max_body_bytes`` (1 MiB by default: the largest body the console takes
 today, a campaign document, is a few kB). ``BodyLimit(app, max_bytes, per_path={prefix:
-bytes})`` gives larger limits to routes that need them (an upload; there is none today).
+bytes}, exact_paths={path: bytes})`` gives larger limits to routes that need them: the upload
+of a measured log, ``POST /api/cycle-imports`` (``Settings.max_import_bytes``, exactly that
+path: its ``/preview`` and ``/save`` keep the default).
 Errors name the field like every 4xx (``{"detail": [{"field": "body", ...}]}``).
 """
 
@@ -29,26 +31,36 @@ def _detail(reason: str, kind: str) -> list[dict[str, object]]:
     return [{"loc": ["body"], "field": "body", "msg": reason, "type": kind}]
 
 
-def too_large_reason(max_bytes: int, declared: int | None = None) -> str:
+DEFAULT_SETTING = "HILS_MAX_BODY_BYTES"
+EXACT_PATH_SETTING = "HILS_MAX_IMPORT_BYTES"  # the one exact path today: the log upload
+
+
+def too_large_reason(
+    max_bytes: int, declared: int | None = None, setting: str = DEFAULT_SETTING
+) -> str:
     got = f"{declared:,} bytes declared" if declared is not None else "more"
     return (
         f"request body too large ({got}; the limit is {max_bytes:,} bytes, "
-        "setting HILS_MAX_BODY_BYTES)"
+        f"setting {setting})"
     )
 
 
 class BodyTooLarge(HTTPException):
     """Raised from ``receive`` when a streamed body passes the limit (answered 413)."""
 
-    def __init__(self, max_bytes: int) -> None:
-        super().__init__(413, _detail(too_large_reason(max_bytes), "body_too_large"))  # type: ignore[arg-type]
+    def __init__(self, max_bytes: int, setting: str = DEFAULT_SETTING) -> None:
+        super().__init__(413, _detail(too_large_reason(max_bytes, None, setting), "body_too_large"))  # type: ignore[arg-type]
 
 
 class BodyLimit:
     """ASGI middleware: at most ``max_bytes`` of request body (``per_path`` by path prefix)."""
 
     def __init__(
-        self, app: ASGIApp, max_bytes: int, per_path: Mapping[str, int] | None = None
+        self,
+        app: ASGIApp,
+        max_bytes: int,
+        per_path: Mapping[str, int] | None = None,
+        exact_paths: Mapping[str, int] | None = None,
     ) -> None:
         if max_bytes < 1:
             raise ValueError(f"max_bytes must be positive (got {max_bytes})")
@@ -56,8 +68,11 @@ class BodyLimit:
         self.max_bytes = max_bytes
         # longest prefix first, so /api/x/upload beats /api/x
         self.per_path = sorted((per_path or {}).items(), key=lambda kv: -len(kv[0]))
+        self.exact_paths = dict(exact_paths or {})
 
     def limit_for(self, path: str) -> int:
+        if path in self.exact_paths:
+            return self.exact_paths[path]
         for prefix, limit in self.per_path:
             if path.startswith(prefix):
                 return limit
@@ -67,7 +82,9 @@ class BodyLimit:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        limit = self.limit_for(scope.get("path", ""))
+        path = scope.get("path", "")
+        limit = self.limit_for(path)
+        setting = EXACT_PATH_SETTING if path in self.exact_paths else DEFAULT_SETTING
         declared = None
         for name, value in scope.get("headers", []):
             if name == b"content-length":
@@ -79,7 +96,7 @@ class BodyLimit:
                     await _answer(send, 400, "Content-Length is not a byte count", "bad_length")
                     return
         if declared is not None and declared > limit:
-            await _answer(send, 413, too_large_reason(limit, declared), "body_too_large")
+            await _answer(send, 413, too_large_reason(limit, declared, setting), "body_too_large")
             return
         received = 0
         started = False
@@ -90,7 +107,7 @@ class BodyLimit:
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > limit:
-                    raise BodyTooLarge(limit)
+                    raise BodyTooLarge(limit, setting)
             return message
 
         async def tracking_send(message: Message) -> None:
@@ -105,7 +122,7 @@ class BodyLimit:
             # the application let it through (a raw ASGI route): answer here if still possible
             if started:
                 raise
-            await _answer(send, 413, too_large_reason(limit), "body_too_large")
+            await _answer(send, 413, too_large_reason(limit, None, setting), "body_too_large")
 
 
 async def _answer(send: Send, status: int, reason: str, kind: str) -> None:

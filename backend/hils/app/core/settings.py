@@ -2,7 +2,7 @@
 
 ``HILS_DATABASE_URL``, ``HILS_DATA_DIR``, ``HILS_RUNS_DIR``, ``HILS_TOKEN_LIFETIME_S``,
 ``HILS_ADMIN_PASSWORD``, ``HILS_HOST``, ``HILS_PORT``, ``HILS_VISER_PORT``, ``HILS_MODELS_DIR``,
-``HILS_FRONTEND_DIR``, ``HILS_ALLOWED_ORIGINS``, ``HILS_MAX_BODY_BYTES``,
+``HILS_FRONTEND_DIR``, ``HILS_ALLOWED_ORIGINS``, ``HILS_MAX_BODY_BYTES``, ``HILS_MAX_IMPORT_BYTES``,
 ``HILS_LOGIN_FREE_ATTEMPTS``, ``HILS_LOGIN_BACKOFF_BASE_S``, ``HILS_LOGIN_BACKOFF_MAX_S``,
 ``HILS_DASK_SCHEDULER``, ``HILS_STUDY_WORKERS``, ``HILS_STUDIES_MODELS_PATH``, ... (the
 fields below). Tests build ``Settings(...)`` with keyword
@@ -78,6 +78,12 @@ class Settings(BaseSettings):
     )
     max_body_bytes: int = Field(
         1024 * 1024, ge=1024, le=1024**3, description="largest request body [bytes] (413 above)"
+    )
+    max_import_bytes: int = Field(
+        512 * 1024 * 1024,
+        ge=1024,
+        le=64 * 1024**3,
+        description="largest measured log uploaded for import, POST /api/cycle-imports [bytes]",
     )
     login_free_attempts: int = Field(
         5, ge=1, le=1000, description="login attempts per account and per client before backoff"

@@ -14,11 +14,13 @@ from .bench_control import router as bench_control_router
 from .benches import router as benches_router
 from .campaign_versions import router as campaign_versions_router
 from .campaigns import router as campaigns_router
+from .cycle_imports import router as cycle_imports_router
 from .cycles import router as cycles_router
 from .health import router as health_router
 from .host import router as host_router
 from .live import router as live_router
 from .machines import router as machines_router
+from .measured import router as measured_router
 from .metrics import router as metrics_router
 from .queue import router as queue_router
 from .run_reports import router as run_reports_router
@@ -55,4 +57,6 @@ ROUTERS: list[APIRouter] = [
     studies_router,
     study_runs_router,
     study_results_router,
+    cycle_imports_router,
+    measured_router,
 ]

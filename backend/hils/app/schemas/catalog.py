@@ -59,12 +59,27 @@ class CycleSummary(BaseModel):
     )
 
 
+class CycleProvenance(BaseModel):
+    """Where an imported cycle came from (its sidecar's ``[provenance]``)."""
+
+    source_file: str
+    source_sha256: str
+    source_format: str
+    imported_at: str
+    imported_by: str
+    mapping: str = Field(description="the mapping document as TOML text")
+    reference_signals: list[str]
+
+
 class CycleDetail(CycleSummary):
     description: str
     source: str
     sample_period_s: float | None
     columns: list[CycleColumn]
     phases: list[CyclePhase]
+    provenance: CycleProvenance | None = Field(
+        None, description="where a cycle imported from a measured log came from; None: not imported"
+    )
 
 
 class CyclePreview(BaseModel):

@@ -94,7 +94,7 @@ def columns_needed(signals: Sequence[str], mode: str) -> list[str]:
     return list(dict.fromkeys(cols))
 
 
-def _usable(run: RunTrace) -> dict[str, np.ndarray]:
+def usable_columns(run: RunTrace) -> dict[str, np.ndarray]:
     """The run's columns limited to running rows (HILS) and finite, ascending times."""
     cols = {k: np.asarray(v, dtype=np.float64) for k, v in run.columns.items()}
     keep = np.isfinite(cols[TIME_COLUMN])
@@ -108,6 +108,34 @@ def _usable(run: RunTrace) -> dict[str, np.ndarray]:
     return cols
 
 
+@dataclass(frozen=True)
+class DifferenceStats:
+    """``y - y_ref`` over one window (the module docstring's formulas; NaN samples left out)."""
+
+    rms_difference: float
+    max_abs_difference: float
+    mean_difference: float
+    reference_range: float
+    rms_pct_of_range: float | None
+    max_abs_pct_of_range: float | None
+
+
+def difference_stats(y: np.ndarray, y_ref: np.ndarray) -> DifferenceStats:
+    """The differences of ``y`` from ``y_ref`` (same samples) and the reference's range."""
+    span = float(np.nanmax(y_ref) - np.nanmin(y_ref)) if len(y_ref) else 0.0
+    d = y - y_ref
+    rms = float(np.sqrt(np.nanmean(d**2)))
+    peak = float(np.nanmax(np.abs(d)))
+    return DifferenceStats(
+        rms_difference=rms,
+        max_abs_difference=peak,
+        mean_difference=float(np.nanmean(d)),
+        reference_range=span,
+        rms_pct_of_range=100.0 * rms / span if span > 0 else None,
+        max_abs_pct_of_range=100.0 * peak / span if span > 0 else None,
+    )
+
+
 def compare_runs(runs: Sequence[RunTrace], signals: Sequence[str] = DEFAULT_SIGNALS) -> Comparison:
     """Compare ``runs[1:]`` with ``runs[0]`` (see the module docstring)."""
     if len(runs) < 2:
@@ -119,7 +147,7 @@ def compare_runs(runs: Sequence[RunTrace], signals: Sequence[str] = DEFAULT_SIGN
         for s in signals:
             if column_for(s, run.mode) not in run.columns:
                 raise CompareError("signals", f"run {run.run_id} has no signal {s!r}")
-        cols = _usable(run)
+        cols = usable_columns(run)
         if len(cols[TIME_COLUMN]) < 2:
             raise CompareError("ids", f"run {run.run_id} has fewer than two samples to compare")
         usable.append(cols)
@@ -137,25 +165,14 @@ def compare_runs(runs: Sequence[RunTrace], signals: Sequence[str] = DEFAULT_SIGN
     for s in signals:
         ref_col = column_for(s, ref_run.mode)
         y_ref = ref[ref_col][on]
-        span = float(np.nanmax(y_ref) - np.nanmin(y_ref)) if len(y_ref) else 0.0
         for run, cols in zip(runs[1:], usable[1:], strict=True):
             col = column_for(s, run.mode)
             y = np.interp(t, cols[TIME_COLUMN], cols[col])
-            d = y - y_ref
-            rms = float(np.sqrt(np.nanmean(d**2)))
-            peak = float(np.nanmax(np.abs(d)))
+            stats = difference_stats(y, y_ref)
             out.differences.append(
                 SignalDifference(
-                    signal=s,
-                    run_id=run.run_id,
-                    column=col,
-                    reference_column=ref_col,
-                    rms_difference=rms,
-                    max_abs_difference=peak,
-                    mean_difference=float(np.nanmean(d)),
-                    reference_range=span,
-                    rms_pct_of_range=100.0 * rms / span if span > 0 else None,
-                    max_abs_pct_of_range=100.0 * peak / span if span > 0 else None,
+                    signal=s, run_id=run.run_id, column=col, reference_column=ref_col,
+                    **stats.__dict__,
                 )
             )
     return out
