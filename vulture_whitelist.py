@@ -8,6 +8,11 @@ removed instead."""
 # Data fields: pydantic models, dataclasses and ORM columns, read by serialization (FastAPI
 # answers, as_dict, run records), not by name.
 reference_column  # unused variable (backend/hils/app/traces/compare.py:56)
+imported_at  # unused variable (backend/hils/app/schemas/catalog.py: CycleProvenance)
+reference_signals  # unused variable (backend/hils/app/schemas/catalog.py: CycleProvenance)
+provenance  # unused variable (backend/hils/app/schemas/catalog.py: CycleDetail)
+size_bytes  # unused variable (backend/hils/app/schemas/cycle_imports.py: LogUpload)
+max_pct_of_range  # unused variable (app/schemas/cycle_imports.py, app/traces/measured.py)
 rms_difference  # unused variable (backend/hils/app/traces/compare.py:57)
 max_abs_difference  # unused variable (backend/hils/app/traces/compare.py:58)
 mean_difference  # unused variable (backend/hils/app/traces/compare.py:59)

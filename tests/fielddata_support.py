@@ -62,7 +62,9 @@ def cycle_channels(cycle, t: np.ndarray) -> dict[str, np.ndarray]:  # type: igno
     }
 
 
-def write_csv(path: Path, t: np.ndarray, channels: dict[str, np.ndarray], units_row: bool = True) -> Path:
+def write_csv(
+    path: Path, t: np.ndarray, channels: dict[str, np.ndarray], units_row: bool = True
+) -> Path:
     names = ["t", *channels]
     cols = [t, *channels.values()]
     lines = [",".join(names)]
@@ -81,7 +83,9 @@ def write_parquet(path: Path, t: np.ndarray, channels: dict[str, np.ndarray]) ->
 
     fields = [pa.field("t", pa.float64(), metadata={"unit": "s"})]
     fields += [pa.field(n, pa.float64(), metadata={"unit": UNITS.get(n, "")}) for n in channels]
-    table = pa.Table.from_arrays([pa.array(t), *(pa.array(v) for v in channels.values())], schema=pa.schema(fields))
+    table = pa.Table.from_arrays(
+        [pa.array(t), *(pa.array(v) for v in channels.values())], schema=pa.schema(fields)
+    )
     pq.write_table(table, path)
     return path
 

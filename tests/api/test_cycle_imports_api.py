@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fielddata_support import MAPPING, cycle_channels, write_csv, write_mf4, write_parquet
 
+from fielddata_support import MAPPING, cycle_channels, write_csv, write_mf4, write_parquet
 from hils.app.core.settings import Settings
 from hils.physics.model.cycle import default_models_dir, load_cycle
 
@@ -24,10 +24,17 @@ def app_settings(tmp_path: Path, db_url: str) -> Settings:
     shutil.copytree(default_models_dir(), models, ignore=shutil.ignore_patterns("*.py"))
     data = tmp_path / "data"
     return Settings(
-        database_url=db_url, data_dir=data, runs_dir=data / "runs",
-        admin_password="admin-test-password", viser_port=0,
-        frontend_dir=tmp_path / "no-frontend", token_lifetime_s=3600, bench_can_port=None,
-        password_hash_time_cost=1, password_hash_memory_kib=1024, models_dir=models,
+        database_url=db_url,
+        data_dir=data,
+        runs_dir=data / "runs",
+        admin_password="admin-test-password",
+        viser_port=0,
+        frontend_dir=tmp_path / "no-frontend",
+        token_lifetime_s=3600,
+        bench_can_port=None,
+        password_hash_time_cost=1,
+        password_hash_memory_kib=1024,
+        models_dir=models,
     )
 
 
@@ -40,8 +47,10 @@ def _channels(rate_hz: float = 1000.0, t0: float = 5.0):
 
 def _upload(client, headers, path: Path, name: str | None = None):
     return client.post(
-        "/api/cycle-imports", params={"filename": name or path.name},
-        content=path.read_bytes(), headers={**headers, **OCTET},
+        "/api/cycle-imports",
+        params={"filename": name or path.name},
+        content=path.read_bytes(),
+        headers={**headers, **OCTET},
     )
 
 
@@ -57,21 +66,38 @@ def test_csv_upload_preview_save_and_read_back(client, login, tmp_path):
     assert by_name["p_boom_up"]["rate_hz"] == pytest.approx(1000.0, rel=1e-6)
     assert by_name["n_swing"]["start_s"] == 5.0 and up["duration_s"] == pytest.approx(15.999)
     assert client.get(f"/api/cycle-imports/{up['id']}", headers=viewer).json() == up
-    p = client.post(f"/api/cycle-imports/{up['id']}/preview", json={"mapping": MAPPING, "max_points": 200}, headers=eng)
+    p = client.post(
+        f"/api/cycle-imports/{up['id']}/preview",
+        json={"mapping": MAPPING, "max_points": 200},
+        headers=eng,
+    )
     assert p.status_code == 200, p.text
     pv = p.json()
-    assert pv["rows"] == 1600 and pv["sample_period_s"] == 0.01 and pv["duration_s"] == pytest.approx(15.99)
+    assert (
+        pv["rows"] == 1600
+        and pv["sample_period_s"] == 0.01
+        and pv["duration_s"] == pytest.approx(15.99)
+    )
     assert len(pv["cycle"]["time_s"]) == 200 and set(pv["cycle"]["columns"]) == {
-        "boom_pilot_Pa", "arm_pilot_Pa", "bucket_pilot_Pa", "motor_speed_target_rad_per_s"}
+        "boom_pilot_Pa",
+        "arm_pilot_Pa",
+        "bucket_pilot_Pa",
+        "motor_speed_target_rad_per_s",
+    }
     assert max(pv["cycle"]["columns"]["boom_pilot_Pa"]) == pytest.approx(3.2e6, rel=0.01)
     assert pv["reference"]["units"] == {"boom_stroke_m": "m"}
     assert max(pv["reference"]["columns"]["boom_stroke_m"]) == pytest.approx(1.0, abs=1e-3)
     assert pv["bridged_gaps"] == [] and pv["warnings"] == []
-    s = client.post(f"/api/cycle-imports/{up['id']}/save",
-                    json={"name": "field-dig", "mapping": MAPPING, "title": "Field dig"}, headers=eng)
+    s = client.post(
+        f"/api/cycle-imports/{up['id']}/save",
+        json={"name": "field-dig", "mapping": MAPPING, "title": "Field dig"},
+        headers=eng,
+    )
     assert s.status_code == 201, s.text
     detail = s.json()
-    assert detail["name"] == "field-dig" and detail["title"] == "Field dig" and detail["rows"] == 1600
+    assert (
+        detail["name"] == "field-dig" and detail["title"] == "Field dig" and detail["rows"] == 1600
+    )
     prov = detail["provenance"]
     assert prov["source_file"] == "field.csv" and prov["source_sha256"] == up["sha256"]
     assert prov["imported_by"] == "engineer-user" and prov["reference_signals"] == ["boom_stroke_m"]
@@ -82,13 +108,26 @@ def test_csv_upload_preview_save_and_read_back(client, login, tmp_path):
     assert ref.status_code == 200 and ref.json()["source_file"] == "field.csv"
     assert len(ref.json()["time_s"]) == 100
     assert client.get("/api/cycles/digging-90deg/reference", headers=viewer).status_code == 404
-    again = client.post(f"/api/cycle-imports/{up['id']}/save", json={"name": "field-dig", "mapping": MAPPING}, headers=eng)
+    again = client.post(
+        f"/api/cycle-imports/{up['id']}/save",
+        json={"name": "field-dig", "mapping": MAPPING},
+        headers=eng,
+    )
     assert again.status_code == 409 and again.json()["detail"][0]["field"] == "name"
-    bad = client.post(f"/api/cycle-imports/{up['id']}/save", json={"name": "../x", "mapping": MAPPING}, headers=eng)
+    bad = client.post(
+        f"/api/cycle-imports/{up['id']}/save",
+        json={"name": "../x", "mapping": MAPPING},
+        headers=eng,
+    )
     assert bad.status_code == 422 and bad.json()["detail"][0]["field"] == "name"
     assert client.delete(f"/api/cycle-imports/{up['id']}", headers=eng).status_code == 204
     assert client.get(f"/api/cycle-imports/{up['id']}", headers=viewer).status_code == 404
-    actions = [e["action"] for e in client.get("/api/audit", params={"action_prefix": "cycle_import."}, headers=admin).json()]
+    actions = [
+        e["action"]
+        for e in client.get(
+            "/api/audit", params={"action_prefix": "cycle_import."}, headers=admin
+        ).json()
+    ]
     assert sorted(actions) == ["cycle_import.delete", "cycle_import.save", "cycle_import.upload"]
 
 
@@ -101,20 +140,34 @@ def test_parquet_with_field_units_and_mf4_with_two_rates(client, login, tmp_path
     unitless = copy.deepcopy(MAPPING)  # the units come from the file's field metadata
     for spec in [*unitless["inputs"].values(), *unitless["outputs"].values()]:
         spec.pop("unit")
-    p = client.post(f"/api/cycle-imports/{up['id']}/preview", json={"mapping": unitless}, headers=eng)
+    p = client.post(
+        f"/api/cycle-imports/{up['id']}/preview", json={"mapping": unitless}, headers=eng
+    )
     assert p.status_code == 200, p.text
     assert p.json()["rows"] == 1600
     slow = np.arange(0.0, 16.0, 0.02)
     slow_ch = cycle_channels(load_cycle("digging-90deg"), slow)
-    mf4 = write_mf4(tmp_path / "field.mf4", [
-        (t - 5.0, {k: ch[k] for k in ("p_boom_up", "p_boom_down", "p_arm", "p_bucket")}),
-        (slow, {"n_swing": slow_ch["n_swing"], "s_boom": 1000.0 * (0.9 + 0.1 * np.sin(slow))}),
-    ])
+    mf4 = write_mf4(
+        tmp_path / "field.mf4",
+        [
+            (t - 5.0, {k: ch[k] for k in ("p_boom_up", "p_boom_down", "p_arm", "p_bucket")}),
+            (slow, {"n_swing": slow_ch["n_swing"], "s_boom": 1000.0 * (0.9 + 0.1 * np.sin(slow))}),
+        ],
+    )
     up = _upload(client, eng, mf4).json()
     rates = {c["name"]: round(c["rate_hz"]) for c in up["channels"]}
-    assert up["format"] == "mf4" and rates == {"p_boom_up": 1000, "p_boom_down": 1000, "p_arm": 1000, "p_bucket": 1000, "n_swing": 50, "s_boom": 50}
+    assert up["format"] == "mf4" and rates == {
+        "p_boom_up": 1000,
+        "p_boom_down": 1000,
+        "p_arm": 1000,
+        "p_bucket": 1000,
+        "n_swing": 50,
+        "s_boom": 50,
+    }
     mf4_map = {k: v for k, v in unitless.items() if k != "source"}
-    p = client.post(f"/api/cycle-imports/{up['id']}/preview", json={"mapping": mf4_map}, headers=eng)
+    p = client.post(
+        f"/api/cycle-imports/{up['id']}/preview", json={"mapping": mf4_map}, headers=eng
+    )
     assert p.status_code == 200, p.text
     assert p.json()["rows"] == 1599  # the 50 Hz channels end at 15.98 s
 
@@ -133,26 +186,57 @@ def _spoil(kind: str, path: Path) -> Path:
 @pytest.mark.parametrize(
     ("kind", "edit", "loc", "msg"),
     [
-        ("channel", ("boom_pilot_Pa", "channel", "p_boom"), ["inputs", "boom_pilot_Pa", "channel"],
-         "no channel 'p_boom' in the log (channels: p_boom_up, p_boom_down, p_arm, p_bucket, n_swing, s_boom)"),
-        ("unit", ("arm_pilot_Pa", "unit", "furlong"), ["inputs", "arm_pilot_Pa", "unit"], "unknown unit 'furlong'"),
-        ("quantity", ("arm_pilot_Pa", "unit", "rpm"), ["inputs", "arm_pilot_Pa", "unit"],
-         "unit 'rpm' is an angular speed, arm_pilot_Pa needs Pa"),
-        ("time", None, ["inputs", "boom_pilot_Pa", "channel"],
-         "channel 'p_boom_up': time goes back at t = 12.310 s (sample 732)"),
-        ("gap", None, ["inputs", "arm_pilot_Pa", "channel"],
-         "gap of 0.210 s in 'p_arm' at t = 12.120 s (20 NaN samples: a dropout)"),
-        ("pilot", None, ["inputs", "boom_pilot_Pa"],
-         "boom_pilot_Pa (channel 'p_boom_up'): 5.6 MPa at t = 12.340 s is above the maximum 5 MPa"),
+        (
+            "channel",
+            ("boom_pilot_Pa", "channel", "p_boom"),
+            ["inputs", "boom_pilot_Pa", "channel"],
+            "no channel 'p_boom' in the log (channels: p_boom_up, p_boom_down, p_arm, p_bucket, "
+            "n_swing, s_boom)",
+        ),
+        (
+            "unit",
+            ("arm_pilot_Pa", "unit", "furlong"),
+            ["inputs", "arm_pilot_Pa", "unit"],
+            "unknown unit 'furlong'",
+        ),
+        (
+            "quantity",
+            ("arm_pilot_Pa", "unit", "rpm"),
+            ["inputs", "arm_pilot_Pa", "unit"],
+            "unit 'rpm' is an angular speed, arm_pilot_Pa needs Pa",
+        ),
+        (
+            "time",
+            None,
+            ["inputs", "boom_pilot_Pa", "channel"],
+            "channel 'p_boom_up': time goes back at t = 12.310 s (sample 732)",
+        ),
+        (
+            "gap",
+            None,
+            ["inputs", "arm_pilot_Pa", "channel"],
+            "gap of 0.210 s in 'p_arm' at t = 12.120 s (20 NaN samples: a dropout)",
+        ),
+        (
+            "pilot",
+            None,
+            ["inputs", "boom_pilot_Pa"],
+            "boom_pilot_Pa (channel 'p_boom_up'): 5.6 MPa at t = 12.340 s is above the maximum "
+            "5 MPa",
+        ),
     ],
 )
-def test_refusals_name_the_field_the_channel_and_the_time(client, login, tmp_path, kind, edit, loc, msg):
+def test_refusals_name_the_field_the_channel_and_the_time(
+    client, login, tmp_path, kind, edit, loc, msg
+):
     eng = login(client, "engineer")
     up = _upload(client, eng, _spoil(kind, tmp_path / "log.csv")).json()
     mapping = copy.deepcopy(MAPPING)
     if edit:
         mapping["inputs"][edit[0]][edit[1]] = edit[2]
-    r = client.post(f"/api/cycle-imports/{up['id']}/preview", json={"mapping": mapping}, headers=eng)
+    r = client.post(
+        f"/api/cycle-imports/{up['id']}/preview", json={"mapping": mapping}, headers=eng
+    )
     assert r.status_code == 422, r.text
     items = r.json()["detail"]
     # a CSV's one time column: every channel used has the time going back, each says so
@@ -164,19 +248,36 @@ def test_refusals_name_the_field_the_channel_and_the_time(client, login, tmp_pat
 
 def test_bad_uploads_and_unknown_ids(client, login, tmp_path):
     eng = login(client, "engineer")
-    r = client.post("/api/cycle-imports", params={"filename": "log.txt"}, content=b"t\n1\n", headers={**eng, **OCTET})
+    r = client.post(
+        "/api/cycle-imports",
+        params={"filename": "log.txt"},
+        content=b"t\n1\n",
+        headers={**eng, **OCTET},
+    )
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "filename"
-    r = client.post("/api/cycle-imports", params={"filename": "log.mf4"}, content=b"not an MDF file" * 10, headers={**eng, **OCTET})
+    r = client.post(
+        "/api/cycle-imports",
+        params={"filename": "log.mf4"},
+        content=b"not an MDF file" * 10,
+        headers={**eng, **OCTET},
+    )
     assert r.status_code == 422 and r.json()["detail"][0]["field"] == "body"
     assert "not a readable MDF file" in r.json()["detail"][0]["msg"]
     assert not any((Path(client.app.state.settings.data_dir) / "imports").iterdir())  # nothing kept
     unknown = "0" * 32
     assert client.get(f"/api/cycle-imports/{unknown}", headers=eng).status_code == 404
     assert client.delete(f"/api/cycle-imports/{unknown}", headers=eng).status_code == 404
-    assert client.post(f"/api/cycle-imports/{unknown}/preview", json={"mapping": MAPPING}, headers=eng).status_code == 404
+    assert (
+        client.post(
+            f"/api/cycle-imports/{unknown}/preview", json={"mapping": MAPPING}, headers=eng
+        ).status_code
+        == 404
+    )
 
 
-def test_uploads_are_private_to_the_server_and_a_larger_limit_applies_to_the_upload_only(client, login, tmp_path):
+def test_uploads_are_private_to_the_server_and_a_larger_limit_applies_to_the_upload_only(
+    client, login, tmp_path
+):
     eng = login(client, "engineer")
     big = write_csv(tmp_path / "big.csv", *_channels(rate_hz=10000.0))  # > 1 MiB
     assert big.stat().st_size > 2 * 1024 * 1024
@@ -184,8 +285,11 @@ def test_uploads_are_private_to_the_server_and_a_larger_limit_applies_to_the_upl
     assert r.status_code == 201, r.text
     d = Path(client.app.state.settings.data_dir) / "imports" / r.json()["id"]
     assert d.stat().st_mode & 0o777 == 0o700
-    huge = client.post(f"/api/cycle-imports/{r.json()['id']}/preview", content=b"{" + b" " * (2 * 1024 * 1024) + b"}",
-                       headers={**eng, "Content-Type": "application/json"})
+    huge = client.post(
+        f"/api/cycle-imports/{r.json()['id']}/preview",
+        content=b"{" + b" " * (2 * 1024 * 1024) + b"}",
+        headers={**eng, "Content-Type": "application/json"},
+    )
     assert huge.status_code == 413
 
 
@@ -193,10 +297,23 @@ def test_roles(client, login, tmp_path):
     viewer, eng = login(client, "viewer"), login(client, "engineer")
     log = write_csv(tmp_path / "field.csv", *_channels(rate_hz=100.0))
     assert _upload(client, viewer, log).status_code == 403
-    assert client.post("/api/cycle-imports", params={"filename": "x.csv"}, content=b"t\n").status_code == 401
+    assert (
+        client.post("/api/cycle-imports", params={"filename": "x.csv"}, content=b"t\n").status_code
+        == 401
+    )
     uid = _upload(client, eng, log).json()["id"]
     assert client.get(f"/api/cycle-imports/{uid}", headers=viewer).status_code == 200
-    assert client.post(f"/api/cycle-imports/{uid}/preview", json={"mapping": MAPPING}, headers=viewer).status_code == 403
-    assert client.post(f"/api/cycle-imports/{uid}/save", json={"name": "x", "mapping": MAPPING}, headers=viewer).status_code == 403
+    assert (
+        client.post(
+            f"/api/cycle-imports/{uid}/preview", json={"mapping": MAPPING}, headers=viewer
+        ).status_code
+        == 403
+    )
+    assert (
+        client.post(
+            f"/api/cycle-imports/{uid}/save", json={"name": "x", "mapping": MAPPING}, headers=viewer
+        ).status_code
+        == 403
+    )
     assert client.delete(f"/api/cycle-imports/{uid}", headers=viewer).status_code == 403
     assert client.get("/api/cycles/digging-90deg/reference").status_code == 401

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fielddata_support import MAPPING, RPM, cycle_channels, write_csv
 
+from fielddata_support import MAPPING, RPM, cycle_channels, write_csv
 from hils.app.core.settings import Settings
 from hils.physics.model.cycle import default_models_dir, load_cycle
 from hils.physics.model.machine import load_machine
@@ -33,24 +33,35 @@ def app_settings(tmp_path: Path, db_url: str) -> Settings:
     shutil.copytree(default_models_dir(), models, ignore=shutil.ignore_patterns("*.py"))
     data = tmp_path / "data"
     return Settings(
-        database_url=db_url, data_dir=data, runs_dir=data / "runs",
-        admin_password="admin-test-password", viser_port=0,
-        frontend_dir=tmp_path / "no-frontend", token_lifetime_s=3600, bench_can_port=None,
-        password_hash_time_cost=1, password_hash_memory_kib=1024, models_dir=models,
+        database_url=db_url,
+        data_dir=data,
+        runs_dir=data / "runs",
+        admin_password="admin-test-password",
+        viser_port=0,
+        frontend_dir=tmp_path / "no-frontend",
+        token_lifetime_s=3600,
+        bench_can_port=None,
+        password_hash_time_cost=1,
+        password_hash_memory_kib=1024,
+        models_dir=models,
     )
 
 
 def _model_log(path: Path) -> Path:
     """The digging cycle's inputs at 1 kHz and a simulation's outputs, late by DELAY_S."""
     cycle = load_cycle("digging-90deg")
-    sim = Simulation(load_machine("excavator-20t", mode="simulation"), NewmarkSettings(1e-3), cycle=cycle)
+    sim = Simulation(
+        load_machine("excavator-20t", mode="simulation"), NewmarkSettings(1e-3), cycle=cycle
+    )
     trace = sim.run(duration_s=CYCLE_S + 1.0)
     t_sim = trace["time_s"]
     t = np.arange(0.0, CYCLE_S + 0.5, 1e-3)
     ch = cycle_channels(cycle, t)
     rng = np.random.default_rng(3)
     late = np.clip(t - DELAY_S, 0.0, None)  # the machine at rest before t = 0
-    ch["s_boom"] = 1000.0 * np.interp(late, t_sim, trace["boom_stroke_m"]) + rng.normal(0, NOISE_STROKE_MM, t.shape)
+    ch["s_boom"] = 1000.0 * np.interp(late, t_sim, trace["boom_stroke_m"]) + rng.normal(
+        0, NOISE_STROKE_MM, t.shape
+    )
     speed = np.interp(late, t_sim, trace["motor_speed_rad_per_s"]) / RPM
     ch["n_motor"] = speed + rng.normal(0.0, NOISE_SPEED_RPM, t.shape)
     return write_csv(path, t + LOG_START_S, ch)
@@ -59,12 +70,20 @@ def _model_log(path: Path) -> Path:
 def test_a_run_against_the_measurement_of_its_cycle(client, login, tmp_path):
     eng, op, viewer = (login(client, r) for r in ("engineer", "operator", "viewer"))
     log = _model_log(tmp_path / "model-log.csv")
-    up = client.post("/api/cycle-imports", params={"filename": log.name}, content=log.read_bytes(),
-                     headers={**eng, "Content-Type": "application/octet-stream"}).json()
+    up = client.post(
+        "/api/cycle-imports",
+        params={"filename": log.name},
+        content=log.read_bytes(),
+        headers={**eng, "Content-Type": "application/octet-stream"},
+    ).json()
     mapping = copy.deepcopy(MAPPING)
     mapping["source"].update(start_s=LOG_START_S, end_s=LOG_START_S + CYCLE_S)
     mapping["outputs"]["motor_speed_rad_per_s"] = {"channel": "n_motor", "unit": "rpm"}
-    r = client.post(f"/api/cycle-imports/{up['id']}/save", json={"name": "model-dig", "mapping": mapping}, headers=eng)
+    r = client.post(
+        f"/api/cycle-imports/{up['id']}/save",
+        json={"name": "model-dig", "mapping": mapping},
+        headers=eng,
+    )
     assert r.status_code == 201, r.text
     doc = load_campaign(default_models_dir() / "campaigns" / "demo-simulation.toml").to_dict()
     doc["campaign"].update(name="model-dig-sim", cycle="model-dig")
@@ -78,7 +97,9 @@ def test_a_run_against_the_measurement_of_its_cycle(client, login, tmp_path):
     assert m["cycle"] == "model-dig" and m["source_file"] == "model-log.csv"
     assert m["delay_signal"] == "motor_speed_rad_per_s"  # the larger range (rad/s vs m)
     assert m["delay_s"] == pytest.approx(DELAY_S, abs=0.002)  # a fifth of the 10 ms sample
-    assert m["window_s"][0] == pytest.approx(0.0) and m["window_s"][1] == pytest.approx(CYCLE_S - m["delay_s"], abs=1e-6)
+    assert m["window_s"][0] == pytest.approx(0.0) and m["window_s"][1] == pytest.approx(
+        CYCLE_S - m["delay_s"], abs=1e-6
+    )
     by = {s["signal"]: s for s in m["signals"]}
     assert set(by) == {"boom_stroke_m", "motor_speed_rad_per_s"}
     stroke, speed = by["boom_stroke_m"], by["motor_speed_rad_per_s"]
@@ -92,9 +113,15 @@ def test_a_run_against_the_measurement_of_its_cycle(client, login, tmp_path):
     assert speed["max_pct_of_range"] < 0.5 and abs(speed["mean_difference"]) < 0.02
     assert len(m["time_s"]) == 400 and set(m["run"]) == set(m["measured"]) == set(by)
 
-    one = client.get(f"/api/runs/{run_id}/measured", params={"signals": "boom_stroke_m"}, headers=viewer).json()
-    assert one["delay_signal"] == "boom_stroke_m" and one["delay_s"] == pytest.approx(DELAY_S, abs=0.01)
-    bad = client.get(f"/api/runs/{run_id}/measured", params={"signals": "arm_stroke_m"}, headers=viewer)
+    one = client.get(
+        f"/api/runs/{run_id}/measured", params={"signals": "boom_stroke_m"}, headers=viewer
+    ).json()
+    assert one["delay_signal"] == "boom_stroke_m" and one["delay_s"] == pytest.approx(
+        DELAY_S, abs=0.01
+    )
+    bad = client.get(
+        f"/api/runs/{run_id}/measured", params={"signals": "arm_stroke_m"}, headers=viewer
+    )
     assert bad.status_code == 422 and bad.json()["detail"][0]["field"] == "signals"
     assert client.get("/api/runs/no-such-run/measured", headers=viewer).status_code == 404
     assert client.get(f"/api/runs/{run_id}/measured").status_code == 401

@@ -48,6 +48,8 @@ ROUTES = [
     Route("GET", "/api/cycles", "viewer"),
     Route("GET", "/api/cycles/{name}", "viewer", "/api/cycles/digging-90deg"),
     Route("GET", "/api/cycles/{name}/preview", "viewer", "/api/cycles/digging-90deg/preview"),
+    # 404 for a viewer: the shipped cycle has no measured reference (test_cycle_imports_api)
+    Route("GET", "/api/cycles/{name}/reference", "viewer", "/api/cycles/digging-90deg/reference"),
     Route("GET", "/api/benches", "viewer"),
     Route("GET", "/api/campaigns", "viewer"),
     Route("GET", "/api/campaigns/field-bounds", "viewer"),

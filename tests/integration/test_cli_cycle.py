@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import tomli_w
 from click.testing import CliRunner
-from fielddata_support import MAPPING, cycle_channels, write_mf4
 
+from fielddata_support import MAPPING, cycle_channels, write_mf4
 from hils.cli import main
 from hils.physics.model.cycle import default_models_dir, load_cycle
 
@@ -18,7 +18,9 @@ from hils.physics.model.cycle import default_models_dir, load_cycle
 @pytest.fixture
 def files(tmp_path: Path) -> tuple[Path, Path, Path]:
     models = tmp_path / "models"
-    shutil.copytree(default_models_dir() / "machines" / "excavator-20t", models / "machines" / "excavator-20t")
+    shutil.copytree(
+        default_models_dir() / "machines" / "excavator-20t", models / "machines" / "excavator-20t"
+    )
     (models / "cycles").mkdir()
     digging = load_cycle("digging-90deg")
     fast = np.arange(0.0, 16.0, 1e-3)  # pilots at 1 kHz
@@ -48,8 +50,17 @@ def test_channels_lists_units_rates_and_spans(files):
 
 def test_import_dry_run_then_import_then_refuse_the_name(files):
     log, mapping_file, models = files
-    args = ["cycle", "import", str(log), "--map", str(mapping_file), "--name", "mf4-dig",
-            "--models-dir", str(models)]
+    args = [
+        "cycle",
+        "import",
+        str(log),
+        "--map",
+        str(mapping_file),
+        "--name",
+        "mf4-dig",
+        "--models-dir",
+        str(models),
+    ]
     dry = CliRunner().invoke(main, [*args, "--dry-run"])
     assert dry.exit_code == 0, dry.output
     assert "rows: 1599 every 0.01 s, duration 15.980 s" in dry.output
@@ -70,7 +81,12 @@ def test_bad_mapping_exits_2_naming_the_field(files, tmp_path):
     bad["inputs"] = dict(bad["inputs"], arm_pilot_Pa={"channel": "p_arm", "unit": "rpm"})
     f = tmp_path / "bad.toml"
     f.write_text(tomli_w.dumps(bad))
-    r = CliRunner().invoke(main, ["cycle", "import", str(log), "--map", str(f), "--name", "x",
-                                  "--models-dir", str(models)])
+    r = CliRunner().invoke(
+        main,
+        ["cycle", "import", str(log), "--map", str(f), "--name", "x", "--models-dir", str(models)],
+    )
     assert r.exit_code == 2
-    assert "error: inputs.arm_pilot_Pa.unit: unit 'rpm' is an angular speed, arm_pilot_Pa needs Pa" in r.output
+    assert (
+        "error: inputs.arm_pilot_Pa.unit: unit 'rpm' is an angular speed, arm_pilot_Pa needs Pa"
+        in r.output
+    )

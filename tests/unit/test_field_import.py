@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fielddata_support import MAPPING, RPM, cycle_channels, write_csv
 
+from fielddata_support import MAPPING, RPM, cycle_channels, write_csv
 from hils.fielddata.cycle_files import CYCLE_NAME_RE, CycleExists, CycleNameError
 from hils.fielddata.importer import import_log, preview_import
 from hils.fielddata.mapping import MappingError, parse_mapping
@@ -24,8 +24,12 @@ from hils.realtime.campaign import NAME_RE
 @pytest.fixture
 def models(tmp_path: Path) -> Path:
     d = tmp_path / "models"
-    shutil.copytree(default_models_dir() / "machines" / "excavator-20t", d / "machines" / "excavator-20t")
-    shutil.copytree(default_models_dir() / "cycles", d / "cycles", ignore=shutil.ignore_patterns("*.py"))
+    shutil.copytree(
+        default_models_dir() / "machines" / "excavator-20t", d / "machines" / "excavator-20t"
+    )
+    shutil.copytree(
+        default_models_dir() / "cycles", d / "cycles", ignore=shutil.ignore_patterns("*.py")
+    )
     return d
 
 
@@ -89,7 +93,9 @@ def test_unknown_channels_and_output_signals(tmp_path, models, digging):
         "no channel 'p_boom' in the log (channels: p_boom_up, p_boom_down, p_arm, p_bucket, "
         "n_swing, s_boom)"
     )
-    assert got["outputs.boom_strok_m"].startswith("'boom_strok_m' is not a trace signal of the model")
+    assert got["outputs.boom_strok_m"].startswith(
+        "'boom_strok_m' is not a trace signal of the model"
+    )
     assert got["outputs.arm_stroke_m.channel"].startswith("no channel 's_arm' in the log")
 
 
@@ -186,7 +192,9 @@ def _run_briefly(cycle, models: Path) -> None:
     from hils.physics.simulation import Simulation
     from hils.physics.solver.newmark import NewmarkSettings
 
-    sim = Simulation(load_machine("excavator-20t", models, mode="simulation"), NewmarkSettings(1e-3), cycle=cycle)
+    sim = Simulation(
+        load_machine("excavator-20t", models, mode="simulation"), NewmarkSettings(1e-3), cycle=cycle
+    )
     trace = sim.run(duration_s=1.0)
     assert trace.completed and len(trace.data) == 1001
     assert np.all(np.isfinite(trace["boom_stroke_m"]))
@@ -201,6 +209,7 @@ def test_constant_input_and_a_window(tmp_path, models, digging):
     assert np.all(r.cycle["bucket_pilot_Pa"] == 0.0)
     expected = digging.resample(0.01)[1][200:701, 3]
     np.testing.assert_allclose(r.cycle["motor_speed_target_rad_per_s"], expected, atol=1e-4)
-    assert r.cycle["motor_speed_target_rad_per_s"].max() == pytest.approx(
-        expected.max(), rel=1e-6
-    ) and RPM > 0
+    assert (
+        r.cycle["motor_speed_target_rad_per_s"].max() == pytest.approx(expected.max(), rel=1e-6)
+        and RPM > 0
+    )

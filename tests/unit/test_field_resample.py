@@ -89,7 +89,9 @@ def _with_dropout() -> tuple[np.ndarray, np.ndarray]:
 def test_a_dropout_is_refused_naming_length_channel_and_time():
     t, y = _with_dropout()
     got = resample_channel("p_boom_up", t, y, np.arange(12.0, 50.0, 0.01))
-    assert got.problems == ["gap of 0.210 s in 'p_boom_up' at t = 30.120 s (20 NaN samples: a dropout)"]
+    assert got.problems == [
+        "gap of 0.210 s in 'p_boom_up' at t = 30.120 s (20 NaN samples: a dropout)"
+    ]
 
 
 def test_a_dropout_is_bridged_linearly_and_recorded_in_cycle_time():
@@ -97,7 +99,7 @@ def test_a_dropout_is_bridged_linearly_and_recorded_in_cycle_time():
     grid = np.arange(12.0, 50.0, 0.01)
     got = resample_channel("p_boom_up", t, y, grid, gaps="bridge", max_bridge_s=0.5)
     assert not got.problems
-    (a, b), = got.bridged
+    ((a, b),) = got.bridged
     assert a == pytest.approx(30.12 - 12.0, abs=1e-9) and b == pytest.approx(30.33 - 12.0, abs=1e-9)
     inside = (grid > 30.13) & (grid < 30.32)
     line = np.interp(grid[inside], [30.12, 30.33], [np.sin(30.12), np.sin(30.33)])
@@ -113,7 +115,9 @@ def test_a_gap_in_time_and_an_explicit_max_gap():
     t = np.concatenate([np.arange(0.0, 10.0, 0.01), np.arange(10.3, 20.0, 0.01)])
     got = resample_channel("s_boom", t, t.copy(), np.arange(1.0, 19.0, 0.01))
     assert got.problems == ["gap of 0.310 s in 's_boom' at t = 9.990 s"]
-    assert not resample_channel("s_boom", t, t.copy(), np.arange(1.0, 19.0, 0.01), max_gap_s=0.4).problems
+    assert not resample_channel(
+        "s_boom", t, t.copy(), np.arange(1.0, 19.0, 0.01), max_gap_s=0.4
+    ).problems
 
 
 def test_an_output_keeps_its_gap_as_nan():

@@ -32,10 +32,13 @@ def _models_dir(value: Path | None) -> Path:
 
 @cycle.command("channels")
 @click.argument("log", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--time-channel", default=None, help="CSV/Parquet: the time column (guessed otherwise)")
+@click.option(
+    "--time-channel", default=None, help="CSV/Parquet: the time column (guessed otherwise)"
+)
 def channels(log: Path, time_channel: str | None) -> None:
     """List the channels of LOG: name, unit, samples, rate, time span."""
     from ..fielddata.log_reader import LogReadError, read_log
+    from ..physics.units import is_known
 
     try:
         data = read_log(log, time_channel)
@@ -46,7 +49,8 @@ def channels(log: Path, time_channel: str | None) -> None:
     rows = [("channel", "unit", "samples", "rate_Hz", "start_s", "end_s")]
     for ch in data.channels.values():
         span = (f"{ch.time_s[0]:.3f}", f"{ch.time_s[-1]:.3f}") if ch.samples else ("-", "-")
-        rows.append((ch.name, ch.unit or "-", str(ch.samples), f"{ch.rate_hz:.6g}", *span))
+        unit = ch.unit if not ch.unit or is_known(ch.unit) else f"{ch.unit}(unknown)"
+        rows.append((ch.name, unit or "-", str(ch.samples), f"{ch.rate_hz:.6g}", *span))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     for r in rows:
         click.echo("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
@@ -62,18 +66,27 @@ def _read_mapping(path: Path) -> dict:
 @cycle.command("import")
 @click.argument("log", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option(
-    "--map", "mapping_file", required=True,
-    type=click.Path(exists=True, dir_okay=False, path_type=Path), help="the mapping (TOML)",
+    "--map",
+    "mapping_file",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="the mapping (TOML)",
 )
 @click.option("--name", required=True, help="the new cycle's name (letters, digits, - and _)")
 @click.option(
-    "--models-dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+    "--models-dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
     help="models directory (default: the shipped models/)",
 )
 @click.option("--title", default=None, help="the cycle's title (default: from the log's name)")
 @click.option("--dry-run", is_flag=True, help="check and compute only, write nothing")
 def import_command(
-    log: Path, mapping_file: Path, name: str, models_dir: Path | None, title: str | None,
+    log: Path,
+    mapping_file: Path,
+    name: str,
+    models_dir: Path | None,
+    title: str | None,
     dry_run: bool,
 ) -> None:
     """Import LOG as the duty cycle NAME, with its measured reference."""
@@ -100,10 +113,13 @@ def import_command(
         raise bad("LOG", exc.reason) from exc
     click.echo(f"channels used: {', '.join(result.channels_used)}")
     click.echo(
-        f"rows: {result.rows} every {result.sample_period_s:g} s, duration {result.duration_s:.3f} s "
+        f"rows: {result.rows} every {result.sample_period_s:g} s, "
+        f"duration {result.duration_s:.3f} s "
         f"(log time {result.log_start_s:.3f} to {result.log_end_s:.3f} s)"
     )
     click.echo(f"reference signals: {', '.join(result.reference) or 'none'}")
+    taps = ", ".join(f"{ch} {n} taps" for ch, n in result.filter_taps.items())
+    click.echo(f"anti-aliasing FIR (zero phase, cutoff 0.4 x the cycle's rate): {taps or 'none'}")
     if result.bridged_gaps:
         for g in result.bridged_gaps:
             click.echo(f"bridged gap: {g.channel} {g.start_s:.3f} to {g.end_s:.3f} s (cycle time)")

@@ -68,9 +68,7 @@ def _csv_text(result: ImportResult) -> str:
     header = ",".join(c[0] for c in CYCLE_COLUMNS)
     data = np.column_stack([result.time_s, *(result.cycle[c] for c in VALUE_COLUMNS)])
     lines = [header]
-    lines.extend(
-        f"{r[0]:.9f}," + ",".join(f"{x:.10g}" for x in r[1:]) for r in data.tolist()
-    )
+    lines.extend(f"{r[0]:.9f}," + ",".join(f"{x:.10g}" for x in r[1:]) for r in data.tolist())
     return "\n".join(lines) + "\n"
 
 

@@ -72,6 +72,7 @@ class ImportResult:
     channels_used: list[str]
     bridged_gaps: list[BridgedGap] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    filter_taps: dict[str, int] = field(default_factory=dict)  # channel -> anti-aliasing FIR taps
     files: list[Path] = field(default_factory=list)
     mapping: dict[str, Any] = field(default_factory=dict)
 
@@ -130,9 +131,7 @@ def import_log(
     from .cycle_files import check_new_name, write_cycle_files
 
     check_new_name(name, models_dir)
-    result = preview_import(
-        Path(log_path), mapping, models_dir, log=log, source_name=source_name
-    )
+    result = preview_import(Path(log_path), mapping, models_dir, log=log, source_name=source_name)
     result.name = name
     result.files = write_cycle_files(result, models_dir, name, imported_by, title)
     return result
@@ -160,17 +159,28 @@ def _window(m: ImportMapping, log: LogData) -> tuple[float, float, list[Issue]]:
     issues = []
     if end - start < 2 * m.sample_period_s:
         issues.append(
-            Issue(("source", "end_s"), f"the window {start:.3f} to {end:.3f} s is shorter than "
-                  f"two samples of {m.sample_period_s:g} s")
+            Issue(
+                ("source", "end_s"),
+                f"the window {start:.3f} to {end:.3f} s is shorter than "
+                f"two samples of {m.sample_period_s:g} s",
+            )
         )
     return start, end, issues
 
 
-def _grid(ch_name: str, log: LogData, grid: np.ndarray, m: ImportMapping, output: bool) -> ChannelGrid:
+def _grid(
+    ch_name: str, log: LogData, grid: np.ndarray, m: ImportMapping, output: bool
+) -> ChannelGrid:
     ch = log.channels[ch_name]
     return resample_channel(
-        ch_name, ch.time_s, ch.values, grid, gaps=m.gaps, max_gap_s=m.max_gap_s,
-        max_bridge_s=m.max_bridge_s, keep_gaps_as_nan=output,
+        ch_name,
+        ch.time_s,
+        ch.values,
+        grid,
+        gaps=m.gaps,
+        max_gap_s=m.max_gap_s,
+        max_bridge_s=m.max_bridge_s,
+        keep_gaps_as_nan=output,
     )
 
 
@@ -200,11 +210,22 @@ def _compute(
     t = np.arange(n_rows, dtype=np.float64) * dt
     grid = start + t
     result = ImportResult(
-        name=None, source_file=source_name, source_format=log_format(log_path),
-        source_sha256=sha256_of(log_path), source_size_bytes=log_path.stat().st_size,
-        machine=ranges.name, reducer_ratio=ranges.reducer_ratio, sample_period_s=dt,
-        log_start_s=start, log_end_s=float(grid[-1]), time_s=t, cycle={}, reference={},
-        units={}, channels_used=list(used), mapping=dict(m.document),
+        name=None,
+        source_file=source_name,
+        source_format=log_format(log_path),
+        source_sha256=sha256_of(log_path),
+        source_size_bytes=log_path.stat().st_size,
+        machine=ranges.name,
+        reducer_ratio=ranges.reducer_ratio,
+        sample_period_s=dt,
+        log_start_s=start,
+        log_end_s=float(grid[-1]),
+        time_s=t,
+        cycle={},
+        reference={},
+        units={},
+        channels_used=list(used),
+        mapping=dict(m.document),
     )
     for col in VALUE_COLUMNS:
         values = _input_column(col, m, log, grid, ranges, result, issues)
@@ -220,13 +241,17 @@ def _compute(
         result.units[sig] = token
         missing = int(np.count_nonzero(np.isnan(result.reference[sig])))
         if missing:
-            result.warnings.append(f"{sig} (channel {o.channel!r}): {missing} of {n_rows} samples missing (NaN)")
+            result.warnings.append(
+                f"{sig} (channel {o.channel!r}): {missing} of {n_rows} samples missing (NaN)"
+            )
     if issues:
         raise MappingError(issues)
     return result
 
 
 def _note_bridged(result: ImportResult, channel: str, got: ChannelGrid) -> None:
+    if got.filtered_taps:
+        result.filter_taps[channel] = got.filtered_taps
     for a, b in got.bridged:
         gap = BridgedGap(channel, round(a, 9), round(b, 9))
         if gap not in result.bridged_gaps:
@@ -234,8 +259,13 @@ def _note_bridged(result: ImportResult, channel: str, got: ChannelGrid) -> None:
 
 
 def _input_column(
-    col: str, m: ImportMapping, log: LogData, grid: np.ndarray, ranges: MachineRanges,
-    result: ImportResult, issues: list[Issue],
+    col: str,
+    m: ImportMapping,
+    log: LogData,
+    grid: np.ndarray,
+    ranges: MachineRanges,
+    result: ImportResult,
+    issues: list[Issue],
 ) -> np.ndarray | None:
     s = m.inputs[col]
     token = token_of_name(col) or "1"
@@ -261,16 +291,27 @@ def _input_column(
         values = values * ranges.reducer_ratio
     label = f"{col} (channel {s.channel!r})" if s.channel else f"{col} (constant)"
     if col in PILOT_COLUMNS:
-        _check_range(values, grid, ranges.max_pilot_Pa, 1e6, "MPa", label, "the maximum", at, issues)
+        _check_range(
+            values, grid, ranges.max_pilot_Pa, 1e6, "MPa", label, "the maximum", at, issues
+        )
     else:
         bound = f"the motor's maximum (machine {ranges.name}, inverter.speed_limit_rad_per_s)"
-        _check_range(values, grid, ranges.max_motor_speed_rad_per_s, 1.0, "rad/s", label, bound, at, issues)
+        _check_range(
+            values, grid, ranges.max_motor_speed_rad_per_s, 1.0, "rad/s", label, bound, at, issues
+        )
     return values
 
 
 def _check_range(
-    values: np.ndarray, grid: np.ndarray, bound: float, scale: float, unit: str, label: str,
-    what: str, at: tuple[str, ...], issues: list[Issue],
+    values: np.ndarray,
+    grid: np.ndarray,
+    bound: float,
+    scale: float,
+    unit: str,
+    label: str,
+    what: str,
+    at: tuple[str, ...],
+    issues: list[Issue],
 ) -> None:
     over = np.flatnonzero(np.abs(values) > bound * (1.0 + 1e-12))
     if not over.size:
@@ -280,7 +321,11 @@ def _check_range(
     side = "above" if v > 0 else "below"
     limit = f"{bound / scale:g} {unit}" if v > 0 else f"-{bound / scale:g} {unit}"
     issues.append(
-        Issue(at, f"{label}: {v:.3g} {unit} at t = {grid[k]:.3f} s is {side} {what} {limit}"
-              if v > 0 else f"{label}: {v:.3g} {unit} at t = {grid[k]:.3f} s is {side} "
-              f"{what.replace('maximum', 'minimum')} {limit}")
+        Issue(
+            at,
+            f"{label}: {v:.3g} {unit} at t = {grid[k]:.3f} s is {side} {what} {limit}"
+            if v > 0
+            else f"{label}: {v:.3g} {unit} at t = {grid[k]:.3f} s is {side} "
+            f"{what.replace('maximum', 'minimum')} {limit}",
+        )
     )

@@ -62,7 +62,9 @@ def read_mf4(path: Path, time_channel: str | None, time_unit: str | None) -> Log
     time_of_group: dict[int, np.ndarray] = {}
     if time_channel is not None and time_channel in by_name:
         sig, gi, unit = by_name.pop(time_channel)
-        time_of_group[gi] = seconds(np.asarray(sig.samples, np.float64), time_unit or unit, time_channel)
+        time_of_group[gi] = seconds(
+            np.asarray(sig.samples, np.float64), time_unit or unit, time_channel
+        )
     for key, (sig, gi, unit) in by_name.items():
         t = time_of_group.get(gi)
         if t is None or t.shape[0] != np.asarray(sig.samples).shape[0]:
@@ -153,7 +155,9 @@ def _read_parquet_columns(path: Path) -> tuple[dict[str, np.ndarray], dict[str, 
     numeric = [
         f.name
         for f in schema
-        if pa.types.is_integer(f.type) or pa.types.is_floating(f.type) or pa.types.is_boolean(f.type)
+        if pa.types.is_integer(f.type)
+        or pa.types.is_floating(f.type)
+        or pa.types.is_boolean(f.type)
     ]
     units = {}
     for f in schema:

@@ -3,7 +3,8 @@
 A TOML document (a JSON object of the same structure over REST)::
 
     [source]      time_channel (CSV/Parquet: required; MF4: optional), time_unit (s ms us min),
-                  start_s, end_s (optional window on the log's time axis [s]; cycle t = 0 at start_s)
+                  start_s, end_s (optional window on the log's time axis [s]; cycle t = 0 at
+                  start_s)
     [resample]    sample_period_s (0.01), gaps ("refuse" | "bridge"), max_gap_s (default 5 x the
                   channel's median interval), max_bridge_s (0.5)
     [machine]     name (excavator-20t): whose ranges apply
@@ -31,7 +32,6 @@ from .log_reader import LogData
 
 DEFAULT_SAMPLE_PERIOD_S = 0.01
 DEFAULT_MAX_BRIDGE_S = 0.5
-DEFAULT_GAP_FACTOR = 5.0  # a gap: an interval above this many median intervals of the channel
 DEFAULT_MACHINE = "excavator-20t"
 MIN_SAMPLE_PERIOD_S = 1e-4
 MAX_SAMPLE_PERIOD_S = 1.0
@@ -138,7 +138,11 @@ class _Reader:
         return v
 
     def number(
-        self, doc: Mapping[str, Any], key: str, at: Path_, low: float | None = None,
+        self,
+        doc: Mapping[str, Any],
+        key: str,
+        at: Path_,
+        low: float | None = None,
         high: float | None = None,
     ) -> float | None:
         v = doc.get(key)
@@ -225,7 +229,9 @@ def _input(r: _Reader, column: str, spec: Mapping[str, Any]) -> InputSpec:
             r.add((*at, str(k)), f"unknown key (known: {', '.join(_INPUT_KEYS)})")
     channel = r.text(spec, "channel", at)
     constant = r.number(spec, "constant", at)
-    if (channel is None) == (constant is None) and not any(i.path[:3] == (*at, "channel") for i in r.issues):
+    if (channel is None) == (constant is None) and not any(
+        i.path[:3] == (*at, "channel") for i in r.issues
+    ):
         r.add((*at, "channel"), "give either channel or constant (exactly one)")
     unit = r.text(spec, "unit", at)
     if unit is not None:
@@ -279,7 +285,10 @@ def check_against_log(
     r = _Reader()
     known = ", ".join(log.channels) or "none"
     if log.format != "mf4" and m.time_channel is None:
-        r.add(("source", "time_channel"), f"required for a {log.format} log (columns: {log.time_channel}, {known})")
+        r.add(
+            ("source", "time_channel"),
+            f"required for a {log.format} log (columns: {log.time_channel}, {known})",
+        )
     elif log.format != "mf4" and not log.channels and m.time_channel is not None:
         r.add(("source", "time_channel"), f"no column {m.time_channel!r} in the log")
     for column, spec in m.inputs.items():
@@ -297,21 +306,37 @@ def check_against_log(
                 if not ch.unit:
                     r.add((*at, "unit"), f"channel {name!r} has no unit in the log: give unit")
                 else:
-                    _check_unit(r, ch.unit, token, (*at, "unit"), f"{column} (channel {name!r}, unit from the log)")
+                    _check_unit(
+                        r,
+                        ch.unit,
+                        token,
+                        (*at, "unit"),
+                        f"{column} (channel {name!r}, unit from the log)",
+                    )
     for signal, out in m.outputs.items():
         at = ("outputs", signal)
         if signals is not None and signal not in signals:
-            r.add(at, f"{signal!r} is not a trace signal of the model (e.g. {', '.join(list(signals)[1:6])})")
+            r.add(
+                at,
+                f"{signal!r} is not a trace signal of the model "
+                f"(e.g. {', '.join(list(signals)[1:6])})",
+            )
             continue
-        token = token_of_name(signal)
+        out_token = token_of_name(signal)
         ch = log.channels.get(out.channel)
         if ch is None:
             r.add((*at, "channel"), f"no channel {out.channel!r} in the log (channels: {known})")
-        elif out.unit is None and token is not None:
+        elif out.unit is None and out_token is not None:
             if not ch.unit:
                 r.add((*at, "unit"), f"channel {out.channel!r} has no unit in the log: give unit")
             else:
-                _check_unit(r, ch.unit, token, (*at, "unit"), f"{signal} (channel {out.channel!r}, unit from the log)")
+                _check_unit(
+                    r,
+                    ch.unit,
+                    out_token,
+                    (*at, "unit"),
+                    f"{signal} (channel {out.channel!r}, unit from the log)",
+                )
     return r.issues
 
 

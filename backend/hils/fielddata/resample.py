@@ -35,6 +35,7 @@ import numpy as np
 ATTENUATION_DB = 60.0  # per pass; forward-backward doubles it
 CUTOFF_OF_OUTPUT_RATE = 0.4  # f_c / f_out
 STOPBAND_OF_OUTPUT_RATE = 0.5  # the stop band starts at the new Nyquist frequency
+DEFAULT_GAP_FACTOR = 5.0  # a gap: an interval above this many median intervals of the channel
 
 
 @dataclass
@@ -116,7 +117,7 @@ def resample_channel(
         out.problems.append(f"channel {name!r} has fewer than two finite samples")
         return out
     h = float(np.median(np.diff(t)))
-    limit = max_gap_s if max_gap_s is not None else 5.0 * h
+    limit = max_gap_s if max_gap_s is not None else DEFAULT_GAP_FACTOR * h
     tol = 0.5 * h + 1e-9
     if tv[0] > t0 + tol or tv[-1] < t1 - tol:
         msg = (
@@ -152,7 +153,7 @@ def resample_channel(
         u = lo + np.arange(n) * h
         yu = zero_phase_lowpass(np.interp(u, tv, yv), taps)
         out.values = np.interp(grid_s, u, yu)
-        out.filtered_taps = len(taps)
+        out.filtered_taps = len(taps)  # read by the importer (ImportResult.filter_taps)
     else:
         out.values = np.interp(grid_s, tv, yv)
     outside = (grid_s < tv[0] - tol) | (grid_s > tv[-1] + tol)

@@ -39,10 +39,7 @@ def too_large_reason(
     max_bytes: int, declared: int | None = None, setting: str = DEFAULT_SETTING
 ) -> str:
     got = f"{declared:,} bytes declared" if declared is not None else "more"
-    return (
-        f"request body too large ({got}; the limit is {max_bytes:,} bytes, "
-        f"setting {setting})"
-    )
+    return f"request body too large ({got}; the limit is {max_bytes:,} bytes, setting {setting})"
 
 
 class BodyTooLarge(HTTPException):

@@ -82,9 +82,7 @@ def mapping_errors(exc: MappingError) -> FieldErrors:
     """A mapping's issues as one 422 (``loc ["body", "mapping", *path]``)."""
     return FieldErrors(
         [
-            FieldError(
-                ".".join(("mapping", *i.path)), i.message, loc=["body", "mapping", *i.path]
-            )
+            FieldError(".".join(("mapping", *i.path)), i.message, loc=["body", "mapping", *i.path])
             for i in exc.issues
         ]
     )
@@ -98,7 +96,9 @@ def mapping_errors(exc: MappingError) -> FieldErrors:
     openapi_extra={
         "requestBody": {
             "required": True,
-            "content": {"application/octet-stream": {"schema": {"type": "string", "format": "binary"}}},
+            "content": {
+                "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}
+            },
         }
     },
 )
@@ -130,13 +130,21 @@ def get_one(id: IdPath, settings: SettingsDep, _user: ViewerUser) -> LogUpload:
 def delete(id: IdPath, db: SessionDep, settings: SettingsDep, user: EngineerUser) -> Response:
     _upload_or_404(settings, id)
     up = delete_upload(settings.data_dir, id)
-    audit.record(db, user, "cycle_import.delete", f"cycle_import:{up.id}", {"filename": up.meta["filename"]})
+    audit.record(
+        db, user, "cycle_import.delete", f"cycle_import:{up.id}", {"filename": up.meta["filename"]}
+    )
     db.commit()
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
-def _compute(up: Upload, mapping: dict[str, Any], models_dir: FsPath, name: str | None = None,
-             title: str | None = None, user: str = "") -> ImportResult:
+def _compute(
+    up: Upload,
+    mapping: dict[str, Any],
+    models_dir: FsPath,
+    name: str | None = None,
+    title: str | None = None,
+    user: str = "",
+) -> ImportResult:
     try:
         m = parse_mapping(mapping)
         log = read_upload_log(up, m.time_channel, m.time_unit)
@@ -145,7 +153,13 @@ def _compute(up: Upload, mapping: dict[str, Any], models_dir: FsPath, name: str 
                 up.log_path, mapping, models_dir, log=log, source_name=up.meta["filename"]
             )
         return import_log(
-            up.log_path, mapping, models_dir, name, imported_by=user, title=title, log=log,
+            up.log_path,
+            mapping,
+            models_dir,
+            name,
+            imported_by=user,
+            title=title,
+            log=log,
             source_name=up.meta["filename"],
         )
     except MappingError as exc:

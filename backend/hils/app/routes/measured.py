@@ -21,7 +21,12 @@ from hils.app.traces.compare import RunTrace, column_for, columns_needed
 from hils.app.traces.decimate import decimate_minmax
 from hils.app.traces.measured import MeasuredError, compare_with_measurement
 from hils.app.traces.trace_store import UnknownSignal, read_trace_columns, trace_columns
-from hils.fielddata.reference import MeasuredReference, NoReference, load_reference
+from hils.fielddata.reference import (
+    MeasuredReference,
+    NoReference,
+    has_reference,
+    load_reference,
+)
 from hils.physics.model.cycle import list_cycles
 
 from ..schemas.cycle_imports import MeasuredComparison, MeasuredReferenceTrace, MeasuredSignal
@@ -41,10 +46,9 @@ def _floats(x: np.ndarray) -> list[float | None]:
 def _reference(name: str, settings: SettingsDep) -> MeasuredReference:
     if name not in list_cycles(settings.models_dir):
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no cycle {name!r}")
-    try:
-        return load_reference(name, settings.models_dir)
-    except NoReference as exc:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, str(exc)) from exc
+    if not has_reference(name, settings.models_dir):
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"cycle {name!r} has no measured reference")
+    return load_reference(name, settings.models_dir)
 
 
 @router.get(
@@ -90,7 +94,8 @@ def measured(
         ref = load_reference(cycle, settings.models_dir)
     except NoReference as exc:
         raise FieldError(
-            "run_id", f"cycle {cycle!r} of this run has no measured reference",
+            "run_id",
+            f"cycle {cycle!r} of this run has no measured reference",
             loc=["path", "run_id"],
         ) from exc
     names = _names(signals, "signals", MAX_SIGNALS)
@@ -98,19 +103,28 @@ def measured(
         present = set(trace_columns(d))
         names = [s for s in ref.signals if column_for(s, row.mode) in present]
         if not names:
-            raise FieldError("signals", "the run has none of the reference's signals "
-                             f"({', '.join(ref.signals)})", loc=["query", "signals"])
+            raise FieldError(
+                "signals",
+                f"the run has none of the reference's signals ({', '.join(ref.signals)})",
+                loc=["query", "signals"],
+            )
     for s in names:
         if s not in ref.columns:
-            raise FieldError("signals", f"{s!r} is not in the measured reference "
-                             f"(it has: {', '.join(ref.signals)})", loc=["query", "signals"])
+            raise FieldError(
+                "signals",
+                f"{s!r} is not in the measured reference (it has: {', '.join(ref.signals)})",
+                loc=["query", "signals"],
+            )
     try:
         cols = read_trace_columns(d, columns_needed(names, row.mode))
     except UnknownSignal as exc:
-        raise FieldError("signals", f"run {run_id} has no signal {exc.name!r}",
-                         loc=["query", "signals"]) from exc
+        raise FieldError(
+            "signals", f"run {run_id} has no signal {exc.name!r}", loc=["query", "signals"]
+        ) from exc
     try:
-        result = compare_with_measurement(RunTrace(run_id, row.mode, cols), ref, names, delay_signal)
+        result = compare_with_measurement(
+            RunTrace(run_id, row.mode, cols), ref, names, delay_signal
+        )
     except MeasuredError as exc:
         where = "path" if exc.field == "run_id" else "query"
         raise FieldError(exc.field, exc.reason, loc=[where, exc.field]) from exc

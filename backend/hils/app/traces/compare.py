@@ -171,7 +171,10 @@ def compare_runs(runs: Sequence[RunTrace], signals: Sequence[str] = DEFAULT_SIGN
             stats = difference_stats(y, y_ref)
             out.differences.append(
                 SignalDifference(
-                    signal=s, run_id=run.run_id, column=col, reference_column=ref_col,
+                    signal=s,
+                    run_id=run.run_id,
+                    column=col,
+                    reference_column=ref_col,
                     **stats.__dict__,
                 )
             )

@@ -52,7 +52,6 @@ class MeasuredDifference:
 class MeasuredResult:
     delay_s: float
     delay_signal: str
-    correlation: float
     window_s: tuple[float, float]
     time_s: np.ndarray
     run: dict[str, np.ndarray]
@@ -94,8 +93,10 @@ def compare_with_measurement(
     """``run`` against ``ref`` for ``signals`` (module docstring)."""
     for s in signals:
         if s not in ref.columns:
-            raise MeasuredError("signals", f"{s!r} is not in the measured reference "
-                                f"(it has: {', '.join(ref.columns)})")
+            raise MeasuredError(
+                "signals",
+                f"{s!r} is not in the measured reference (it has: {', '.join(ref.columns)})",
+            )
         if column_for(s, run.mode) not in run.columns:
             raise MeasuredError("signals", f"run {run.run_id} has no signal {s!r}")
     cols = first_repetition(usable_columns(run), float(ref.time_s[-1]))
@@ -112,7 +113,7 @@ def compare_with_measurement(
     name = delay_signal or default_delay_signal(ref, signals)
     if name not in signals:
         raise MeasuredError("delay_signal", f"{name!r} is not one of the signals compared")
-    delay, corr = estimate_delay(on_run[name], ref.columns[name], dt, max_lag_s)
+    delay, _corr = estimate_delay(on_run[name], ref.columns[name], dt, max_lag_s)
     shifted = {s: _shift(t, ref.columns[s], delay) for s in signals}
     lo = max(float(t_run[0]), float(t[0]) - delay)
     hi = min(float(t_run[-1]), float(t[-1]) - delay)
@@ -120,18 +121,26 @@ def compare_with_measurement(
     if hi <= lo or np.count_nonzero(window) < 2:
         raise MeasuredError("run_id", "the run and the measurement share no time window")
     out = MeasuredResult(
-        delay_s=delay, delay_signal=name, correlation=corr, window_s=(lo, hi),
-        time_s=t[window], run={s: v[window] for s, v in on_run.items()},
+        delay_s=delay,
+        delay_signal=name,
+        window_s=(lo, hi),
+        time_s=t[window],
+        run={s: v[window] for s, v in on_run.items()},
         measured={s: v[window] for s, v in shifted.items()},
     )
     for s in signals:
         st = difference_stats(out.run[s], out.measured[s])
         out.signals.append(
             MeasuredDifference(
-                signal=s, unit=ref.units.get(s, ""), column=column_for(s, run.mode),
-                rms_difference=st.rms_difference, max_abs_difference=st.max_abs_difference,
-                mean_difference=st.mean_difference, reference_range=st.reference_range,
-                rms_pct_of_range=st.rms_pct_of_range, max_pct_of_range=st.max_abs_pct_of_range,
+                signal=s,
+                unit=ref.units.get(s, ""),
+                column=column_for(s, run.mode),
+                rms_difference=st.rms_difference,
+                max_abs_difference=st.max_abs_difference,
+                mean_difference=st.mean_difference,
+                reference_range=st.reference_range,
+                rms_pct_of_range=st.rms_pct_of_range,
+                max_pct_of_range=st.max_abs_pct_of_range,
             )
         )
     return out
