@@ -70,6 +70,7 @@ openapi: $(STAMP)
 
 bench: $(STAMP) frontend/dist/index.html chromium compile
 	$(BIN)/python -m tests.benchmarks.run_all
+	$(BIN)/python -m tests.benchmarks.field_import_bench
 
 lint: $(STAMP)
 	$(BIN)/ruff check backend tests

@@ -85,6 +85,10 @@ def test_csv_upload_preview_save_and_read_back(client, login, tmp_path):
         "motor_speed_target_rad_per_s",
     }
     assert max(pv["cycle"]["columns"]["boom_pilot_Pa"]) == pytest.approx(3.2e6, rel=0.01)
+    # rpm of the upper structure x 2 pi / 60 x the reducer's 150: the cycle's motor peak
+    peak = np.abs(load_cycle("digging-90deg").column("motor_speed_target_rad_per_s")).max()
+    motor = pv["cycle"]["columns"]["motor_speed_target_rad_per_s"]
+    assert max(motor) == pytest.approx(peak, rel=2e-3) and peak == pytest.approx(134.6, abs=0.1)
     assert pv["reference"]["units"] == {"boom_stroke_m": "m"}
     assert max(pv["reference"]["columns"]["boom_stroke_m"]) == pytest.approx(1.0, abs=1e-3)
     assert pv["bridged_gaps"] == [] and pv["warnings"] == []
@@ -317,3 +321,18 @@ def test_roles(client, login, tmp_path):
     )
     assert client.delete(f"/api/cycle-imports/{uid}", headers=viewer).status_code == 403
     assert client.get("/api/cycles/digging-90deg/reference").status_code == 401
+
+
+def test_an_upload_older_than_24_h_is_gone(client, login, tmp_path):
+    import os
+    import time
+
+    eng = login(client, "engineer")
+    uid = _upload(client, eng, write_csv(tmp_path / "f.csv", *_channels(rate_hz=100.0))).json()[
+        "id"
+    ]
+    d = Path(client.app.state.settings.data_dir) / "imports" / uid
+    old = time.time() - 25 * 3600
+    os.utime(d, (old, old))
+    assert client.get(f"/api/cycle-imports/{uid}", headers=eng).status_code == 404
+    assert not d.exists()
