@@ -313,19 +313,16 @@ def _check_range(
     at: tuple[str, ...],
     issues: list[Issue],
 ) -> None:
+    """An issue at the first sample with ``|value| > bound``: "<label>: 5.6 MPa at t = 12.340 s
+    is above the maximum 5 MPa" (below the minimum -5 MPa for a negative one); ``scale``
+    divides SI into the message's ``unit``, ``grid`` holds the log's times."""
     over = np.flatnonzero(np.abs(values) > bound * (1.0 + 1e-12))
     if not over.size:
         return
     k = int(over[0])
     v = values[k] / scale
-    side = "above" if v > 0 else "below"
-    limit = f"{bound / scale:g} {unit}" if v > 0 else f"-{bound / scale:g} {unit}"
-    issues.append(
-        Issue(
-            at,
-            f"{label}: {v:.3g} {unit} at t = {grid[k]:.3f} s is {side} {what} {limit}"
-            if v > 0
-            else f"{label}: {v:.3g} {unit} at t = {grid[k]:.3f} s is {side} "
-            f"{what.replace('maximum', 'minimum')} {limit}",
-        )
-    )
+    if v > 0:
+        where = f"above {what} {bound / scale:g} {unit}"
+    else:
+        where = f"below {what.replace('maximum', 'minimum')} -{bound / scale:g} {unit}"
+    issues.append(Issue(at, f"{label}: {v:.3g} {unit} at t = {grid[k]:.3f} s is {where}"))
