@@ -99,6 +99,16 @@ def test_unknown_channels_and_output_signals(tmp_path, models, digging):
     assert got["outputs.arm_stroke_m.channel"].startswith("no channel 's_arm' in the log")
 
 
+def test_a_missing_time_column_lists_the_columns(tmp_path, models, digging):
+    bad = copy.deepcopy(MAPPING)
+    bad["source"]["time_channel"] = "time"
+    got = _issues(_log(tmp_path, digging), bad, models)
+    assert got == {
+        "source.time_channel": "no column 'time' in the log (columns: t, p_boom_up, "
+        "p_boom_down, p_arm, p_bucket, n_swing, s_boom)"
+    }
+
+
 def test_time_going_back_names_channel_time_and_sample(tmp_path, models, digging):
     log = _log(tmp_path, digging)
     lines = log.read_text().splitlines()

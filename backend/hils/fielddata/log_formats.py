@@ -174,7 +174,7 @@ def read_table_log(
     columns, units = _read_csv_columns(path) if fmt == "csv" else _read_parquet_columns(path)
     names = list(columns)
     tname = time_channel if time_channel is not None else guess_time_column(names, units)
-    out = LogData(path, fmt, time_channel=tname)
+    out = LogData(path, fmt, time_channel=tname, columns=names)
     if tname not in columns:
         return out  # the mapping names a missing time column: its check says so
     t = seconds(columns.pop(tname), time_unit or units.get(tname, ""), tname)

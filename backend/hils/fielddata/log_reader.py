@@ -78,6 +78,7 @@ class LogData:
     format: str
     channels: dict[str, LogChannel] = field(default_factory=dict)
     time_channel: str | None = None
+    columns: list[str] = field(default_factory=list)  # CSV/Parquet: every numeric column
 
     @property
     def start_s(self) -> float:

@@ -290,7 +290,11 @@ def check_against_log(
             f"required for a {log.format} log (columns: {log.time_channel}, {known})",
         )
     elif log.format != "mf4" and not log.channels and m.time_channel is not None:
-        r.add(("source", "time_channel"), f"no column {m.time_channel!r} in the log")
+        r.add(
+            ("source", "time_channel"),
+            f"no column {m.time_channel!r} in the log (columns: {', '.join(log.columns)})",
+        )
+        return r.issues  # without its time column no channel of the table can be checked
     for column, spec in m.inputs.items():
         at: Path_ = ("inputs", column)
         token = token_of_name(column) or "1"
