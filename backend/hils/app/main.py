@@ -1,12 +1,15 @@
 """The FastAPI application: ``create_app(settings) -> FastAPI``.
 
 The lifespan applies the Alembic migrations, seeds the first start (admin, demo campaigns),
-marks runs left unfinished by a previous server as aborted (and studies as interrupted), then
-starts the run manager (``hils.app.runs.run_manager.RunManager``), the study manager
-(``hils.app.studies.study_manager.StudyManager``, cancelled first at shutdown) and the 3D scene
+marks runs left unfinished by a previous server as aborted (and studies and calibrations as
+interrupted), then starts the run manager (``hils.app.runs.run_manager.RunManager``), the study
+manager (``hils.app.studies.study_manager.StudyManager``) and the calibration manager
+(``hils.app.calibrations.calibration_manager.CalibrationManager``), both cancelled first at
+shutdown, and the 3D scene
 (``hils.app.scene.scene.SceneService``), which follows live runs. At shutdown the runs are
 stopped first (a HILS run's torque ramps to zero), then the scene. ``app.state`` holds
-``settings``, ``engine``, ``session_factory``, ``run_manager`` and ``scene``. Routers come from
+``settings``, ``engine``, ``session_factory``, ``run_manager``, ``study_manager``,
+``calibration_manager`` and ``scene``. Routers come from
 ``hils.app.routes.ROUTERS``; the 3D view's client and relay are mounted at /viser
 (``hils.app.scene.viser_relay``); the built frontend (``settings.frontend_dir``) is served at /
 when it exists.
@@ -47,6 +50,7 @@ from hils.app.core.seed import seed
 from hils.app.core.settings import Settings, get_settings
 from hils.app.core.tables import Run, User, utc_now
 
+from .calibrations import calibration_table  # noqa: F401 (its table in Base.metadata)
 from .schemas import live as live_schemas
 
 log = logging.getLogger("hils.app")
@@ -139,6 +143,20 @@ def recover_stale_studies(session_factory: Any) -> int:
     return len(ids)
 
 
+def recover_stale_calibrations(session_factory: Any) -> int:
+    """Calibrations a previous server left queued or running: ``interrupted`` (audited)."""
+    from hils.app.calibrations import calibration_store
+
+    with session_factory() as db:
+        ids = calibration_store.mark_interrupted(db)
+        for i in ids:
+            audit.record(
+                db, None, "calibration.recover", f"calibration:{i}", {"status": "interrupted"}
+            )
+        db.commit()
+    return len(ids)
+
+
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
@@ -147,11 +165,14 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     session_factory = make_session_factory(engine)
     app.state.engine, app.state.session_factory = engine, session_factory
     app.state.run_manager = app.state.scene = app.state.study_manager = None
+    app.state.calibration_manager = None
     settings.runs_dir.mkdir(parents=True, exist_ok=True)
     with session_factory() as db:
         seed(db, settings)
     recover_stale_runs(session_factory, settings.models_dir)
     recover_stale_studies(session_factory)
+    recover_stale_calibrations(session_factory)
+    from hils.app.calibrations.calibration_manager import CalibrationManager, HilsBlockers
     from hils.app.runs.run_manager import RunManager
     from hils.app.scene.scene import SceneService
     from hils.app.studies.study_manager import StudyManager
@@ -161,14 +182,22 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         await manager.start()
         app.state.run_manager = manager
         studies = StudyManager(settings, session_factory, manager)
-        manager.studies = studies  # a HILS start is refused while a study has the CPUs
         app.state.study_manager = studies
+        calibrations = CalibrationManager(settings, session_factory, manager, studies)
+        app.state.calibration_manager = calibrations
+        # a HILS start is refused while a study or a calibration has the CPUs
+        manager.studies = HilsBlockers(studies, calibrations)
         scene = SceneService(settings)
         scene.start()
         app.state.scene = scene
         manager.scene = scene  # the 3D view follows live runs
         yield
     finally:
+        if app.state.calibration_manager is not None:
+            try:
+                await asyncio.to_thread(app.state.calibration_manager.stop)
+            except Exception:
+                log.exception("calibration manager stop failed")
         if app.state.study_manager is not None:
             try:  # cancelled; its stored points remain (a later run resumes them)
                 await asyncio.to_thread(app.state.study_manager.stop)

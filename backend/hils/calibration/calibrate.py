@@ -54,6 +54,11 @@ def _jsonable(x: float | None) -> float | None:
     return None if x is None or not np.isfinite(x) else float(x)
 
 
+def finite_list(x: Any) -> list[float | None]:
+    """Values as JSON numbers, NaN as null."""
+    return [float(v) if np.isfinite(v) else None for v in np.asarray(x, dtype=np.float64)]
+
+
 def calibrate(
     checked: CheckedCalibration,
     evaluator: Evaluator,
@@ -87,9 +92,9 @@ def calibrate(
     result["overlay"] = {
         "time_s": times.tolist(),
         "units": dict(model.units),
-        "measured": {s: model.measured[s].tolist() for s in model.signals},
-        "before": {s: np.asarray(first["signals"][s]).tolist() for s in model.signals},
-        "after": {s: np.asarray(after[s]).tolist() for s in model.signals} if after else {},
+        "measured": {s: finite_list(model.measured[s]) for s in model.signals},
+        "before": {s: finite_list(first["signals"][s]) for s in model.signals},
+        "after": {s: finite_list(after[s]) for s in model.signals} if after else {},
     }
     result["failures"] = obj.failures[:20]
     write = spec.write_machine if write_machine is None else write_machine

@@ -12,6 +12,7 @@ from .audit import router as audit_router
 from .auth import router as auth_router
 from .bench_control import router as bench_control_router
 from .benches import router as benches_router
+from .calibrations import router as calibrations_router
 from .campaign_versions import router as campaign_versions_router
 from .campaigns import router as campaigns_router
 from .cycles import router as cycles_router
@@ -55,4 +56,5 @@ ROUTERS: list[APIRouter] = [
     studies_router,
     study_runs_router,
     study_results_router,
+    calibrations_router,
 ]
