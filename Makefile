@@ -70,6 +70,8 @@ openapi: $(STAMP)
 
 bench: $(STAMP) frontend/dist/index.html chromium compile
 	$(BIN)/python -m tests.benchmarks.run_all
+	@# calibration: one least-squares iteration (base point + a 3-column Jacobian) on 1 and 2 Dask workers
+	$(BIN)/python -m tests.benchmarks.calibration_bench
 
 lint: $(STAMP)
 	$(BIN)/ruff check backend tests

@@ -192,3 +192,14 @@ acknowledged  # unused variable (backend/hils/app/schemas/alarms.py)
 cleared  # unused variable (backend/hils/app/schemas/live.py)
 # studies (issue 16): Dask calls a worker plugin's setup on each worker
 _.setup  # unused method (backend/hils/studies/cluster.py: StudyWorkerPlugin)
+# calibrations: the result's schema fields are read by serialization; the statistics' and the
+# serial evaluator's API is what the tests and tests/benchmarks/calibration_bench.py call
+at_bound  # unused variable (backend/hils/app/schemas/calibrations.py)
+rms_before_pct  # unused variable (backend/hils/app/schemas/calibrations.py)
+rms_after_pct  # unused variable (backend/hils/app/schemas/calibrations.py)
+cost_before  # unused variable (backend/hils/app/schemas/calibrations.py)
+cost_after  # unused variable (backend/hils/app/schemas/calibrations.py)
+machine_written  # unused variable (backend/hils/app/schemas/calibrations.py)
+residual_variance  # unused variable (backend/hils/calibration/confidence.py)
+degrees_of_freedom  # unused variable (backend/hils/calibration/confidence.py)
+SerialEvaluator  # unused class (backend/hils/calibration/evaluation.py)

@@ -33,10 +33,8 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from hils.realtime.campaign_errors import CampaignError, _Problems
@@ -268,12 +266,3 @@ def _signals(doc: Mapping[str, Any], pr: _Problems) -> tuple[CalibrationSignal, 
             pr.add(f"{at}.weight", "must be > 0")
         out.append(CalibrationSignal(name, float(weight)))
     return tuple(out)
-
-
-def load_calibration_file(path: Path) -> Calibration:
-    """A calibration TOML file (or JSON when it ends in .json), parsed."""
-    import json
-
-    text = path.read_text()
-    doc = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
-    return parse_calibration(doc)

@@ -23,7 +23,6 @@ import logging
 import threading
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sqlalchemy.orm import Session, sessionmaker
@@ -280,7 +279,3 @@ class CalibrationManager:
                 if self.job is job:
                     self.job = None
             job.done.set()
-
-
-def models_dir_of(settings: Settings) -> Path | None:
-    return Path(settings.models_dir) if settings.models_dir else None
