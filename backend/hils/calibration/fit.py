@@ -15,8 +15,9 @@ discontinuity.
 map-like that evaluates a whole generation on the cluster (``updating="deferred"``), for
 non-smooth or multi-modal cases; then one Jacobian at the best point for the intervals.
 
-Both stop at ``max_evaluations`` simulations (the last Jacobian included) or when cancelled
-(``Cancelled``, raised between batches). The best point seen is the result.
+Both stop at ``max_evaluations`` simulations or when cancelled (``Cancelled``, raised between
+batches); n of the budget are kept back so that a fit stopped by it still gets the Jacobian at
+its best point (the intervals). The best point seen is the result.
 """
 
 from __future__ import annotations
@@ -76,10 +77,11 @@ class Objective:
     best_r: np.ndarray | None = None
     t0: float = field(default_factory=time.perf_counter)
     failures: list[str] = field(default_factory=list)
+    reserve: int = 0  # evaluations kept back for the Jacobian at the best point
 
     def residuals_many(self, points: Sequence[np.ndarray], what: str) -> list[np.ndarray]:
         p = self.progress
-        if p.evaluations + len(points) > p.max_evaluations:
+        if p.evaluations + len(points) + self.reserve > p.max_evaluations:
             raise BudgetSpent(f"{p.evaluations} of {p.max_evaluations} evaluations used")
         values = [self.checked.values_of(np.clip(u, 0.0, 1.0)) for u in points]
         results = self.evaluator.evaluate(values)
@@ -127,6 +129,7 @@ def fit_least_squares(obj: Objective, u0: np.ndarray, r0: np.ndarray) -> FitOutc
     """Trust-region reflective least squares from ``u0`` (whose residuals are ``r0``)."""
     from scipy.optimize import least_squares
 
+    obj.reserve = len(u0)  # a budget stop still leaves the Jacobian at the best point
     cache: dict[bytes, np.ndarray] = {np.asarray(u0, dtype=np.float64).tobytes(): r0}
     jacobians: dict[bytes, np.ndarray] = {}
 
@@ -164,8 +167,9 @@ def fit_least_squares(obj: Objective, u0: np.ndarray, r0: np.ndarray) -> FitOutc
 
 
 def _jacobian_if_budget(obj: Objective) -> np.ndarray | None:
-    """A Jacobian at the best point when the budget allows it (else no intervals)."""
+    """A Jacobian at the best point, from the evaluations the fit kept back (``reserve``)."""
     assert obj.best_u is not None and obj.best_r is not None
+    obj.reserve = 0
     try:
         return fd_jacobian(obj, obj.best_u, obj.best_r)
     except BudgetSpent:
@@ -193,7 +197,8 @@ def fit_differential_evolution(obj: Objective, u0: np.ndarray, r0: np.ndarray) -
 
     n = len(u0)
     pop = DE_POPSIZE * n
-    left = obj.progress.max_evaluations - obj.progress.evaluations - n  # keep a Jacobian's worth
+    obj.reserve = n  # the Jacobian at the best point, for the intervals
+    left = obj.progress.max_evaluations - obj.progress.evaluations - n
     generations = max(0, left // pop - 1)  # the initial population is one generation
     stopped, message = "budget", "no generation fits the budget"
     if generations >= 1:
