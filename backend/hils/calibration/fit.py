@@ -34,7 +34,7 @@ from .evaluation import Evaluator
 from .residuals import ResidualModel
 
 FD_STEP = 1e-3  # forward-difference step [fraction of each parameter's range]
-DE_POPSIZE = 5  # differential evolution: population = DE_POPSIZE x n
+DE_POPSIZE = 10  # differential evolution: population = DE_POPSIZE x n (at least 10)
 LS_TOLERANCE = 1e-6  # ftol and xtol of least_squares (relative cost / step changes)
 
 
