@@ -38,7 +38,7 @@ from hils.calibration.calibrate import calibrate
 from hils.calibration.calibration_check import check_calibration
 from hils.calibration.calibration_spec import parse_calibration
 from hils.calibration.evaluation import DaskEvaluator, simulate_window
-from hils.fielddata.reference import reference_path, write_reference
+from hils.fielddata.importer import import_log
 from hils.physics.model.cycle import load_cycle
 from hils.physics.model.machine import default_models_dir, load_machine
 from hils.realtime.campaign import Campaign
@@ -57,6 +57,8 @@ NOMINAL = {
     "bearing.coulomb_torque_N_m": 3300.0,
 }
 BAR_PA, RPM_RAD_PER_S = 1e5, 2.0 * math.pi / 60.0
+LOG_CLOCK_S = 1000.0  # the logger's clock at the cycle's start [s]
+REDUCER_RATIO = 150.0  # excavator-20t: motor shaft / upper structure
 # the log's channel -> (the model's signal, factor from the log's unit to SI)
 MAPPING = {
     "BoomStroke[mm]": ("boom_stroke_m", 1e-3),
@@ -67,35 +69,27 @@ MAPPING = {
     "PilotBoom[bar]": ("boom_pilot_Pa", BAR_PA),
     "PilotArm[bar]": ("arm_pilot_Pa", BAR_PA),
     "PilotBucket[bar]": ("bucket_pilot_Pa", BAR_PA),
-    "SwingSpeedCmd[rpm]": ("motor_speed_target_rad_per_s", RPM_RAD_PER_S),
+    "SwingSpeedCmd[rpm]": ("motor_speed_target_rad_per_s", RPM_RAD_PER_S),  # upper structure
 }
 INPUTS = ("boom_pilot_Pa", "arm_pilot_Pa", "bucket_pilot_Pa", "motor_speed_target_rad_per_s")
 MEASURED = ("boom_stroke_m", "boom_head_pressure_Pa", "boom_A_pressure_Pa", "shaft_torque_Nm")
 MEASURED += ("swing_speed_rad_per_s",)
 
 
-def _import_measured_log(log_path: Path, mapping: dict, models_dir: Path, name: str) -> None:
-    """The log as a cycle (inputs, SI) and its measured reference (outputs, SI). Stands for
-    ``hils.fielddata.importer.import_log`` until that is on this branch."""
-    import pyarrow.parquet as pq
-
-    table = pq.read_table(log_path)
-    t = table.column("Time[s]").to_numpy()
-    si = {sig: table.column(ch).to_numpy() * f for ch, (sig, f) in mapping.items()}
-    cycles = models_dir / "cycles"
-    header = "time_s," + ",".join(INPUTS)
-    rows = np.column_stack([t - t[0], *(si[s] for s in INPUTS)])
-    np.savetxt(cycles / f"{name}.csv", rows, delimiter=",", header=header, comments="", fmt="%.9g")
-    period = float(np.median(np.diff(t)))
-    (cycles / f"{name}.toml").write_text(
-        f'title = "{name}"\nsource = "{log_path.name}"\nstatus = "M"\n'
-        f"duration_s = {float(t[-1] - t[0])!r}\nsample_period_s = {period!r}\n"
-    )
-    units = {s: s.rsplit("_", 1)[-1] if not s.endswith("per_s") else "rad_per_s" for s in MEASURED}
-    write_reference(
-        reference_path(name, models_dir), name, t - t[0], {s: si[s] for s in MEASURED}, units,
-        log_path.name,
-    )  # fmt: skip
+def _mapping_document() -> dict:
+    """The mapping an engineer would write for this log (``hils cycle import --map``): the
+    logger's channel names and units, the swing speed command at the upper structure."""
+    unit_of = {1e-3: "mm", BAR_PA: "bar", RPM_RAD_PER_S: "rpm", 1.0: "Nm"}
+    by_signal = {sig: (ch, unit_of[f]) for ch, (sig, f) in MAPPING.items()}
+    inputs = {s: {"channel": by_signal[s][0], "unit": by_signal[s][1]} for s in INPUTS}
+    inputs["motor_speed_target_rad_per_s"]["at"] = "upper_structure"
+    return {
+        "source": {"time_channel": "Time[s]", "time_unit": "s", "start_s": LOG_CLOCK_S},
+        "resample": {"sample_period_s": 0.01},
+        "machine": {"name": MACHINE},
+        "inputs": inputs,
+        "outputs": {s: {"channel": by_signal[s][0], "unit": by_signal[s][1]} for s in MEASURED},
+    }
 
 
 def _measured_log(models_dir: Path, out: Path) -> Path:
@@ -113,7 +107,9 @@ def _measured_log(models_dir: Path, out: Path) -> Path:
     for s in MEASURED:
         late = np.interp(t - DELAY_S, t, truth["signals"][s])  # the log lags by DELAY_S
         si[s] = late + rng.normal(0.0, NOISE_OF_RANGE * float(np.ptp(late)), len(t))
-    cols = {"Time[s]": t + 1000.0}  # the logger's own clock
+    # the swing speed command as the logger sees it: the upper structure's, in rpm
+    si["motor_speed_target_rad_per_s"] = si["motor_speed_target_rad_per_s"] / REDUCER_RATIO
+    cols = {"Time[s]": t + LOG_CLOCK_S}  # the logger's own clock
     cols |= {ch: si[sig] / f for ch, (sig, f) in MAPPING.items()}
     pq.write_table(pa.table(cols), out)
     return out
@@ -132,7 +128,7 @@ def models_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_perturbed_parameters_are_recovered(models_dir: Path, tmp_path: Path) -> None:
     log = _measured_log(models_dir, tmp_path / "excavator-log-2026-12-18.parquet")
-    _import_measured_log(log, MAPPING, models_dir, CYCLE)
+    import_log(log, _mapping_document(), models_dir, CYCLE, imported_by="test")
     doc = {
         "calibration": {
             "name": "recovery", "machine": MACHINE, "cycle": CYCLE, "window_s": [0.5, 15.5],

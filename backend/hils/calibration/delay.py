@@ -22,6 +22,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from hils.fielddata.delay import correlation
+
 from .calibration_check import CheckedCalibration
 from .residuals import measured_at
 
@@ -29,12 +31,9 @@ MAX_LAG_S = 1.0  # lags searched: at most this [s], and at most a quarter of the
 
 
 def _score(x: np.ndarray, y: np.ndarray) -> float:
-    k = np.isfinite(y) & np.isfinite(x)
-    if k.sum() < 3:
-        return -1.0
-    xs, ys = x[k] - x[k].mean(), y[k] - y[k].mean()
-    den = float(np.sqrt(np.sum(xs**2) * np.sum(ys**2)))
-    return float(np.sum(xs * ys) / den) if den > 0.0 else -1.0
+    """Pearson correlation (``fielddata.delay.correlation``); -1 where it is undefined."""
+    rho = correlation(x, y)
+    return rho if np.isfinite(rho) else -1.0
 
 
 def estimate_delay(

@@ -17,7 +17,9 @@ DEFAULT_MAX_LAG_S = 2.0
 MIN_OVERLAP = 8  # samples both series must share at a lag
 
 
-def _correlation(a: np.ndarray, b: np.ndarray) -> float:
+def correlation(a: np.ndarray, b: np.ndarray) -> float:
+    """Pearson correlation of ``a`` and ``b`` over the samples finite in both (-inf: fewer than
+    ``MIN_OVERLAP`` of them, or one of them constant)."""
     ok = np.isfinite(a) & np.isfinite(b)
     if np.count_nonzero(ok) < MIN_OVERLAP:
         return -np.inf
@@ -32,9 +34,9 @@ def correlation_by_lag(run: np.ndarray, measured: np.ndarray, max_lag: int) -> n
     out = np.full(2 * max_lag + 1, -np.inf)
     for j, k in enumerate(range(-max_lag, max_lag + 1)):
         if k >= 0:
-            out[j] = _correlation(run[: n - k], measured[k:])
+            out[j] = correlation(run[: n - k], measured[k:])
         else:
-            out[j] = _correlation(run[-k:], measured[: n + k])
+            out[j] = correlation(run[-k:], measured[: n + k])
     return out
 
 
