@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hils.app.runs.live import LiveHub
+from hils.app.live.console import ConsoleLive as LiveHub
 from hils.app.runs.run_phase import (
     ARMING,
     BENCH_COMING_UP,

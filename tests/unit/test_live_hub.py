@@ -10,7 +10,8 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from hils.app.runs.live import DEFAULT_SIGNALS, LiveHub
+from hils.app.live.console import ConsoleLive as LiveHub
+from hils.app.live.signals import DEFAULT_SIGNALS
 
 COLUMNS = ["time_s", "shaft_torque_Nm", "motor_speed_rad_per_s", "run_state", "extra_W"]
 
@@ -31,6 +32,10 @@ def test_batches_are_strided_on_the_run_grid_with_min_max_of_all_rows():
     async def go():
         hub = LiveHub(samples_per_s=250)  # 1 kHz / 250 -> every 4th row
         hub.publish_run("r1", "hils", COLUMNS, row_rate_hz=1000.0)
+        early = hub.connect()  # before the tick: the hub learns the run with it
+        assert _drain(early)[0]["run"] is None
+        hub.tick()
+        assert [m["type"] for m in _drain(early)] == ["run", "state"]
         c = hub.connect()
         hello = _drain(c)[0]
         assert hello["type"] == "hello" and hello["run"]["run_id"] == "r1"
@@ -39,7 +44,7 @@ def test_batches_are_strided_on_the_run_grid_with_min_max_of_all_rows():
         hub.tick()
         msgs = _drain(c)
         kinds = [m["type"] for m in msgs]
-        assert kinds == ["run", "state", "batch"]
+        assert kinds == ["batch"]  # the state heartbeat is not due
         b = msgs[-1]
         assert b["stride"] == 4 and b["rows_in_batch"] == 33
         assert b["signals"]["time_s"] == pytest.approx([k * 1e-3 for k in range(0, 33, 4)])
@@ -81,13 +86,15 @@ def test_state_is_sent_on_change_and_to_new_viewers():
         hub = LiveHub()
         w = {"level": "warning", "limit": "motor_speed", "text": "w"}  # a LiveAlarm
         hub.set_state({"run_state": 2, "status": "running"}, {"lateness_p99_us": 12.0}, [w])
+        hub.tick()  # the hub has the state from its tick on
         c = hub.connect()
         hello = _drain(c)[0]
         assert hello["state"]["run_state"] == 2 and hello["alarms"] == [w]
-        hub.tick()
-        assert [m["type"] for m in _drain(c)] == ["state"]
         hub.tick()  # nothing changed, heartbeat not due
         assert _drain(c) == []
+        hub.set_state({"run_state": 3, "status": "running"})
+        hub.tick()
+        assert [m["state"]["run_state"] for m in _drain(c)] == [3]
         hub.end_run("r1", "stopped")
         hub.tick()
         assert _drain(c)[0] == {"type": "run_ended", "run_id": "r1", "status": "stopped"}

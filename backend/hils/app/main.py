@@ -42,10 +42,16 @@ from hils.app.core.errors import install_exception_handlers
 from hils.app.core.login_throttle import LoginThrottle
 from hils.app.core.origin_check import OriginCheck
 from hils.app.core.security import PasswordHashingBusy, configure_password_hashing
-from hils.app.core.security_headers import SecurityHeaders, viser_csp_for
+from hils.app.core.security_headers import (
+    SecurityHeaders,
+    console_csp_connecting_to,
+    viser_csp_for,
+)
 from hils.app.core.seed import seed
 from hils.app.core.settings import Settings, get_settings
 from hils.app.core.tables import Run, User, utc_now
+from hils.app.live.endpoints import gateway_csp_sources
+from hils.app.live.feed_secret import read_feed_token
 
 from .schemas import live as live_schemas
 
@@ -225,10 +231,11 @@ def _harden(app: FastAPI, settings: Settings) -> None:
     # outside Starlette's ServerErrorMiddleware (which add_middleware cannot wrap), so that a
     # 500 carries the headers too; Starlette builds the stack on the first request
     viser_policy = viser_csp_for(CLIENT_BUILD / "index.html")
+    console_policy = console_csp_connecting_to(gateway_csp_sources(settings))
     build_stack = app.build_middleware_stack
 
     def build_with_headers() -> Any:
-        return SecurityHeaders(build_stack(), viser_csp_value=viser_policy)
+        return SecurityHeaders(build_stack(), console_csp=console_policy, viser_csp_value=viser_policy)
 
     app.build_middleware_stack = build_with_headers  # type: ignore[method-assign]
 
@@ -246,6 +253,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
+    app.state.live_feed_token = read_feed_token(settings.live_feed_secret_file)
     configure_password_hashing(
         settings.password_hash_time_cost,
         settings.password_hash_memory_kib,

@@ -75,6 +75,15 @@ CONSOLE_CSP = "; ".join(
 )
 
 
+def console_csp_connecting_to(sources: Iterable[str]) -> str:
+    """``CONSOLE_CSP`` whose ``connect-src`` also allows ``sources`` (the live gateways' origins,
+    ``hils.app.live.endpoints.gateway_csp_sources``); no sources: ``CONSOLE_CSP``."""
+    extra = [s for s in sources if s]
+    if not extra:
+        return CONSOLE_CSP
+    return CONSOLE_CSP.replace("connect-src 'self'", " ".join(["connect-src 'self'", *extra]))
+
+
 def viser_csp(script_sources: Iterable[str]) -> str:
     """The /viser/ policy with these script sources (hashes, or ``'unsafe-inline'``)."""
     return "; ".join(

@@ -123,6 +123,41 @@ class Settings(BaseSettings):
         Path("data/studies"), description="study results (Parquet); unset: <data_dir>/studies"
     )
 
+    # live stream (hils.app.live): broker, gateway processes, where viewers connect
+    live_broker: str = Field(
+        "",
+        description="'' (embedded: nothing to install) or nats://[user:pass@]host:port: the "
+        "live publisher publishes to NATS and gateway processes subscribe",
+    )
+    live_subject_prefix: str = Field(
+        "hils.live",
+        pattern=r"^[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)*$",
+        description="NATS subjects <prefix>.tick (binary frames), .control and .state (JSON)",
+    )
+    live_gateways: int = Field(
+        0, ge=0, le=64, description="live gateway processes hils serve starts itself"
+    )
+    live_gateway_port: int = Field(
+        8101, ge=1, le=65535, description="port of the first of them, then +1 each"
+    )
+    live_gateway_urls: str = Field(
+        "",
+        description="public ws:// URLs (comma separated) GET /api/live/endpoints announces; "
+        "unset: derived from the request's host and the ports of the gateways hils serve started",
+    )
+    live_feed_secret_file: Path | None = Field(
+        None,
+        description="the embedded feed's per-start token (mode 0600; hils serve writes it): "
+        "local gateways read /api/live/feed with it; unset: no feed",
+    )
+
+    @field_validator("live_broker")
+    @classmethod
+    def _broker(cls, value: str) -> str:
+        if value and not value.startswith(("nats://", "tls://")):
+            raise ValueError("live_broker must be empty or a nats://[user:pass@]host:port URL")
+        return value
+
     @field_validator("allowed_origins")
     @classmethod
     def _origins(cls, value: str) -> str:

@@ -23,7 +23,7 @@ from hils.app.core.db import SessionDep
 from hils.app.core.deps import SettingsDep, ViewerUser
 from hils.app.core.errors import FieldError
 from hils.app.core.tables import RunEvent
-from hils.app.runs.live import DEFAULT_SIGNALS as LIVE_DEFAULT_SIGNALS
+from hils.app.live.signals import DEFAULT_SIGNALS as LIVE_DEFAULT_SIGNALS
 from hils.app.traces.compare import (
     DEFAULT_SIGNALS,
     CompareError,

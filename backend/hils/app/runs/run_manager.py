@@ -59,7 +59,7 @@ from hils.app.runs import alarm_latch, run_results, run_store, trip_latch
 from hils.app.runs.active_run import ActiveRun
 from hils.app.runs.bench_manager import BenchManager
 from hils.app.runs.bench_queue import BenchQueue
-from hils.app.runs.live import LiveHub
+from hils.app.live.console import ConsoleLive
 from hils.app.runs.run_health import RunHealth
 from hils.app.runs.run_judging import judge_finished_run
 from hils.app.runs.run_phase import CyclePlan
@@ -85,7 +85,10 @@ class RunManager:
     def __init__(self, settings: Settings, session_factory: sessionmaker[Session]) -> None:
         self.settings = settings
         self.session_factory = session_factory
-        self.hub = LiveHub()
+        # the live stream: a publisher off the event loop with the console's hub (+ NATS)
+        self.hub = ConsoleLive(
+            broker_url=settings.live_broker, subject_prefix=settings.live_subject_prefix
+        )
         self.scene: Any = None  # hils.app.scene.scene.SceneService, when the app has one
         self.active: dict[str, ActiveRun] = {}
         self.loop: asyncio.AbstractEventLoop | None = None

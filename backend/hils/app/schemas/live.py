@@ -1,4 +1,4 @@
-"""The messages of the live WebSocket ``/api/live`` (``hils.app.runs.live``, ``routes/live.py``).
+"""The messages of the live WebSocket ``/api/live`` (``hils.app.live``, ``routes/live.py``).
 
 This module is the one declaration of what goes over the socket: the live hub builds every
 message it sends through these models (``LiveHub``), the route validates what a client sends
@@ -6,7 +6,9 @@ with ``LiveSubscribe``, and the OpenAPI document carries them all in ``component
 (``openapi_components``; the socket itself is no REST path), so the frontend's message types
 (``frontend/src/live/messages.ts``) are generated from them like the REST types.
 
-Server to client: ``LiveHello`` (on connect), ``LiveResync`` (this viewer was too slow),
+Binary batches (``hils.app.live.frames``) carry a ``LiveBatchHeader``; ``LiveGateway`` is the
+health of the gateway process a viewer is connected to; ``LiveEndpoints`` the answer of
+``GET /api/live/endpoints``. Server to client: ``LiveHello`` (on connect), ``LiveResync`` (this viewer was too slow),
 ``LiveRunMessage`` (a run started), ``LiveState`` (state, health, alarms, trip latch, alarm
 latch: on change and once a second), ``LiveBatch`` (telemetry rows, ``batch_hz`` times a
 second), ``LiveRunEnded`` and ``LiveError`` (a client message was not understood). Client to
@@ -266,6 +268,18 @@ class LiveStudy(LiveModel):
 
 
 # ---------------------------------------------------------------------------- server messages
+class LiveGateway(LiveModel):
+    """The health of the gateway process a viewer is connected to."""
+
+    name: str = Field(description="the gateway's name (gateway-1, ...)")
+    rate_hz: float = Field(description="batches per second it sends now [Hz]")
+    nominal_rate_hz: float = Field(description="batches per second of the publisher [Hz]")
+    degraded: bool = Field(
+        description="it falls behind: it merges ticks and sends at a lower rate (no row lost)"
+    )
+    reason: str | None = Field(description="why it is degraded (null: it is not)")
+
+
 class _StatePayload(LiveModel):
     type: str = Field(description="the message's kind")  # a Literal in every message
     server_time_s: float = Field(
@@ -310,6 +324,9 @@ class LiveState(_StatePayload):
     """The run's state, health, alarms and the latch: on change, and once a second."""
 
     type: Literal["state"]
+    gateway: LiveGateway | Absent = Field(
+        None, description="the gateway process that sent it (absent: the console itself)"
+    )
 
 
 class LiveRunMessage(LiveRunInfo):
@@ -350,6 +367,51 @@ class LiveBatch(LiveModel):
         description="minimum over all rows of the batch, not only the strided ones"
     )
     max: dict[str, float | None] = Field(description="maximum over all rows of the batch")
+    gateway: LiveGateway | Absent = Field(
+        None, description="the gateway process that sent it (absent: the console itself)"
+    )
+
+
+class LiveBatchHeader(LiveModel):
+    """The JSON header of a binary batch frame (``hils.app.live.frames``): ``LiveBatch``'s
+    fields without the columns; the columns follow the header as float64/float32 arrays."""
+
+    type: Literal["batch"]
+    run_id: str
+    seq: int = Field(description="batch number, as LiveBatch.seq")
+    server_time_s: float = Field(description="as LiveBatch.server_time_s [s since the epoch]")
+    pushed_time_s: float | None = Field(description="as LiveBatch.pushed_time_s [s, epoch]")
+    newest_push_s: float | None = Field(description="as LiveBatch.newest_push_s [s, epoch]")
+    rows_in_batch: int = Field(description="rows that arrived (before striding)")
+    stride: int = Field(description="every stride-th row of the run is sent")
+    rows: int = Field(description="n: strided rows in the frame (length of every column)")
+    signals: list[str] = Field(
+        description="the k signals, time_s first: min[k], max[k] (float64), time_s[n] "
+        "(float64), then each other signal's n values (float32), in this order"
+    )
+    first_row: int | Absent = Field(
+        None,
+        description="tick frames between the publisher and a hub only: the run's row index "
+        "of the first strided row (the stride grid of the run)",
+    )
+    gateway: LiveGateway | Absent = Field(
+        None, description="the gateway process that sent it (absent: the console itself)"
+    )
+
+
+class LiveEndpoint(LiveModel):
+    """A gateway process a browser may connect its live view to."""
+
+    name: str = Field(description="the gateway's name")
+    url: str = Field(description="its WebSocket URL (ws://host:port/api/live)")
+
+
+class LiveEndpoints(LiveModel):
+    """``GET /api/live/endpoints``: where viewers connect (one picked at random, then the next
+    on close or failure, last the fallback)."""
+
+    endpoints: list[LiveEndpoint] = Field(description="gateways (empty: the console itself)")
+    fallback: str = Field(description="the console's own live socket path")
 
 
 class LiveError(LiveModel):
@@ -371,6 +433,15 @@ class LiveSubscribe(BaseModel):
         description='names of columns (time_s is always added), ["*"]: every column, '
         "null: the defaults",
     )
+    format: Literal["json", "binary"] = Field(
+        "json", description="batches as JSON text or as binary frames (hils.app.live.frames)"
+    )
+    max_samples_per_s: float | None = Field(
+        None,
+        gt=0,
+        description="this viewer's decimation [1/s]: stride max(hub stride, ceil(row rate / "
+        "this)), on the run's row grid; null: the hub's samples_per_s",
+    )
 
 
 SERVER_MESSAGES: tuple[type[LiveModel], ...] = (
@@ -383,12 +454,15 @@ SERVER_MESSAGES: tuple[type[LiveModel], ...] = (
     LiveError,
 )
 CLIENT_MESSAGES: tuple[type[BaseModel], ...] = (LiveSubscribe,)
+# the binary batch frame's header (type "batch" too: not in SERVER_MESSAGES' by-type map) and
+# GET /api/live/endpoints
+OTHER_MODELS: tuple[type[BaseModel], ...] = (LiveBatchHeader, LiveEndpoints)
 REF_TEMPLATE = "#/components/schemas/{model}"
 
 
 def openapi_components() -> dict[str, Any]:
     """JSON schemas of every live message and its parts, for ``components.schemas``."""
-    models = [*SERVER_MESSAGES, *CLIENT_MESSAGES]
+    models = [*SERVER_MESSAGES, *CLIENT_MESSAGES, *OTHER_MODELS]
     _, top = models_json_schema([(m, "validation") for m in models], ref_template=REF_TEMPLATE)
     defs: dict[str, Any] = top.get("$defs", {})
     return defs
