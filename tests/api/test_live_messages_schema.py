@@ -15,9 +15,9 @@ from typing import Any, get_args
 import numpy as np
 from pydantic import BaseModel
 
+from hils.app.live.console import ConsoleLive as LiveHub
 from hils.app.main import create_app
 from hils.app.runs import run_phase
-from hils.app.live.console import ConsoleLive as LiveHub
 from hils.app.runs.run_health import RunHealth
 from hils.app.schemas import live as schemas
 from hils.realtime.safety_config import LIMIT_NAMES

@@ -235,7 +235,9 @@ def _harden(app: FastAPI, settings: Settings) -> None:
     build_stack = app.build_middleware_stack
 
     def build_with_headers() -> Any:
-        return SecurityHeaders(build_stack(), console_csp=console_policy, viser_csp_value=viser_policy)
+        return SecurityHeaders(
+            build_stack(), console_csp=console_policy, viser_csp_value=viser_policy
+        )
 
     app.build_middleware_stack = build_with_headers  # type: ignore[method-assign]
 

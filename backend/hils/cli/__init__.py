@@ -2,14 +2,15 @@
 
 Its commands, by module: ``offline`` (simulate, study stability), ``runs`` (run, compile,
 serve), ``test_command`` (test), ``study_command`` (study run, study check), ``host`` (bench
-virtual, rt check), ``users`` (user create/password/list); ``group`` is the group itself and
-its rule that a bad argument gives one ``error:`` line and exit code 2.
+virtual, rt check), ``live`` (live gateway), ``users`` (user create/password/list); ``group``
+is the group itself and its rule that a bad argument gives one ``error:`` line and exit code 2.
 """
 
 from __future__ import annotations
 
 from . import (  # noqa: F401 (each registers its commands on ``main``)
     host,
+    live,
     offline,
     runs,
     study_command,

@@ -115,6 +115,15 @@ def serve(host: str | None, port: int | None) -> None:
     if not loopback:
         click.echo(f"warning: binding {settings.host}, reachable beyond this machine", err=True)
     click.echo(f"hils console: http://{settings.host}:{settings.port}/  (API docs at /docs)")
+    from hils.app.live.feed_secret import remove_feed_secret, write_feed_secret
+
+    from .live import start_gateways, stop_gateways
+
+    # the embedded live feed's per-start token, for the gateways this server starts
+    feed_secret = write_feed_secret() if settings.live_feed_secret_file is None else None
+    if feed_secret is not None:
+        settings = settings.model_copy(update={"live_feed_secret_file": feed_secret})
+        click.echo(f"live feed token: {feed_secret} (hils live gateway --feed-secret-file)")
     # one worker: the run manager, the bench and the 3D scene live in this one process
     config = uvicorn.Config(
         create_app(settings),
@@ -122,10 +131,18 @@ def serve(host: str | None, port: int | None) -> None:
         port=settings.port,
         workers=1,
         log_level=settings.log_level,
+        ws_per_message_deflate=False,  # a deflate per viewer and message: not for 30 Hz frames
     )
     for name in ("uvicorn.error", "uvicorn.access"):  # after uvicorn configured its logging
         logging.getLogger(name).addFilter(_redact_tokens)
-    uvicorn.Server(config).run()
+    assert settings.live_feed_secret_file is not None
+    gateways = start_gateways(settings, settings.live_feed_secret_file)
+    try:
+        uvicorn.Server(config).run()
+    finally:
+        stop_gateways(gateways)
+        if feed_secret is not None:
+            remove_feed_secret(feed_secret)
 
 
 def _redact_tokens(record: logging.LogRecord) -> bool:

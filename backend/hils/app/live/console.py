@@ -48,7 +48,7 @@ class ConsoleLive(LivePublisher):
     def connect(
         self,
         signals: Sequence[str] | None = None,
-        format: str = "json",  # noqa: A002 - the contract's name
+        format: str = "json",
         max_samples_per_s: float | None = None,
     ) -> LiveClient:
         return self.fanout.connect(signals, format, max_samples_per_s)

@@ -5,6 +5,7 @@ earlier start cannot read the feed."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import secrets
 import tempfile
@@ -37,7 +38,5 @@ def read_feed_token(path: Path | None) -> str | None:
 def remove_feed_secret(path: Path) -> None:
     """The file and its private directory (at the server's end)."""
     path.unlink(missing_ok=True)
-    try:
+    with contextlib.suppress(OSError):  # not empty: leave it
         path.parent.rmdir()
-    except OSError:
-        pass

@@ -44,7 +44,9 @@ Item = tuple[str, Any]
 class LoopSink:
     """A bounded queue from the publisher's thread to an asyncio consumer on ``loop``."""
 
-    def __init__(self, loop: asyncio.AbstractEventLoop, max_items: int = DEFAULT_SINK_ITEMS) -> None:
+    def __init__(
+        self, loop: asyncio.AbstractEventLoop, max_items: int = DEFAULT_SINK_ITEMS
+    ) -> None:
         self.loop = loop
         self.dropped = 0  # items dropped because the consumer fell behind
         self._items: deque[Item] = deque()
@@ -188,4 +190,3 @@ async def embedded_feed(url: str, token: str, offer: Callable[[Item], None]) -> 
         except OSError as exc:
             log.warning("live feed %s: %s; retrying", url, exc)
         await asyncio.sleep(RETRY_S)
-

@@ -26,6 +26,7 @@ a slow viewer loses history, never the present, and never grows the server's mem
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import logging
 import math
@@ -46,6 +47,8 @@ from .tick import Tick, merge, mergeable
 DEFAULT_QUEUE_MESSAGES = 30  # ~1 s of batches at 30 Hz
 DEFAULT_MAX_PENDING_ITEMS = 256  # items between two drains (8 s of ticks at 30 Hz)
 DEFAULT_BATCH_HZ = 30.0
+SLOW_FRACTION = 0.5  # a fan-out longer than this share of the period slows the batches
+MAX_INTERVAL_S = 1.0  # ... to at least one batch a second
 Message = str | bytes
 Item = tuple[str, Any]
 
@@ -77,7 +80,7 @@ class LiveClient:
     def subscribe(
         self,
         signals: Sequence[str] | None,
-        format: str = "json",  # noqa: A002 - the contract's name
+        format: str = "json",
         max_samples_per_s: float | None = None,
     ) -> None:
         self.signals = None if signals is None else tuple(dict.fromkeys(signals))
@@ -141,8 +144,10 @@ class LiveHub:
         self.batches = 0  # batches fanned out
         self.ticks_merged = 0  # ticks folded into a batch with the next one
         self.tick_time_s = 0.0  # cost of the last batch's encode + fan-out
-        self.min_interval_s = 0.0  # a slow fan-out waits this long between batches
-        self.last_batch_s = 0.0  # monotonic time of the last batch
+        self.min_interval_s = 0.0  # a slow fan-out waits this long between batches [s]
+        self.last_batch_s = 0.0  # monotonic time of the last batch [s]
+        self.last_merge_s = -math.inf  # monotonic time ticks were last merged [s]
+        self.batch_times: deque[float] = deque(maxlen=512)  # monotonic times of batches [s]
         self._items: deque[Item] = deque()
         self._max_items = int(max_pending_items)
         self._lock = threading.Lock()
@@ -168,10 +173,8 @@ class LiveHub:
         if loop is None:
             self.drain()
         elif schedule:
-            try:
+            with contextlib.suppress(RuntimeError):  # the loop closed (shutdown)
                 loop.call_soon_threadsafe(self.drain)
-            except RuntimeError:  # the loop closed (shutdown)
-                pass
 
     def drain(self) -> int:
         """Process the pending items (see the module docstring); returns messages queued."""
@@ -218,7 +221,9 @@ class LiveHub:
             self.samples_per_s = float(msg.get("samples_per_s", self.samples_per_s))
             return 0
         if kind == "run":
-            run = LiveRunInfo.model_validate({k: v for k, v in json.loads(text).items() if k != "type"})
+            run = LiveRunInfo.model_validate(
+                {k: v for k, v in json.loads(text).items() if k != "type"}
+            )
             if self.run is not None and self.run.run_id == run.run_id:
                 return 0  # the publisher's repeat
             self.run = run
@@ -251,8 +256,11 @@ class LiveHub:
         self.seq = tick.seq
         self.batches += 1
         self.last_batch_s = time.monotonic()
+        if len(ticks) > 1:
+            self.last_merge_s = self.last_batch_s
         if not self.clients:
             return 0
+        self.batch_times.append(self.last_batch_s)
         index = {n: i for i, n in enumerate(tick.columns)}
         grid = tick.first_row + tick.stride * np.arange(len(tick.strided))
         health = self.health() if self.health is not None else None
@@ -265,7 +273,17 @@ class LiveHub:
                 msg = encoded[key] = self._encode(tick, key, index, grid, health, now)
             c.offer(msg)
         self.tick_time_s = time.perf_counter() - t0
+        self._pace()
         return len(self.clients)
+
+    def _pace(self) -> None:
+        """Send less often when a batch's fan-out takes more than ``SLOW_FRACTION`` of the
+        period: wait twice its cost between batches (ticks merged meanwhile, no row lost)."""
+        period_s = 1.0 / self.batch_hz
+        if self.tick_time_s > SLOW_FRACTION * period_s:
+            self.min_interval_s = min(MAX_INTERVAL_S, 2.0 * self.tick_time_s)
+        else:
+            self.min_interval_s = 0.0
 
     def viewer_stride(self, base: int, max_samples_per_s: float | None) -> int:
         """A viewer's stride: a multiple of ``base``, at least ceil(row rate / its max)."""
@@ -328,7 +346,7 @@ class LiveHub:
     def connect(
         self,
         signals: Sequence[str] | None = None,
-        format: str = "json",  # noqa: A002 - the contract's name
+        format: str = "json",
         max_samples_per_s: float | None = None,
     ) -> LiveClient:
         client = LiveClient(self, self.queue_messages)

@@ -58,9 +58,7 @@ class Tick:
             h = self.header()
             order = [self.columns.index(n) for n in h["signals"]]
             cols = self.strided[:, order]
-            self._frame = encode_frame(
-                h, self.lo[order], self.hi[order], cols[:, 0], cols[:, 1:].T
-            )
+            self._frame = encode_frame(h, self.lo[order], self.hi[order], cols[:, 0], cols[:, 1:].T)
         return self._frame
 
     @classmethod

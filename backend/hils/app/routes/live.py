@@ -29,51 +29,28 @@ import asyncio
 import contextlib
 import hmac
 import ipaddress
-import json
-from typing import Any
 
 from fastapi import APIRouter, Request, WebSocket
-from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from hils.app.core.deps import ViewerUser, token_from_websocket, user_from_token
 from hils.app.live.endpoints import live_endpoints
 from hils.app.live.feeds import LoopSink
 from hils.app.live.hub import LiveClient
+from hils.app.live.subscription import signals_of, subscription_of_message, subscription_of_query
 
-from ..schemas.live import LiveEndpoints, LiveError, LiveSubscribe
+from ..schemas.live import LiveEndpoints, LiveError
 
 router = APIRouter(tags=["live"])
 CLOSE_UNAUTHENTICATED = 4401
 CLOSE_FORBIDDEN = 4403
 CLOSE_UNAVAILABLE = 1013  # try again later: no run manager
-MAX_CLIENT_MESSAGE = 64 * 1024
-MAX_SIGNALS = 200
 
 
 def _username(ws: WebSocket) -> str | None:
     with ws.app.state.session_factory() as db:
         user = user_from_token(db, token_from_websocket(ws))
         return user.username if user is not None else None
-
-
-def _signals(value: Any) -> list[str] | None:
-    if value is None:
-        return None
-    if isinstance(value, str):
-        value = [v.strip() for v in value.split(",") if v.strip()]
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise ValueError("signals must be a list of names")
-    return value[:MAX_SIGNALS]
-
-
-def subscription_of_query(query: Any) -> LiveSubscribe:
-    """``?signals=a,b&format=binary&max_samples_per_s=120`` as a subscribe (``ValueError``)."""
-    fields: dict[str, Any] = {"type": "subscribe", "signals": _signals(query.get("signals"))}
-    for name in ("format", "max_samples_per_s"):
-        if query.get(name) not in (None, ""):
-            fields[name] = query.get(name)
-    return LiveSubscribe.model_validate(fields)
 
 
 async def _send(ws: WebSocket, client: LiveClient) -> None:
@@ -87,19 +64,19 @@ async def _send(ws: WebSocket, client: LiveClient) -> None:
 
 async def _receive(ws: WebSocket, client: LiveClient) -> None:
     while True:
-        text = await ws.receive_text()
-        if len(text) > MAX_CLIENT_MESSAGE:
+        msg = await ws.receive()
+        if msg["type"] == "websocket.disconnect":
+            return
+        text = msg.get("text") if msg.get("text") is not None else msg.get("bytes")
+        if text is None:
             continue
         try:
-            msg = json.loads(text)
-            if isinstance(msg, dict) and msg.get("type") == "subscribe":
-                sub = LiveSubscribe.model_validate(msg)
-                client.subscribe(_signals(sub.signals), sub.format, sub.max_samples_per_s)
-        except ValidationError as exc:
-            where = ".".join(str(p) for p in exc.errors()[0]["loc"])
-            await _error(ws, f"subscribe: {where}: {exc.errors()[0]['msg']}")
+            sub = subscription_of_message(text)
         except ValueError as exc:
             await _error(ws, str(exc))
+            continue
+        if sub is not None:
+            client.subscribe(signals_of(sub.signals), sub.format, sub.max_samples_per_s)
 
 
 async def _error(ws: WebSocket, message: str) -> None:
@@ -117,11 +94,8 @@ async def live(ws: WebSocket) -> None:
     if manager is None:
         await ws.close(code=CLOSE_UNAVAILABLE, reason="run manager not running")
         return
-    try:
-        sub = subscription_of_query(ws.query_params)
-    except ValueError:  # ValidationError too: a bad query is the defaults
-        sub = LiveSubscribe(type="subscribe")
-    client = manager.hub.connect(_signals(sub.signals), sub.format, sub.max_samples_per_s)
+    sub = subscription_of_query(ws.query_params)
+    client = manager.hub.connect(signals_of(sub.signals), sub.format, sub.max_samples_per_s)
     tasks = [
         asyncio.create_task(_send(ws, client)),
         asyncio.create_task(_receive(ws, client)),

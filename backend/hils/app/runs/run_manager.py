@@ -55,11 +55,11 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from hils.app.core.settings import Settings
 from hils.app.core.tables import Run, User
+from hils.app.live.console import ConsoleLive
 from hils.app.runs import alarm_latch, run_results, run_store, trip_latch
 from hils.app.runs.active_run import ActiveRun
 from hils.app.runs.bench_manager import BenchManager
 from hils.app.runs.bench_queue import BenchQueue
-from hils.app.live.console import ConsoleLive
 from hils.app.runs.run_health import RunHealth
 from hils.app.runs.run_judging import judge_finished_run
 from hils.app.runs.run_phase import CyclePlan

@@ -8,7 +8,8 @@ with ``LiveSubscribe``, and the OpenAPI document carries them all in ``component
 
 Binary batches (``hils.app.live.frames``) carry a ``LiveBatchHeader``; ``LiveGateway`` is the
 health of the gateway process a viewer is connected to; ``LiveEndpoints`` the answer of
-``GET /api/live/endpoints``. Server to client: ``LiveHello`` (on connect), ``LiveResync`` (this viewer was too slow),
+``GET /api/live/endpoints``. Server to client: ``LiveHello`` (on connect), ``LiveResync``
+(this viewer was too slow),
 ``LiveRunMessage`` (a run started), ``LiveState`` (state, health, alarms, trip latch, alarm
 latch: on change and once a second), ``LiveBatch`` (telemetry rows, ``batch_hz`` times a
 second), ``LiveRunEnded`` and ``LiveError`` (a client message was not understood). Client to
