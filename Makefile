@@ -4,9 +4,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench lint venv clean frontend test-frontend chromium openapi postgres compile
+.PHONY: run test bench lint venv clean frontend test-frontend chromium nats openapi postgres compile
 NPM ?= npm
 CHROMIUM ?= /usr/bin/chromium
+NATS_SERVER ?= /usr/sbin/nats-server
 # what the built console depends on (make run rebuilds it when one changed)
 FRONTEND_SOURCES := $(shell find frontend/src frontend/index.html frontend/package.json \
 	frontend/package-lock.json frontend/openapi.json frontend/vite.config.ts frontend/tsconfig.json \
@@ -28,7 +29,7 @@ run: $(STAMP) frontend/dist/index.html compile
 compile: $(STAMP)
 	$(BIN)/hils compile
 
-test: $(STAMP) lint test-frontend postgres compile
+test: $(STAMP) lint test-frontend postgres compile nats
 	@# two phases: everything else on both cores, then the real-time HILS tests alone (a
 	@# browser or fuzzer of the other test worker beside a 1 kHz loop measures the machine);
 	@# a real-time test that fails is run once more, and the summary names it: on this VM the
@@ -62,6 +63,11 @@ postgres:
 # Debian's Chromium for the browser tests (a project install step: never `playwright install`)
 chromium:
 	@test -x $(CHROMIUM) || { apt-get update && apt-get install -y chromium; }
+
+# the live stream's broker for the tests (tests/integration/test_live_broker.py starts its own
+# on a free loopback port): Debian's nats-server
+nats:
+	@test -x $(NATS_SERVER) || { apt-get update && apt-get install -y nats-server; }
 
 # after a backend API change: dump the OpenAPI schema and regenerate the frontend's types
 openapi: $(STAMP)

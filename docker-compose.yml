@@ -9,6 +9,12 @@
 # namespace (network_mode: service:console) and listens on 127.0.0.1:29536 inside it; the console
 # uses it instead of starting its own (HILS_BENCH_CAN_PORT). A real bench is reached through a
 # CAN adapter configured in models/benches/<name>.toml instead.
+#
+# The live view scales out: the console publishes its live stream to NATS (the nats service, on
+# the compose network only) and live-gateway processes serve /api/live to the browsers (2 by
+# default; more: HILS_LIVE_GATEWAY_REPLICAS=4 and a wider HILS_LIVE_GATEWAY_PORTS range, or
+# docker compose up --scale live-gateway=4). Browsers learn them from /api/live/endpoints
+# (HILS_LIVE_GATEWAY_URLS: the published ws:// URLs) and fall back to the console's own.
 name: hils
 
 services:
@@ -36,6 +42,8 @@ services:
     depends_on:
       postgres:
         condition: service_healthy
+      nats:
+        condition: service_started
     environment:
       HILS_DATABASE_URL: postgresql+psycopg://${HILS_DB_USER:-hils}:${HILS_DB_PASSWORD:?set HILS_DB_PASSWORD}@postgres:5432/${HILS_DB_NAME:-hils}
       HILS_ADMIN_PASSWORD: ${HILS_ADMIN_PASSWORD:-}
@@ -47,6 +55,8 @@ services:
       HILS_BENCH_CREDENTIALS_FILE: /benchkeys/bench-credentials.json  # written by the bench at its start
       HILS_COOKIE_SECURE: ${HILS_COOKIE_SECURE:-false}
       HILS_ALLOWED_ORIGINS: ${HILS_ALLOWED_ORIGINS:-}  # e.g. https://hils.lab.example behind a proxy
+      HILS_LIVE_BROKER: nats://nats:4222  # the live stream to the live-gateway services below
+      HILS_LIVE_GATEWAY_URLS: ${HILS_LIVE_GATEWAY_URLS:-ws://127.0.0.1:8101/api/live,ws://127.0.0.1:8102/api/live}
     ports:
       - "${HILS_BIND_ADDRESS:-127.0.0.1}:${HILS_PUBLISH_PORT:-8000}:8000"
     volumes:
@@ -95,6 +105,51 @@ services:
         - python
         - -c
         - "import socket; socket.create_connection(('127.0.0.1', 29536), timeout=3).close()"
+      interval: 10s
+      timeout: 5s
+      retries: 6
+      start_period: 10s
+
+  nats:
+    image: nats:2
+    restart: unless-stopped
+    command: ["--name", "hils-live"]
+    # no published port: only the console and the gateways reach it, on the compose network;
+    # no healthcheck: the image is the static server alone (no shell, no client), and the
+    # console and the gateways reconnect until it is up (a live view, never a run, waits)
+
+  live-gateway:
+    image: hils-console
+    restart: unless-stopped
+    command:
+      - hils
+      - live
+      - gateway
+      - --broker
+      - nats://nats:4222
+      - --console
+      - http://console:8000
+      - --host
+      - 0.0.0.0                   # inside the container; published on loopback below
+      - --port
+      - "8101"
+      - --allow-origin
+      - ${HILS_PUBLIC_ORIGIN:-http://127.0.0.1:8000}  # the console's page as the browser sees it
+    depends_on:
+      console:
+        condition: service_healthy
+      nats:
+        condition: service_started
+    deploy:
+      replicas: ${HILS_LIVE_GATEWAY_REPLICAS:-2}
+    ports:
+      - "${HILS_BIND_ADDRESS:-127.0.0.1}:${HILS_LIVE_GATEWAY_PORTS:-8101-8102}:8101"
+    healthcheck:
+      test:
+        - CMD
+        - python
+        - -c
+        - "import socket; socket.create_connection(('127.0.0.1', 8101), timeout=3).close()"
       interval: 10s
       timeout: 5s
       retries: 6

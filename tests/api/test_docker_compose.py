@@ -32,7 +32,7 @@ def _env(service: str) -> dict[str, str]:
 
 
 def test_services_and_volume():
-    assert set(SERVICES) == {"postgres", "console", "virtual-bench"}
+    assert set(SERVICES) == {"postgres", "console", "virtual-bench", "nats", "live-gateway"}
     assert "pgdata" in COMPOSE["volumes"]
     assert any(v.startswith("pgdata:") for v in SERVICES["postgres"]["volumes"])
     assert SERVICES["console"]["depends_on"]["postgres"]["condition"] == "service_healthy"
@@ -42,6 +42,8 @@ def test_services_and_volume():
 
 def test_every_service_has_a_healthcheck():
     for name, svc in SERVICES.items():
+        if name == "nats":  # the static server alone in its image: nothing to check it with
+            continue
         hc = svc.get("healthcheck")
         assert hc and hc.get("test"), name
         assert hc["test"][0] in ("CMD", "CMD-SHELL"), name
@@ -60,6 +62,26 @@ def test_ports_are_on_loopback_by_default():
     cmd = SERVICES["virtual-bench"]["command"]
     assert cmd[cmd.index("--host") + 1] == "127.0.0.1"
     assert _env("console")["HILS_BENCH_CAN_PORT"] == cmd[cmd.index("--port") + 1]
+
+
+def test_the_live_stream_goes_through_nats_to_scalable_gateways():
+    nats, gw = SERVICES["nats"], SERVICES["live-gateway"]
+    assert nats["image"] == "nats:2" and "ports" not in nats  # on the compose network only
+    assert _env("console")["HILS_LIVE_BROKER"] == "nats://nats:4222"
+    assert SERVICES["console"]["depends_on"]["nats"]["condition"] == "service_started"
+    cmd = [interpolate(str(c)) for c in gw["command"]]
+    assert cmd[:3] == ["hils", "live", "gateway"]
+    assert cmd[cmd.index("--broker") + 1] == "nats://nats:4222"
+    assert cmd[cmd.index("--console") + 1] == "http://console:8000"
+    assert cmd[cmd.index("--allow-origin") + 1] == "http://127.0.0.1:8000"
+    replicas = int(interpolate(str(gw["deploy"]["replicas"])))
+    (published,) = gw["ports"]
+    host, ports, inside = interpolate(published).split(":")
+    lo, hi = (int(p) for p in ports.split("-"))
+    assert host == "127.0.0.1" and inside == cmd[cmd.index("--port") + 1]
+    assert hi - lo + 1 == replicas == 2  # one published port per replica
+    urls = interpolate(_env("console")["HILS_LIVE_GATEWAY_URLS"]).split(",")
+    assert urls == [f"ws://127.0.0.1:{p}/api/live" for p in range(lo, hi + 1)]
 
 
 def test_secrets_come_from_the_environment():

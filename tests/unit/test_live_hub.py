@@ -153,7 +153,7 @@ def test_fan_out_to_20_viewers_over_real_ticks():
                     latency.append(time.time() - m["pushed_time_s"])
 
         tasks = [asyncio.create_task(viewer(i, c)) for i, c in enumerate(clients)]
-        ticks: list[int] = []  # messages each real tick queued (the ticker calls hub.tick)
+        ticks: list[int] = []  # items each real tick delivered (the ticker calls hub.tick)
         tick = hub.tick
         hub.tick = lambda: ticks.append(tick()) or ticks[-1]  # type: ignore[method-assign]
         hub.start()
@@ -170,8 +170,8 @@ def test_fan_out_to_20_viewers_over_real_ticks():
         batches = [[m for m in r if m["type"] == "batch"] for r in received]
         # 30 Hz over ~1.1 s: ~33 ticks; a starved host (the other test worker's browser) runs
         # fewer, and then every viewer must still get a batch from each tick that had rows (a
-        # tick that queued a state message only counts too: at most 2 in the second, slack 3)
-        with_rows = sum(1 for n in ticks if n >= len(clients))
+        # tick merged into the next by a late hub counts too: slack 3)
+        with_rows = hub.seq  # the publisher's ticks that carried rows (seq +1 each)
         assert len(ticks) >= 10, len(ticks)
         assert all(min(20, with_rows - 3) <= len(b) <= 36 for b in batches), (
             [len(b) for b in batches],
@@ -183,7 +183,7 @@ def test_fan_out_to_20_viewers_over_real_ticks():
             assert np.all(np.diff(times) > 0)
             assert sum(m["rows_in_batch"] for m in b) == k
         assert max(latency) < 0.15
-        assert hub.tick_time_s < 0.01
+        assert hub.tick_time_s < 0.01 and hub.fanout.tick_time_s < 0.01
 
     asyncio.run(go())
 
