@@ -109,9 +109,9 @@ class GatewayProcess:
         self.port = free_port()
         self.name = name
         self.url = f"ws://127.0.0.1:{self.port}/api/live"
+        command = [sys.executable, "-m", "hils.cli", "live", "gateway", "--console", console_url]
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "hils.cli", "live", "gateway", "--console", console_url]
-            + ["--port", str(self.port), "--name", name, "--off-cpu", "-1", *args],
+            [*command, "--port", str(self.port), "--name", name, "--off-cpu", "-1", *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
