@@ -148,6 +148,7 @@ class LiveHub:
         self.last_batch_s = 0.0  # monotonic time of the last batch [s]
         self.last_merge_s = -math.inf  # monotonic time ticks were last merged [s]
         self.batch_times: deque[float] = deque(maxlen=512)  # monotonic times of batches [s]
+        self.wall_clock = time.time  # a batch's server_time_s [s since the epoch]
         self._items: deque[Item] = deque()
         self._max_items = int(max_pending_items)
         self._lock = threading.Lock()
@@ -264,7 +265,7 @@ class LiveHub:
         index = {n: i for i, n in enumerate(tick.columns)}
         grid = tick.first_row + tick.stride * np.arange(len(tick.strided))
         health = self.health() if self.health is not None else None
-        now = time.time()
+        now = self.wall_clock()  # one server_time_s for every key: the same tick
         encoded: dict[tuple[Any, ...], Message] = {}
         for c in list(self.clients):
             key = (c.signals, c.format, self.viewer_stride(tick.stride, c.max_samples_per_s))
