@@ -140,11 +140,15 @@ class GatewayProcess:
                 self.proc.wait()
 
 
-def open_viewer(url: str, token: str | None = None, **kwargs: Any) -> Any:
+def open_viewer(
+    url: str, token: str | None = None, open_timeout: float = 10.0, **kwargs: Any
+) -> Any:
     """A sync WebSocket viewer (``websockets.sync``) of ``url`` with the bearer token."""
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     headers.update(kwargs.pop("headers", {}))
-    return connect(url, additional_headers=headers, open_timeout=10, compression=None, **kwargs)
+    return connect(
+        url, additional_headers=headers, open_timeout=open_timeout, compression=None, **kwargs
+    )
 
 
 def until(ws: Any, kind: str, timeout_s: float = 15.0) -> Any:

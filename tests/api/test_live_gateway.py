@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import time
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -134,3 +135,76 @@ def test_endpoints_announce_the_configured_gateways(tmp_path, monkeypatch):
         assert "connect-src 'self' ws://*:8201 wss://*:8201 ws://*:8202 wss://*:8202" in req_csp
     finally:
         c.stop()
+
+
+def test_hils_serve_starts_its_gateways_and_they_die_with_it(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from .live_gateway_support import free_port
+
+    port, gw_port = free_port(), free_port()
+    env = {
+        **os.environ,
+        "HILS_DATA_DIR": str(tmp_path / "data"),
+        "HILS_VISER_PORT": "0",
+        "HILS_FRONTEND_DIR": str(tmp_path / "none"),
+        "HILS_ADMIN_PASSWORD": "admin-test-password",
+        "HILS_PASSWORD_HASH_TIME_COST": "1",
+        "HILS_PASSWORD_HASH_MEMORY_KIB": "1024",
+        "HILS_LIVE_GATEWAYS": "1",
+        "HILS_LIVE_GATEWAY_PORT": str(gw_port),
+    }
+    env.pop("HILS_DATABASE_URL", None)
+    command = [sys.executable, "-m", "hils.cli", "serve", "--port", str(port)]
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline, token = time.monotonic() + 60, None
+        while token is None:
+            assert time.monotonic() < deadline and proc.poll() is None
+            try:
+                req = urllib.request.Request(
+                    f"http://127.0.0.1:{port}/api/auth/login",
+                    data=json.dumps(
+                        {"username": "admin", "password": "admin-test-password"}
+                    ).encode(),
+                    headers={"Content-Type": "application/json"},
+                )
+                with urllib.request.urlopen(req, timeout=5) as r:
+                    token = json.loads(r.read())["access_token"]
+            except OSError:
+                time.sleep(0.2)
+        req = urllib.request.Request(
+            f"http://127.0.0.1:{port}/api/live/endpoints",
+            headers={"Authorization": f"Bearer {token}"},
+        )
+        with urllib.request.urlopen(req, timeout=5) as r:
+            (endpoint,) = json.loads(r.read())["endpoints"]
+        assert endpoint == {"name": "gateway-1", "url": f"ws://127.0.0.1:{gw_port}/api/live"}
+        deadline = time.monotonic() + 30
+        while True:
+            try:
+                with open_viewer(endpoint["url"], token) as ws:
+                    hello = json.loads(ws.recv(timeout=10))
+                break
+            except OSError:
+                assert time.monotonic() < deadline
+                time.sleep(0.2)
+        assert hello["type"] == "hello" and hello["batch_hz"] == 30
+        proc.send_signal(signal.SIGKILL)  # the server dies at once: its gateways with it
+        proc.wait(10)
+        deadline = time.monotonic() + 10
+        while True:
+            try:
+                with open_viewer(endpoint["url"], token, open_timeout=1):
+                    pass
+            except OSError:
+                break  # nothing listens any more
+            assert time.monotonic() < deadline, "the gateway outlived its server"
+            time.sleep(0.2)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -4,9 +4,11 @@
 from __future__ import annotations
 
 import logging
+import signal
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -137,12 +139,24 @@ def serve(host: str | None, port: int | None) -> None:
         logging.getLogger(name).addFilter(_redact_tokens)
     assert settings.live_feed_secret_file is not None
     gateways = start_gateways(settings, settings.live_feed_secret_file)
-    try:
-        uvicorn.Server(config).run()
-    finally:
+
+    def clean_up() -> None:
         stop_gateways(gateways)
         if feed_secret is not None:
             remove_feed_secret(feed_secret)
+
+    def clean_up_and_die(signum: int, _frame: Any) -> None:
+        # uvicorn re-raises the SIGTERM/SIGINT it caught after its shutdown, to this handler
+        clean_up()
+        signal.signal(signum, signal.SIG_DFL)
+        signal.raise_signal(signum)
+
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, clean_up_and_die)
+    try:
+        uvicorn.Server(config).run()
+    finally:
+        clean_up()
 
 
 def _redact_tokens(record: logging.LogRecord) -> bool:
