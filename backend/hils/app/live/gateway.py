@@ -165,9 +165,16 @@ async def _receive(conn: Any, client: LiveClient) -> None:
             client.subscribe(signals_of(sub.signals), sub.format, sub.max_samples_per_s)
 
 
+def _not_a_port_probe(record: logging.LogRecord) -> bool:
+    """A TCP connect without a request (a health check's probe) is not worth a traceback."""
+    return record.getMessage() != "opening handshake failed"
+
+
 async def run_gateway(config: GatewayConfig, ready: Any = print) -> None:
     """Serve until SIGTERM/SIGINT (or the feed ends with an error)."""
     from websockets.asyncio.server import serve
+
+    logging.getLogger("websockets.server").addFilter(_not_a_port_probe)
 
     gw = Gateway(config)
     gw.hub.bind(asyncio.get_running_loop())
