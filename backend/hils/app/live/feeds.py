@@ -34,7 +34,6 @@ from typing import Any
 from .tick import Tick
 
 DEFAULT_SINK_ITEMS = 120  # ~4 s of ticks at 30 Hz with their control messages
-SUBJECTS = ("tick", "control", "state")
 RETRY_S = 1.0
 
 log = logging.getLogger(__name__)
@@ -90,7 +89,6 @@ class NatsSink:
         self.loop = asyncio.new_event_loop()
         self.queue = LoopSink(self.loop)
         self.published = 0
-        self.connected = False
         self._thread: threading.Thread | None = None
         self._task: asyncio.Task[None] | None = None
 
@@ -126,7 +124,6 @@ class NatsSink:
                 log.warning("live: NATS %s not reachable (%s); retrying", self.url, exc)
                 await asyncio.sleep(RETRY_S)
                 continue
-            self.connected = True
             try:
                 while True:
                     for kind, payload in await self.queue.get():
@@ -138,7 +135,6 @@ class NatsSink:
                             await nc.publish(f"{self.prefix}.control", payload.encode())
                         self.published += 1
             finally:
-                self.connected = False
                 with contextlib.suppress(Exception):
                     await nc.close()
 
