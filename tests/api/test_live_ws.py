@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 
 import pytest
@@ -86,3 +87,44 @@ def test_live_batches_of_a_hils_run(client, login, monkeypatch):
         assert ended == {"type": "run_ended", "run_id": run_id, "status": "stopped"}
     wait_final(client, run_id, op)
     assert not client.app.state.run_manager.hub.clients  # disconnected
+
+
+def _until_text(ws, kind: str, timeout_s: float = 10.0) -> dict:
+    """The next JSON message of ``kind`` (binary frames skipped)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        msg = ws.receive()
+        if msg.get("text") is not None and json.loads(msg["text"])["type"] == kind:
+            return json.loads(msg["text"])
+    raise TimeoutError(kind)
+
+
+def test_binary_batches_with_a_viewers_decimation(client, login, monkeypatch):
+    from hils.app.live.frames import decode_frame
+
+    use_fake_hils(monkeypatch)
+    op, viewer = login(client, "operator"), login(client, "viewer")
+    cid = campaign_ids(client, op)["demo-hils"]
+    url = f"/api/live?token={_token(viewer)}&format=binary&max_samples_per_s=100"
+    with client.websocket_connect(url) as ws:
+        assert ws.receive_json()["type"] == "hello"
+        run_id = client.post(f"/api/campaigns/{cid}/runs", headers=op).json()["id"]
+        frames = []
+        deadline = time.monotonic() + 10
+        while len(frames) < 3 and time.monotonic() < deadline:
+            msg = ws.receive()
+            if msg.get("bytes") is not None:
+                frames.append(decode_frame(msg["bytes"]))
+        assert len(frames) == 3
+        for f in frames:
+            assert f.header["run_id"] == run_id and f.header["stride"] == 10  # 1 kHz / 100
+            assert f.signals[0] == "time_s" and "shaft_torque_Nm" in f.signals
+            assert f.values.shape == (len(f.signals) - 1, f.header["rows"])
+        ws.send_json({"type": "subscribe", "signals": ["torque_command_Nm"], "format": "json"})
+        b = _until_text(ws, "batch")  # JSON again, the hub's stride (no max_samples_per_s)
+        assert set(b["signals"]) == {"time_s", "torque_command_Nm"} and b["stride"] == 5
+        ws.send_json({"type": "subscribe", "format": "xml"})
+        assert "format" in _until_text(ws, "error")["message"]
+        client.post(f"/api/runs/{run_id}/stop", headers=op)
+        _until_text(ws, "run_ended")
+    wait_final(client, run_id, op)
