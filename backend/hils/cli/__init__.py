@@ -3,8 +3,9 @@
 Its commands, by module: ``offline`` (simulate, study stability), ``runs`` (run, compile,
 serve), ``test_command`` (test), ``study_command`` (study run, study check),
 ``calibrate_command`` (calibrate), ``cycle_command`` (cycle import, cycle channels), ``host``
-(bench virtual, rt check), ``users`` (user create/password/list); ``group`` is the group itself
-and its rule that a bad argument gives one ``error:`` line and exit code 2.
+(bench virtual, rt check), ``live`` (live gateway), ``users`` (user create/password/list);
+``group`` is the group itself and its rule that a bad argument gives one ``error:`` line and
+exit code 2.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from . import (  # noqa: F401 (each registers its commands on ``main``)
     calibrate_command,
     cycle_command,
     host,
+    live,
     offline,
     runs,
     study_command,

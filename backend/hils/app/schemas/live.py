@@ -1,4 +1,4 @@
-"""The messages of the live WebSocket ``/api/live`` (``hils.app.runs.live``, ``routes/live.py``).
+"""The messages of the live WebSocket ``/api/live`` (``hils.app.live``, ``routes/live.py``).
 
 This module is the one declaration of what goes over the socket: the live hub builds every
 message it sends through these models (``LiveHub``), the route validates what a client sends
@@ -6,7 +6,10 @@ with ``LiveSubscribe``, and the OpenAPI document carries them all in ``component
 (``openapi_components``; the socket itself is no REST path), so the frontend's message types
 (``frontend/src/live/messages.ts``) are generated from them like the REST types.
 
-Server to client: ``LiveHello`` (on connect), ``LiveResync`` (this viewer was too slow),
+Binary batches (``hils.app.live.frames``) carry a ``LiveBatchHeader``; ``LiveGateway`` is the
+health of the gateway process a viewer is connected to; ``LiveEndpoints`` the answer of
+``GET /api/live/endpoints``. Server to client: ``LiveHello`` (on connect), ``LiveResync``
+(this viewer was too slow),
 ``LiveRunMessage`` (a run started), ``LiveState`` (state, health, alarms, trip latch, alarm
 latch: on change and once a second), ``LiveBatch`` (telemetry rows, ``batch_hz`` times a
 second), ``LiveRunEnded`` and ``LiveError`` (a client message was not understood). Client to
@@ -23,31 +26,14 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
-from pydantic.json_schema import SkipJsonSchema, models_json_schema
+from pydantic.json_schema import models_json_schema
 
 from hils.app.runs.run_phase import RunPhase
 
+# every live model is importable from here (the scale-out parts are declared in live_stream)
+from .live_base import Absent, LiveModel
+from .live_stream import LiveBatchHeader, LiveEndpoint, LiveEndpoints, LiveGateway  # noqa: F401
 from .runs import RunMode, RunStatus
-
-# a field that may be absent but is never null: ``x: float | Absent = None`` (the schema has
-# no null; the model's default None means "not sent", never serialized thanks to exclude_unset)
-Absent = SkipJsonSchema[None]
-
-
-def _no_null_defaults(schema: dict[str, Any]) -> None:
-    """An ``Absent`` field's schema says nothing of its default None (it is never sent)."""
-    for prop in schema.get("properties", {}).values():
-        nullable = prop.get("type") == "null" or any(
-            s.get("type") == "null" for s in prop.get("anyOf", ())
-        )
-        if "default" in prop and prop["default"] is None and not nullable:
-            del prop["default"]
-
-
-class LiveModel(BaseModel):
-    """A part of a live message (server to client): no field it does not declare."""
-
-    model_config = ConfigDict(extra="forbid", json_schema_extra=_no_null_defaults)
 
 
 # ---------------------------------------------------------------------------- nested shapes
@@ -310,6 +296,9 @@ class LiveState(_StatePayload):
     """The run's state, health, alarms and the latch: on change, and once a second."""
 
     type: Literal["state"]
+    gateway: LiveGateway | Absent = Field(
+        None, description="the gateway process that sent it (absent: the console itself)"
+    )
 
 
 class LiveRunMessage(LiveRunInfo):
@@ -350,6 +339,9 @@ class LiveBatch(LiveModel):
         description="minimum over all rows of the batch, not only the strided ones"
     )
     max: dict[str, float | None] = Field(description="maximum over all rows of the batch")
+    gateway: LiveGateway | Absent = Field(
+        None, description="the gateway process that sent it (absent: the console itself)"
+    )
 
 
 class LiveError(LiveModel):
@@ -371,6 +363,15 @@ class LiveSubscribe(BaseModel):
         description='names of columns (time_s is always added), ["*"]: every column, '
         "null: the defaults",
     )
+    format: Literal["json", "binary"] = Field(
+        "json", description="batches as JSON text or as binary frames (hils.app.live.frames)"
+    )
+    max_samples_per_s: float | None = Field(
+        None,
+        gt=0,
+        description="this viewer's decimation [1/s]: stride max(hub stride, ceil(row rate / "
+        "this)), on the run's row grid; null: the hub's samples_per_s",
+    )
 
 
 SERVER_MESSAGES: tuple[type[LiveModel], ...] = (
@@ -383,12 +384,15 @@ SERVER_MESSAGES: tuple[type[LiveModel], ...] = (
     LiveError,
 )
 CLIENT_MESSAGES: tuple[type[BaseModel], ...] = (LiveSubscribe,)
+# the binary batch frame's header (type "batch" too: not in SERVER_MESSAGES' by-type map) and
+# GET /api/live/endpoints
+OTHER_MODELS: tuple[type[BaseModel], ...] = (LiveBatchHeader, LiveEndpoints)
 REF_TEMPLATE = "#/components/schemas/{model}"
 
 
 def openapi_components() -> dict[str, Any]:
     """JSON schemas of every live message and its parts, for ``components.schemas``."""
-    models = [*SERVER_MESSAGES, *CLIENT_MESSAGES]
+    models = [*SERVER_MESSAGES, *CLIENT_MESSAGES, *OTHER_MODELS]
     _, top = models_json_schema([(m, "validation") for m in models], ref_template=REF_TEMPLATE)
     defs: dict[str, Any] = top.get("$defs", {})
     return defs
