@@ -26,6 +26,10 @@ import { QueueSummaryPage } from "./queue/QueueSummaryPage";
 import { CampaignHistoryPage } from "./results/CampaignHistoryPage";
 import { StudiesPage } from "./studies/StudiesPage";
 import { StudyPage } from "./studies/StudyPage";
+import { CalibrationNewPage } from "./fielddata/CalibrationNewPage";
+import { CalibrationPage } from "./fielddata/CalibrationPage";
+import { CalibrationsPage } from "./fielddata/CalibrationsPage";
+import { ImportPage } from "./fielddata/ImportPage";
 import { match, navigate, onLinkClick, useRoute } from "./router";
 import type { Session } from "./session";
 import type { Role } from "./api/types";
@@ -114,6 +118,32 @@ const ROUTES: RouteEntry[] = [
     min: "viewer",
     what: "Studies",
     page: ({ session, store }, p) => <StudyPage session={session} store={store} id={Number(p.id)} />,
+  },
+  {
+    path: "/cycles/import",
+    min: "engineer",
+    what: "Importing measured logs",
+    nav: "Import log",
+    page: ({ session }) => <ImportPage session={session} />,
+  },
+  {
+    path: "/calibrations",
+    min: "viewer",
+    what: "Calibrations",
+    nav: "Calibrations",
+    page: ({ session }) => <CalibrationsPage session={session} />,
+  },
+  {
+    path: "/calibrations/new",
+    min: "engineer",
+    what: "Calibrating",
+    page: ({ session }) => <CalibrationNewPage session={session} />,
+  },
+  {
+    path: "/calibrations/:id",
+    min: "viewer",
+    what: "Calibrations",
+    page: ({ session }, p) => <CalibrationPage session={session} id={p.id!} />,
   },
   { path: "/runs", min: "viewer", what: "Runs", nav: "Runs", page: ({ session }) => <RunsPage session={session} /> },
   { path: "/compare", min: "viewer", what: "Comparing runs", nav: "Compare", page: ({ session }) => <ComparePage session={session} /> },

@@ -85,7 +85,10 @@ export function CampaignEditorPage({ session, id }: Props) {
         setBenches(b);
         setFieldBounds(fb);
         if (id === null) {
-          load(newDocument(m[0]?.name ?? "", c[0]?.name ?? "", b[0]?.name ?? ""));
+          // `?cycle=` / `?machine=`: a new campaign on an imported cycle or a calibrated machine
+          const q = new URLSearchParams(window.location.search);
+          const pick = <T extends { name: string }>(list: T[], wanted: string | null) => (list.find((x) => x.name === wanted) ?? list[0])?.name ?? "";
+          load(newDocument(pick(m, q.get("machine")), pick(c, q.get("cycle")), b[0]?.name ?? ""));
         } else {
           const r = await api.get("/api/campaigns/{campaign_id}", { path: { campaign_id: id } });
           if (stop) return;

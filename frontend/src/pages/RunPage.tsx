@@ -1,11 +1,13 @@
 /**
  * One run: its record, plots of any of its signals over the whole run with zoom (the trace is
  * fetched again, min/max-decimated, for the zoomed window), notes and events on the plots, the
- * 3D replay on the same time cursor, exports, and a comparison with another run.
+ * 3D replay on the same time cursor, exports, a comparison with another run, and (for a cycle
+ * imported from a measured log) the run against the measurement.
  */
 import { useEffect, useMemo, useState } from "preact/hooks";
 import type { RunDetail, RunPublic, SignalsPublic, TracePublic } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
+import { MeasuredPanel } from "../fielddata/MeasuredPanel";
 import { NoteBox, noteWhere } from "../components/NoteBox";
 import { Replay3D } from "../components/Replay3D";
 import { RunRecord } from "../components/RunRecord";
@@ -256,6 +258,7 @@ export function RunPage({ session, runId }: Props) {
         </section>
         <Replay3D api={api} runId={run.id} cursor={cursor} />
       </div>
+      <MeasuredPanel api={api} runId={run.id} ready={final && signals !== null} />
       <RunRecord run={run} />
     </main>
   );
