@@ -2,7 +2,7 @@ import { describe, expect, it } from "vitest";
 import { ApiError, errorFrom, placeFieldErrors } from "../src/api/errors";
 import { relativeFieldErrors } from "../src/fielddata/fieldApi";
 import { formOfToml, mappingToml } from "../src/fielddata/mappingFile";
-import { type MappingForm, formOfMapping, guessMapping, mappingFieldNames, mappingOf, newMappingForm } from "../src/fielddata/mappingForm";
+import { type MappingForm, csvTimeColumn, formOfMapping, guessMapping, mappingFieldNames, mappingOf, newMappingForm } from "../src/fielddata/mappingForm";
 import { TomlError, readToml, writeToml } from "../src/fielddata/mappingToml";
 
 /** A form as an engineer fills it for a CSV log of a 20 t excavator. */
@@ -105,6 +105,13 @@ describe("mapping form <-> mapping object <-> TOML", () => {
     expect(g.inputs.boom_pilot_Pa).toMatchObject({ source: "channel", channel: "Boom_Pilot_Pressure", unit: "bar" });
     expect(g.inputs.arm_pilot_Pa.channel).toBe("arm pilot");
     expect(g.inputs.bucket_pilot_Pa.source).toBe("none");
+  });
+
+  it("finds a CSV's time column: the header name no channel has", () => {
+    const channels = [{ name: "p_boom" }, { name: "n_swing" }];
+    expect(csvTimeColumn("t [s],p_boom [bar],n_swing [rpm]", channels)).toBe("t");
+    expect(csvTimeColumn('\uFEFF"Zeit (ms)";p_boom;n_swing', channels)).toBe("Zeit");
+    expect(csvTimeColumn("p_boom\tn_swing", channels)).toBeNull();
   });
 
   it("reads the mapping a cycle's provenance carries as TOML", () => {

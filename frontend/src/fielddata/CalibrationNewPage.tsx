@@ -25,8 +25,22 @@ import {
 } from "./calibrationForm";
 import { CycleProvenanceView } from "./CycleProvenance";
 import { type CycleWithProvenance, FieldDataApi, relativeFieldErrors } from "./fieldApi";
+import { DEFAULT_MACHINE } from "./mappingForm";
+import { readToml } from "./mappingToml";
 import type { CalibrationParameterInfo } from "./types";
 import "./fielddata.css";
+
+/** The machine a measured cycle was mapped for (its mapping's [machine] name), else the default one. */
+function machineOfCycle(cycle: CycleWithProvenance | null, machines: string[]): string {
+  let named = "";
+  try {
+    const m = readToml(cycle?.provenance?.mapping ?? "").machine;
+    named = typeof m === "object" && !Array.isArray(m) && typeof m.name === "string" ? m.name : "";
+  } catch {
+    /* an unreadable mapping names no machine */
+  }
+  return [named, DEFAULT_MACHINE].find((n) => machines.includes(n)) ?? machines[0] ?? "";
+}
 
 export function CalibrationNewPage({ session }: { session: Session }) {
   const fd = useMemo(() => new FieldDataApi(session.api), [session.api]);
@@ -53,7 +67,7 @@ export function CalibrationNewPage({ session }: { session: Session }) {
         const cycle = measured.find((c) => c.name === wanted) ?? measured[0];
         setForm((f) => ({
           ...f,
-          machine: f.machine || ms[0]?.name || "",
+          machine: f.machine || machineOfCycle(cycle ?? null, ms.map((m) => m.name)),
           cycle: cycle?.name ?? "",
           signals: signalRowsOf(cycle?.provenance?.reference_signals ?? []),
           name: f.name || (cycle ? `${cycle.name}-calibration` : ""),

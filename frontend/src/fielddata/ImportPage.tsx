@@ -13,7 +13,7 @@ import type { Session } from "../session";
 import { ChannelTable, formatBytes } from "./ChannelTable";
 import { type CycleWithProvenance, FieldDataApi, relativeFieldErrors, type UploadHandle, uploadLog } from "./fieldApi";
 import { downloadText, formOfToml, mappingToml } from "./mappingFile";
-import { guessMapping, type MappingForm, mappingFieldNames, mappingOf, newMappingForm } from "./mappingForm";
+import { csvTimeColumn, guessMapping, type MappingForm, mappingFieldNames, mappingOf, newMappingForm } from "./mappingForm";
 import { MappingEditor } from "./MappingEditor";
 import { PreviewPanel } from "./PreviewPanel";
 import { SaveCycle } from "./SaveCycle";
@@ -89,9 +89,14 @@ export function ImportPage({ session }: { session: Session }) {
     const h = uploadLog(file, (sent, total) => setProgress({ sent, total }), () => session.lost());
     handle.current = h;
     h.done
-      .then((u) => {
+      .then(async (u) => {
         setUpload(u);
-        setForm(guessMapping(newMappingForm(), u.channels));
+        const guessed = guessMapping(newMappingForm(), u.channels);
+        if (u.format === "csv" && !guessed.source.time_channel) {
+          const head = (await file.slice(0, 64 * 1024).text()).split(/\r?\n/, 1)[0] ?? "";
+          guessed.source.time_channel = csvTimeColumn(head, u.channels) ?? "";
+        }
+        setForm(guessed);
         setErrors({});
         setGeneral([]);
         setName(cycleNameOf(u.filename));

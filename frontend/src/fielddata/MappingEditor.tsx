@@ -59,9 +59,22 @@ export function MappingEditor({ form, channels, errors, disabled, onChange }: Pr
       <fieldset>
         <legend>Source</legend>
         <div class="mapping-grid">
-          <TextField name="source.time_channel" label="Time channel" type="select" value={form.source.time_channel} error={f("source.time_channel")} disabled={disabled} onInput={(v) => setSection("source", "time_channel", v)}>
-            <ChannelOptions channels={channels} empty="the log's own time axis" />
-          </TextField>
+          <TextField
+            name="source.time_channel"
+            label="Time column"
+            list="time-channels"
+            value={form.source.time_channel}
+            placeholder="e.g. t"
+            hint="CSV/Parquet: required (the server reads it as the time axis, so it is not listed among the channels); MF4: optional"
+            error={f("source.time_channel")}
+            disabled={disabled}
+            onInput={(v) => setSection("source", "time_channel", v)}
+          />
+          <datalist id="time-channels">
+            {[...new Set(["t", "time", "time_s", "timestamp", ...channels.map((c) => c.name)])].map((n) => (
+              <option key={n} value={n} />
+            ))}
+          </datalist>
           <TextField name="source.time_unit" label="Time unit" type="select" value={form.source.time_unit} error={f("source.time_unit")} disabled={disabled} onInput={(v) => setSection("source", "time_unit", v)}>
             {["", "s", "ms", "us", "min"].map((u) => (
               <option key={u} value={u}>
@@ -110,7 +123,7 @@ export function MappingEditor({ form, channels, errors, disabled, onChange }: Pr
                   setInput(n, { source, channel, unit: source === "channel" && !row.unit ? unitOf(v) : row.unit });
                 }}
               >
-                <option value="">not mapped (the default)</option>
+                <option value="">not mapped yet</option>
                 <option value={CONSTANT}>a constant</option>
                 {channels.map((c) => (
                   <option key={c.name} value={c.name}>

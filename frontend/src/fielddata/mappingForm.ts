@@ -213,6 +213,22 @@ export function guessMapping(form: MappingForm, channels: { name: string; unit: 
   return next;
 }
 
+/**
+ * The time column of a CSV log from its header line: the server takes it as the time axis and
+ * lists the other columns as channels, so it is the header name (without a `[unit]` or
+ * `(unit)`) that no channel has. Null when there is not exactly one such name.
+ */
+export function csvTimeColumn(headerLine: string, channels: { name: string }[]): string | null {
+  const sep = [",", ";", "\t"].map((c) => [c, headerLine.split(c).length] as const).sort((a, b) => b[1] - a[1])[0]![0];
+  const names = headerLine
+    .replace(/^\uFEFF/, "")
+    .split(sep)
+    .map((h) => h.trim().replace(/^"(.*)"$/, "$1").replace(/\s*[[(][^\])]*[\])]\s*$/, "").trim());
+  const known = new Set(channels.map((c) => c.name));
+  const left = names.filter((n) => n && !known.has(n));
+  return left.length === 1 ? left[0]! : null;
+}
+
 function structuredCloneForm(f: MappingForm): MappingForm {
   return {
     source: { ...f.source },
