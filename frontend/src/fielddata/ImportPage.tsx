@@ -46,7 +46,7 @@ export function ImportPage({ session }: { session: Session }) {
   const handle = useRef<UploadHandle | null>(null);
 
   useEffect(() => {
-    if (!uploadId || upload?.id === uploadId) return;
+    if (!uploadId || String(upload?.id) === uploadId) return;
     let stop = false;
     fd.getUpload(uploadId)
       .then((u) => {
@@ -90,12 +90,12 @@ export function ImportPage({ session }: { session: Session }) {
     handle.current = h;
     h.done
       .then(async (u) => {
-        setUpload(u);
         const guessed = guessMapping(newMappingForm(), u.channels);
         if (u.format === "csv" && !guessed.source.time_channel) {
           const head = (await file.slice(0, 64 * 1024).text()).split(/\r?\n/, 1)[0] ?? "";
           guessed.source.time_channel = csvTimeColumn(head, u.channels) ?? "";
         }
+        setUpload(u); // with its guessed mapping at once: the form never shows without it
         setForm(guessed);
         setErrors({});
         setGeneral([]);
