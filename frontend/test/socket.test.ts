@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import { LiveSocket, type LinkInfo, type Timers, type WebSocketLike } from "../src/live/socket";
-import type { LiveMessage } from "../src/live/messages";
+import type { StreamMessage } from "../src/live/frameTypes";
 
 class FakeSocket implements WebSocketLike {
   onopen: ((ev: unknown) => void) | null = null;
@@ -8,6 +8,7 @@ class FakeSocket implements WebSocketLike {
   onerror: ((ev: unknown) => void) | null = null;
   onmessage: ((ev: { data: unknown }) => void) | null = null;
   readyState = 0;
+  binaryType = "blob";
   sent: string[] = [];
   closed: number | null = null;
   constructor(readonly url: string) {}
@@ -62,7 +63,7 @@ class FakeTimers implements Timers {
 function setup() {
   const sockets: FakeSocket[] = [];
   const links: LinkInfo[] = [];
-  const messages: LiveMessage[] = [];
+  const messages: StreamMessage[] = [];
   const timers = new FakeTimers();
   let unauthorized = 0;
   const live = new LiveSocket({
@@ -93,7 +94,11 @@ describe("LiveSocket", () => {
     expect(JSON.parse(sockets[0]!.sent[0]!)).toEqual({
       type: "subscribe",
       signals: ["time_s", "speed_measured_rad_per_s"],
+      format: "binary",
+      max_samples_per_s: null,
     });
+    expect(sockets[0]!.url).toBe("ws://host/api/live?format=binary&signals=time_s,speed_measured_rad_per_s");
+    expect(sockets[0]!.binaryType).toBe("arraybuffer");
     sockets[0]!.message({ type: "state", run_id: null, state: {}, health: {}, alarms: [] });
     sockets[0]!.onmessage?.({ data: "not json" }); // ignored
     expect(messages).toHaveLength(1);
@@ -161,7 +166,12 @@ describe("LiveSocket", () => {
     live.start();
     sockets[0]!.open();
     live.subscribe(["*"]);
-    expect(JSON.parse(sockets[0]!.sent[1]!)).toEqual({ type: "subscribe", signals: ["*"] });
+    expect(JSON.parse(sockets[0]!.sent[1]!)).toEqual({
+      type: "subscribe",
+      signals: ["*"],
+      format: "binary",
+      max_samples_per_s: null,
+    });
     live.stop();
     expect(sockets[0]!.closed).toBe(1000);
     timers.advance(60_000);
