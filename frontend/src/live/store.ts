@@ -11,18 +11,20 @@
  * far the plots are behind the newest sample. A page that falls more than `CATCH_UP_S` behind
  * the stream drops its backlog (a new connection: the server starts it from the present) and
  * counts a gap; when that keeps happening it says it cannot keep up.
+ *
+ * The stream (socket.ts): binary batch frames from a live gateway or the console, decimated
+ * to what the live plots can draw (`setPlotDemand`: max_samples_per_s from their width and
+ * window); the batch rate, the gateway's health and the endpoint in use are in `stream*`.
  */
 import type { ApiClient } from "../api/client";
 import type { RunEventPublic } from "../api/types";
 import { Observable } from "../observable";
 import type {
-  BatchMessage,
   HelloMessage,
   LiveAlarm,
   LiveAlarmLatch,
   LiveHealth,
   LiveLatch,
-  LiveMessage,
   LiveQueue,
   LiveStudy,
   LiveRunInfo,
@@ -31,67 +33,30 @@ import type {
 import { ServerClock, dataAgeS } from "./clock";
 import { type ConsoleStatus, deriveStatus } from "./liveStatus";
 import { RingBuffer } from "./ring";
-import { type LinkInfo, LiveSocket, liveUrl } from "./socket";
+import { type LinkInfo, LiveSocket, type StreamStats, liveUrl } from "./socket";
+import { fetchEndpoints } from "./endpoints";
+import type { LiveGateway, StreamBatch, StreamMessage } from "./frameTypes";
+import { type LatchedTrip, latchFrom } from "./latch";
+import { maxSamplesPerS } from "./sampling";
+import { BatchRateMeter } from "./streamHealth";
+import { type LiveNote, RunExtrasPoller, noteOf } from "./runExtras";
+import { LIVE_SIGNALS } from "./signals";
 import { FINAL_STATUSES } from "../api/runStatus";
-import { type StepInfo, stepTableOf } from "../plots/stepBands";
+import type { StepInfo } from "../plots/stepBands";
 
-/** Signals the console plots and its health strip read (time first). */
-export const LIVE_SIGNALS = [
-  "time_s",
-  "speed_request_rad_per_s",
-  "speed_measured_rad_per_s",
-  "torque_command_Nm",
-  "torque_measured_Nm",
-  "boom_stroke_m",
-  "arm_stroke_m",
-  "bucket_stroke_m",
-  "pump1_pressure_Pa",
-  "pump2_pressure_Pa",
-  "boom_head_pressure_Pa",
-  "arm_head_pressure_Pa",
-  "swing_angle_rad",
-  "run_state",
-  "step_index", // a test's step being played (0-based, -1: none): the progress and the bands
-  "step_time_s", // since that step began [s]
-] as const;
+export { LIVE_SIGNALS } from "./signals";
+export { isFinal as isFinalStatus } from "./liveStatus";
+export { type LiveNote } from "./runExtras";
 
 export const RING_SECONDS = 60;
 const MAX_RING = 1 << 15;
-const NOTES_POLL_MS = 4000;
 const FINAL = FINAL_STATUSES;
 export const CATCH_UP_S = 3; // backlog above this for CATCH_UP_HOLD_MS: drop it (reconnect)
 const CATCH_UP_HOLD_MS = 1000; // a burst after one stall drains within this; a page that cannot keep up does not
 const CANNOT_KEEP_UP_N = 3; // catch-ups within CANNOT_KEEP_UP_MS: the page says it cannot
 const CANNOT_KEEP_UP_MS = 60_000;
 
-/** The server's trip latch as the console shows it (cleared only by an acknowledgement). */
-export interface LatchedTrip {
-  run_id: string;
-  text: string;
-  t_s: number | null;
-  recovery: string; // the bench fault's recovery step ("" when the trip is not a bench fault)
-  count: number; // tripped runs waiting for an acknowledgement
-}
-
-export function latchFrom(latch: LiveLatch | null | undefined): LatchedTrip | null {
-  if (!latch) return null;
-  const faults = Object.entries(latch.bench_faults ?? {});
-  const fault = faults.length ? ` · ${faults.map(([d, f]) => `${d} ${f.name}: ${f.meaning}`).join("; ")}` : "";
-  return {
-    run_id: latch.run_id,
-    text: `${latch.first_trip?.cause ?? latch.cause} (run ${latch.run_id}, ${latch.status})${fault}`,
-    t_s: latch.first_trip?.t_s ?? null,
-    recovery: faults.map(([, f]) => f.recovery).join("; "),
-    count: latch.count,
-  };
-}
-
-export interface LiveNote {
-  t_s: number;
-  text: string;
-  user: string | null;
-  kind: string;
-}
+export { type LatchedTrip, latchFrom } from "./latch";
 
 export class LiveStore extends Observable {
   run: LiveRunInfo | null = null;
@@ -101,6 +66,9 @@ export class LiveStore extends Observable {
   alarms: LiveAlarm[] = [];
   link: LinkInfo = { state: "idle", attempt: 0, retryInMs: null, reason: "" };
   samplesPerS = 200;
+  streamStride: number | null = null; // stride of the newest batch (rows of the run per sample)
+  streamGateway: LiveGateway | null = null; // the gateway's own health (null: none reports itself)
+  readonly streamRate = new BatchRateMeter(); // batches per second as this page receives them
   ring: RingBuffer;
   readonly names: readonly string[];
   dataVersion = 0;
@@ -125,7 +93,7 @@ export class LiveStore extends Observable {
   limits: Record<string, unknown> | null = null; // the active run's campaign limits
   steps: StepInfo[] = []; // the active test run's step table (empty: not a test)
   private socket: LiveSocket | null = null;
-  private notesTimer: ReturnType<typeof setInterval> | null = null;
+  private readonly extras: RunExtrasPoller;
   private readonly dataListeners = new Set<() => void>();
 
   constructor(
@@ -136,14 +104,26 @@ export class LiveStore extends Observable {
     super();
     this.names = names;
     this.ring = new RingBuffer(names, this.capacityFor(this.samplesPerS));
+    const client = this.api;
+    const getDetail = client ? (id: string) => client.get("/api/runs/{run_id}", { path: { run_id: id } }) : null;
+    this.extras = new RunExtrasPoller(getDetail, this, (x) => {
+      ({ limits: this.limits, steps: this.steps, notes: this.notes } = x);
+      this.changed();
+      this.bump();
+    });
   }
 
   private capacityFor(samplesPerS: number): number {
     return Math.min(MAX_RING, Math.max(1024, Math.ceil(samplesPerS * RING_SECONDS)));
   }
 
-  /** Sample period of the stream [s] (rows are strided to `samplesPerS`). */
+  /**
+   * Sample period of the stream [s]: stride / row_rate_hz of the newest batch (the server
+   * strides each viewer's rows on the run's grid), else 1 / samplesPerS.
+   */
   get samplePeriodS(): number {
+    const rate = this.run?.row_rate_hz;
+    if (this.streamStride && rate && rate > 0) return this.streamStride / rate;
     return 1 / this.samplesPerS;
   }
 
@@ -199,6 +179,20 @@ export class LiveStore extends Observable {
     });
   }
 
+  /** The frames received and those unreadable (the endpoint in use: `link.endpoint`). */
+  get streamStats(): StreamStats | null {
+    return this.socket?.stats ?? null;
+  }
+
+  /**
+   * The live plots' width [CSS px] and time window [s]: the decimation this viewer asks of
+   * the server (sampling.ts; the socket sends it debounced, and only when it changes).
+   */
+  setPlotDemand(plotWidthPx: number, windowS: number): void {
+    const v = maxSamplesPerS(plotWidthPx, windowS);
+    if (v !== null) this.socket?.setMaxSamplesPerS(v);
+  }
+
   onData(fn: () => void): () => void {
     this.dataListeners.add(fn);
     return () => this.dataListeners.delete(fn);
@@ -209,9 +203,11 @@ export class LiveStore extends Observable {
     this.socket = new LiveSocket({
       url,
       signals: this.names,
+      discover: () => fetchEndpoints(),
       onMessage: (m) => this.handle(m),
       onLink: (l) => {
         if (l.state !== "open") this.clock.reset(); // a new connection measures afresh
+        if (l.state === "connecting") this.streamGateway = null; // maybe another gateway
         this.link = l;
         this.changed();
       },
@@ -223,8 +219,7 @@ export class LiveStore extends Observable {
   stop(): void {
     this.socket?.stop();
     this.socket = null;
-    if (this.notesTimer) clearInterval(this.notesTimer);
-    this.notesTimer = null;
+    this.extras.stop();
   }
 
   /** The newest value of a live column (null: none, or not finite). */
@@ -258,13 +253,14 @@ export class LiveStore extends Observable {
   }
 
   addNote(ev: RunEventPublic): void {
-    if (ev.t_s === null || ev.t_s === undefined) return;
-    this.notes = [...this.notes, { t_s: ev.t_s, text: ev.text, user: ev.user, kind: ev.kind }];
+    const note = noteOf(ev);
+    if (!note) return;
+    this.notes = [...this.notes, note];
     this.changed();
     this.bump();
   }
 
-  handle(msg: LiveMessage): void {
+  handle(msg: StreamMessage): void {
     const now = this.nowMs();
     this.lastMessageAt = now;
     if ("server_time_s" in msg && typeof msg.server_time_s === "number") {
@@ -293,6 +289,7 @@ export class LiveStore extends Observable {
         this.changed();
         break;
       case "state":
+        if (msg.gateway !== undefined) this.streamGateway = msg.gateway;
         this.applyLatches(msg);
         this.applyState(msg.state, msg.health, msg.alarms, msg.latch);
         break;
@@ -354,48 +351,14 @@ export class LiveStore extends Observable {
       this.ring.clear();
       this.lastSeq = null;
       this.newestPushS = null;
+      this.streamStride = null;
       this.notes = [];
       this.limits = null;
       this.steps = [];
       this.bump();
-      void this.loadRun(run.run_id);
-      // notes written by others (another operator's console) show up within a few seconds
-      if (this.notesTimer) clearInterval(this.notesTimer);
-      this.notesTimer = setInterval(() => {
-        if (this.run) void this.loadRun(this.run.run_id);
-        else if (this.notesTimer) {
-          clearInterval(this.notesTimer);
-          this.notesTimer = null;
-        }
-      }, NOTES_POLL_MS);
+      this.extras.follow(run.run_id); // and notes written by others within a few seconds
     }
     this.changed();
-  }
-
-  /** The run's limits (for the plots' limit lines) and the notes written before we joined. */
-  private async loadRun(runId: string): Promise<void> {
-    if (!this.api) return;
-    try {
-      const detail = await this.api.get("/api/runs/{run_id}", { path: { run_id: runId } });
-      if (this.run?.run_id !== runId) return;
-      const limits = (detail.document as { limits?: Record<string, unknown> }).limits;
-      const limitsChanged = this.limits === null && limits !== undefined;
-      if (limitsChanged) this.limits = limits ?? null;
-      const steps = stepTableOf(detail, this.run?.cycle_duration_s ?? null);
-      const stepsChanged = steps.length !== this.steps.length || steps.some((x, i) => x.nominal_s !== this.steps[i]?.nominal_s);
-      if (stepsChanged) this.steps = steps;
-      const seen = new Set(this.notes.map((n) => `${n.t_s}|${n.text}`));
-      const fresh = detail.events.filter((e) => e.kind === "note" && e.t_s != null && !seen.has(`${e.t_s}|${e.text}`));
-      if (fresh.length) {
-        this.notes = [...this.notes, ...fresh.map((e) => ({ t_s: e.t_s!, text: e.text, user: e.user, kind: e.kind }))];
-      }
-      if (fresh.length || limitsChanged || stepsChanged) {
-        this.changed();
-        this.bump();
-      }
-    } catch {
-      /* limits lines are optional; errors surface elsewhere */
-    }
   }
 
   private applyState(
@@ -412,8 +375,11 @@ export class LiveStore extends Observable {
     this.changed();
   }
 
-  private batch(msg: BatchMessage): void {
+  private batch(msg: StreamBatch): void {
+    this.streamRate.mark(this.nowMs());
+    if (msg.gateway !== undefined) this.streamGateway = msg.gateway;
     if (!this.run || msg.run_id !== this.run.run_id) return;
+    this.streamStride = msg.stride;
     if (this.lastSeq !== null && msg.seq > this.lastSeq + 1) this.gapsSeen++;
     this.lastSeq = msg.seq;
     const cols = this.names.map((n) => msg.signals[n]);
@@ -429,8 +395,4 @@ export class LiveStore extends Observable {
     this.dataVersion++;
     for (const fn of this.dataListeners) fn();
   }
-}
-
-export function isFinalStatus(status: string | undefined): boolean {
-  return status !== undefined && FINAL.has(status);
 }
