@@ -1,12 +1,16 @@
 /**
  * The always-visible health strip: run state (with the start's phases), step time and deadline
  * misses, the CAN link and its error counters, the latched first trip cause, and the live link
- * with the data's age. Every cell's words and colour come from one derivation
+ * with the data's age, the batch rate this page receives, the live gateway in use and its own
+ * health (batches/s now vs nominal, "degraded: reason"). Every cell's words and colour come
+ * from one derivation
  * (`LiveStore.status`, live/liveStatus.ts); text carries every state (colour only repeats it),
  * and a cell whose text is cut off shows it whole as a tooltip.
  */
 import { useEffect, useState } from "preact/hooks";
 import type { LiveStore } from "../live/store";
+import { FALLBACK_NAME } from "../live/endpoints";
+import { gatewayCell, measuredRate } from "../live/streamHealth";
 import { useObservable } from "../observable";
 
 function us(v: number | null | undefined): string {
@@ -22,6 +26,21 @@ interface Props {
   canAck: boolean;
 }
 
+/** The stream part of the live cell: measured rate, the gateway (its own report, or the
+ * endpoint's name), unreadable frames; and the whole of it with the endpoint's URL as a tooltip. */
+function streamLine(store: LiveStore, streaming: boolean): { gateway: string; degraded: boolean; rest: string; title: string } {
+  const gw = gatewayCell(store.streamGateway);
+  const endpoint = store.link.endpoint ?? "";
+  const gateway = gw ? gw.text : endpoint && endpoint !== FALLBACK_NAME ? `via ${endpoint}` : "";
+  const rate = streaming ? measuredRate(store.streamRate.rateHz(store.nowMs())) : "";
+  const stats = store.streamStats;
+  const bad = stats?.badFrames ? `${stats.badFrames} unreadable frame${stats.badFrames > 1 ? "s" : ""}` : "";
+  const rest = [rate, bad].filter(Boolean).join(" · ");
+  const via = endpoint ? `endpoint ${endpoint}${store.link.url ? ` (${store.link.url})` : ""}` : "";
+  const title = [rest, gw?.text ?? "", via, bad && stats ? `last: ${stats.lastFrameError}` : ""].filter(Boolean).join(" · ");
+  return { gateway, degraded: gw?.degraded ?? false, rest, title };
+}
+
 export function HealthStrip({ store, canAck }: Props) {
   useObservable(store);
   const [, tick] = useState(0);
@@ -30,6 +49,7 @@ export function HealthStrip({ store, canAck }: Props) {
     return () => clearInterval(id);
   }, []);
   const st = store.status();
+  const stream = streamLine(store, st.streaming);
   const h = st.streaming ? store.health : {}; // a previous run's numbers never show as the present
   const misses = h.missed_periods ?? null;
   const warnings = store.alarms.filter((a) => a.level === "warning");
@@ -99,9 +119,15 @@ export function HealthStrip({ store, canAck }: Props) {
         <span class="v" title={st.link.text}>
           {st.link.text}
         </span>
-        <span class="sub" data-testid="live-age" title={st.link.sub}>
+        <span class="sub" data-testid="live-age" title={[st.link.sub, stream.title].filter(Boolean).join(" · ")}>
           {st.link.sub}
           {store.gapsSeen ? ` · ${store.gapsSeen} gap${store.gapsSeen > 1 ? "s" : ""}` : ""}
+          {stream.rest ? ` · ${stream.rest}` : ""}
+          {stream.gateway ? (
+            <span data-testid="live-gateway" data-degraded={stream.degraded ? "true" : "false"}>
+              {` · ${stream.gateway}`}
+            </span>
+          ) : null}
         </span>
       </div>
     </section>

@@ -69,6 +69,7 @@ export class RunExtrasPoller {
 
   follow(runId: string): void {
     this.stop();
+    if (!this.getDetail) return; // no API client (tests): nothing to read
     void this.load(runId);
     this.timer = setInterval(() => {
       if (this.host.run) void this.load(this.host.run.run_id);

@@ -188,6 +188,7 @@ export class LiveSocket {
    * for `debounceMs` (a window being resized sends one subscribe, not one per frame).
    */
   setMaxSamplesPerS(v: number | null): void {
+    if (this.rateTimer !== null && v === this.pendingRate) return; // already waiting to send it
     if (this.rateTimer !== null) this.timers.clearTimeout(this.rateTimer);
     this.rateTimer = null;
     if (v === this.maxSamplesPerS) return;

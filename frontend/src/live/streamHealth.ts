@@ -49,7 +49,7 @@ export interface GatewayCell {
 }
 
 function perS(v: number): string {
-  return v >= 10 ? v.toFixed(0) : v.toFixed(1);
+  return v >= 100 || Number.isInteger(v) ? v.toFixed(0) : v.toFixed(1);
 }
 
 export function gatewayCell(g: LiveGateway | null): GatewayCell | null {

@@ -6,6 +6,8 @@
  * newest sample it shows (the "display behind" of the health strip); while the page is behind
  * the stream, the plots draw at most `BEHIND_DRAW_MS` apart so the page can catch up. The
  * charts are remade on a theme change (their colours come from the theme's CSS variables).
+ * The widest plot's width and the live window set what the stream sends this page
+ * (`LiveStore.setPlotDemand`: ~2 samples per pixel column over the window, live/sampling.ts).
  */
 import { useEffect, useRef, useState } from "preact/hooks";
 import { arraySource, minMaxDecimate } from "../live/decimate";
@@ -80,6 +82,14 @@ export function LivePlots({ store, cursor, view, height: fixedHeight }: Props) {
     let stepsFor = store.steps;
     let frame = 0;
     let drawnAt = 0;
+    let demandFor = ""; // the width and window last told to the store
+    const tellDemand = () => {
+      const widthPx = Math.max(0, ...charts.map((c) => c.plot.bbox.width / devicePixelRatio));
+      const key = `${widthPx}|${view.view.windowS}`;
+      if (key === demandFor || !(widthPx > 0)) return;
+      demandFor = key;
+      store.setPlotDemand(widthPx, view.view.windowS);
+    };
     const draw = () => {
       frame = 0;
       if (!dirty) return;
@@ -123,6 +133,7 @@ export function LivePlots({ store, cursor, view, height: fixedHeight }: Props) {
         c.setData(d.data, [x0, x1], d.gaps);
         perf.yTicks[c.spec.id] = c.yTicks;
       });
+      tellDemand();
       perf.redraws++;
       perf.lastPoints = points;
       perf.drawMs += performance.now() - t0p;
