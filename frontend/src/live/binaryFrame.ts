@@ -117,11 +117,10 @@ export function decodeBatchFrame(data: ArrayBuffer | ArrayBufferView): StreamBat
       `frame of ${bytes.byteLength} bytes, expected ${expected} for ${k} signals x ${n} rows after a ${headerBytes}-byte header`,
     );
   }
-  let at = base + start;
-  const lo = f64(buf, at, k);
-  const hi = f64(buf, (at += 8 * k), k);
-  const time = f64(buf, (at += 8 * k), n);
-  at += 8 * n;
+  const lo = f64(buf, base + start, k);
+  const hi = f64(buf, base + start + 8 * k, k);
+  const time = f64(buf, base + start + 16 * k, n);
+  let at = base + start + 16 * k + 8 * n; // the float32 columns, one after the other
   const signals: Record<string, BatchColumn> = { time_s: time };
   const min: Record<string, number | null> = {};
   const max: Record<string, number | null> = {};
