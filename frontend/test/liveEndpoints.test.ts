@@ -190,6 +190,32 @@ describe("LiveSocket failover over the live gateways", () => {
     expect(s.sockets).toHaveLength(2);
   });
 
+  it("a list that does not come within 3 s: the console's own socket this cycle", async () => {
+    const sockets: FakeSocket[] = [];
+    const timers = new FakeTimers();
+    const live = new LiveSocket({
+      url: "ws://console:8000/api/live",
+      signals: null,
+      onMessage: () => {},
+      createSocket: (url) => {
+        const s = new FakeSocket(url);
+        sockets.push(s);
+        return s;
+      },
+      discover: () => new Promise(() => {}), // the request hangs
+      location: LOC,
+      timers,
+    });
+    live.start();
+    timers.advance(2999);
+    await settle();
+    expect(sockets).toHaveLength(0);
+    timers.advance(1);
+    await settle();
+    expect(sockets.map((s) => s.url)).toEqual(["ws://console:8000/api/live?format=binary"]);
+    expect(live.info.endpoint).toBe("console");
+  });
+
   it("stop() while the list is being asked: no connection afterwards", async () => {
     const s = failoverSetup([LIST]);
     s.live.start();

@@ -20,7 +20,7 @@
  * it changes. Both go in the URL's query and in every subscribe message.
  */
 import { decodeBatchFrame } from "./binaryFrame";
-import { type Candidate, connectOrder, type Loc, withQuery } from "./endpoints";
+import { type Candidate, connectOrder, FALLBACK_NAME, type Loc, withQuery } from "./endpoints";
 import type { LiveEndpoints, LiveFormat, StreamMessage, StreamSubscribe } from "./frameTypes";
 import { CLOSE_UNAUTHENTICATED } from "./messages";
 
@@ -78,6 +78,7 @@ export interface LiveSocketOptions {
   format?: LiveFormat; // default "binary"
   maxSamplesPerS?: number | null; // initial decimation (null: the server's samples_per_s)
   debounceMs?: number; // a new max_samples_per_s is sent after it held this long (default 300)
+  discoverTimeoutMs?: number; // a list not answered within this is none this cycle (default 3000)
 }
 
 const OPEN = 1;
@@ -221,16 +222,20 @@ export class LiveSocket {
     this.cycleIndex = 0;
     const discover = this.opts.discover;
     if (!discover) {
-      this.cycle = [{ name: "console", url: this.opts.url }];
+      this.cycle = [{ name: FALLBACK_NAME, url: this.opts.url }];
       this.connect();
       return;
     }
     const generation = ++this.discovery;
     this.cycle = [];
     this.setLink("connecting", "asking the console for the live gateways");
-    void discover()
-      .catch(() => null)
+    let giveUp: unknown = null;
+    const late = new Promise<null>((resolve) => {
+      giveUp = this.timers.setTimeout(() => resolve(null), this.opts.discoverTimeoutMs ?? 3000);
+    });
+    void Promise.race([discover().catch(() => null), late])
       .then((list) => {
+        this.timers.clearTimeout(giveUp);
         if (this.stopped || generation !== this.discovery) return;
         if (list) this.known = list;
         const loc = this.opts.location ?? window.location;
