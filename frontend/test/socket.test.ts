@@ -1,64 +1,7 @@
 import { describe, expect, it } from "vitest";
-import { LiveSocket, type LinkInfo, type Timers, type WebSocketLike } from "../src/live/socket";
+import { LiveSocket, type LinkInfo } from "../src/live/socket";
 import type { StreamMessage } from "../src/live/frameTypes";
-
-class FakeSocket implements WebSocketLike {
-  onopen: ((ev: unknown) => void) | null = null;
-  onclose: ((ev: { code: number; reason: string }) => void) | null = null;
-  onerror: ((ev: unknown) => void) | null = null;
-  onmessage: ((ev: { data: unknown }) => void) | null = null;
-  readyState = 0;
-  binaryType = "blob";
-  sent: string[] = [];
-  closed: number | null = null;
-  constructor(readonly url: string) {}
-  send(data: string) {
-    this.sent.push(data);
-  }
-  close(code = 1000) {
-    this.closed = code;
-    this.readyState = 3;
-  }
-  open() {
-    this.readyState = 1;
-    this.onopen?.({});
-  }
-  message(msg: object) {
-    this.onmessage?.({ data: JSON.stringify(msg) });
-  }
-  drop(code = 1006, reason = "") {
-    this.readyState = 3;
-    this.onclose?.({ code, reason });
-  }
-}
-
-class FakeTimers implements Timers {
-  t = 0;
-  private next = 1;
-  private pending = new Map<number, { at: number; fn: () => void }>();
-  setTimeout(fn: () => void, ms: number) {
-    const id = this.next++;
-    this.pending.set(id, { at: this.t + ms, fn });
-    return id;
-  }
-  clearTimeout(id: unknown) {
-    this.pending.delete(id as number);
-  }
-  now() {
-    return this.t;
-  }
-  advance(ms: number) {
-    const end = this.t + ms;
-    for (;;) {
-      const due = [...this.pending.entries()].filter(([, p]) => p.at <= end).sort((a, b) => a[1].at - b[1].at)[0];
-      if (!due) break;
-      this.pending.delete(due[0]);
-      this.t = due[1].at;
-      due[1].fn();
-    }
-    this.t = end;
-  }
-}
+import { FakeSocket, FakeTimers } from "./liveFakes";
 
 function setup() {
   const sockets: FakeSocket[] = [];

@@ -132,5 +132,5 @@ export function decodeBatchFrame(data: ArrayBuffer | ArrayBufferView): StreamBat
     at += 4 * n;
   });
   const { rows: _rows, signals: _names, ...fields } = header;
-  return { ...fields, signals, min, max };
+  return { ...fields, pushed_time_s: header.pushed_time_s ?? null, newest_push_s: header.newest_push_s ?? null, signals, min, max };
 }
