@@ -51,6 +51,7 @@ describe("LiveSocket decimation and binary frames", () => {
     timers.advance(100);
     expect(sockets[0]!.subscribes().map((m) => m.max_samples_per_s)).toEqual([null, 90]);
     expect(sockets[0]!.subscribes()[1]).toEqual({ type: "subscribe", signals: ["time_s", "torque_measured_Nm"], format: "binary", max_samples_per_s: 90 });
+    expect(live.stats.maxSamplesPerS).toBe(90); // the health strip's tooltip says it
     live.setMaxSamplesPerS(90); // unchanged: nothing sent
     timers.advance(1000);
     expect(sockets[0]!.sent).toHaveLength(2);

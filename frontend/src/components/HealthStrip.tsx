@@ -37,7 +37,11 @@ function streamLine(store: LiveStore, streaming: boolean): { gateway: string; de
   const bad = stats?.badFrames ? `${stats.badFrames} unreadable frame${stats.badFrames > 1 ? "s" : ""}` : "";
   const rest = [rate, bad].filter(Boolean).join(" · ");
   const via = endpoint ? `endpoint ${endpoint}${store.link.url ? ` (${store.link.url})` : ""}` : "";
-  const title = [rest, gw?.text ?? "", via, bad && stats ? `last: ${stats.lastFrameError}` : ""].filter(Boolean).join(" · ");
+  const asked = stats?.maxSamplesPerS ? `asks ≤ ${stats.maxSamplesPerS} samples/s` : "";
+  const stride = store.streamStride ? `stride ${store.streamStride}` : "";
+  const title = [rest, gw?.text ?? "", via, asked, stride, bad && stats ? `last: ${stats.lastFrameError}` : ""]
+    .filter(Boolean)
+    .join(" · ");
   return { gateway, degraded: gw?.degraded ?? false, rest, title };
 }
 

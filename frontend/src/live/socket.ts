@@ -35,8 +35,9 @@ export interface LinkInfo {
   url?: string; // its URL (without the query)
 }
 
-/** What came over the socket: counts since the socket was made. */
+/** What came over the socket (counts since the socket was made) and what it asks. */
 export interface StreamStats {
+  maxSamplesPerS: number | null; // the decimation asked now [1/s] (null: the server's default)
   textMessages: number;
   binaryFrames: number;
   badFrames: number; // binary frames that did not follow the layout (dropped)
@@ -116,7 +117,7 @@ export class LiveSocket {
   private discovery = 0; // generation of the list asked (a stop or a newer ask drops the answer)
   info: LinkInfo = { state: "idle", attempt: 0, retryInMs: null, reason: "" };
   lastMessageAt: number | null = null;
-  readonly stats: StreamStats = { textMessages: 0, binaryFrames: 0, badFrames: 0, lastFrameError: "" };
+  readonly stats: StreamStats = { maxSamplesPerS: null, textMessages: 0, binaryFrames: 0, badFrames: 0, lastFrameError: "" };
 
   constructor(private readonly opts: LiveSocketOptions) {
     this.timers = opts.timers ?? defaultTimers;
@@ -126,17 +127,12 @@ export class LiveSocket {
     this.delayMs = this.initialMs;
     this.signals = opts.signals;
     this.format = opts.format ?? "binary";
-    this.maxSamplesPerS = opts.maxSamplesPerS ?? null;
+    this.maxSamplesPerS = this.stats.maxSamplesPerS = opts.maxSamplesPerS ?? null;
   }
 
   /** The endpoint of the connection in use or being tried (null: none yet). */
   get endpoint(): Candidate | null {
     return this.cycle[this.cycleIndex] ?? null;
-  }
-
-  /** The decimation in force (what the next connection and subscribe ask). */
-  get samplesPerSAsked(): number | null {
-    return this.maxSamplesPerS;
   }
 
   start(): void {
@@ -196,7 +192,7 @@ export class LiveSocket {
     this.pendingRate = v;
     this.rateTimer = this.timers.setTimeout(() => {
       this.rateTimer = null;
-      this.maxSamplesPerS = this.pendingRate;
+      this.maxSamplesPerS = this.stats.maxSamplesPerS = this.pendingRate;
       this.sendSubscribe();
     }, this.opts.debounceMs ?? 300);
   }
