@@ -2,7 +2,7 @@
  * Decoding of a binary batch frame (layout: frameTypes.ts) into the batch shape the store takes
  * from JSON (`StreamBatch`), so the store and the ring have one code path: `signals.time_s` a
  * Float64Array, the other signals Float32Arrays (NaN: not finite, which the ring stores as
- * it stores a JSON null), `min`/`max` numbers with null for NaN.
+ * it stores a JSON null), `min`/`max` numbers with null for NaN (or an infinity).
  *
  * The typed arrays are views on the message's ArrayBuffer (no copy): the float64 sections
  * start at a multiple of 8 by construction. A buffer that does not allow it (a view at an odd
@@ -61,8 +61,9 @@ export function payloadBytes(k: number, n: number): number {
   return 16 * k + 8 * n + 4 * n * (k - 1);
 }
 
+/** A min/max as the JSON batch has it: null for NaN (and for an infinity, which JSON cannot carry). */
 function nullable(v: number): number | null {
-  return Number.isNaN(v) ? null : v;
+  return Number.isFinite(v) ? v : null;
 }
 
 /** A copy of `bytes` in a fresh, 8-aligned, little-endian-readable buffer. */
