@@ -1,68 +1,12 @@
 import { describe, expect, it } from "vitest";
-import { LiveSocket, type LinkInfo, type Timers, type WebSocketLike } from "../src/live/socket";
-import type { LiveMessage } from "../src/live/messages";
-
-class FakeSocket implements WebSocketLike {
-  onopen: ((ev: unknown) => void) | null = null;
-  onclose: ((ev: { code: number; reason: string }) => void) | null = null;
-  onerror: ((ev: unknown) => void) | null = null;
-  onmessage: ((ev: { data: unknown }) => void) | null = null;
-  readyState = 0;
-  sent: string[] = [];
-  closed: number | null = null;
-  constructor(readonly url: string) {}
-  send(data: string) {
-    this.sent.push(data);
-  }
-  close(code = 1000) {
-    this.closed = code;
-    this.readyState = 3;
-  }
-  open() {
-    this.readyState = 1;
-    this.onopen?.({});
-  }
-  message(msg: object) {
-    this.onmessage?.({ data: JSON.stringify(msg) });
-  }
-  drop(code = 1006, reason = "") {
-    this.readyState = 3;
-    this.onclose?.({ code, reason });
-  }
-}
-
-class FakeTimers implements Timers {
-  t = 0;
-  private next = 1;
-  private pending = new Map<number, { at: number; fn: () => void }>();
-  setTimeout(fn: () => void, ms: number) {
-    const id = this.next++;
-    this.pending.set(id, { at: this.t + ms, fn });
-    return id;
-  }
-  clearTimeout(id: unknown) {
-    this.pending.delete(id as number);
-  }
-  now() {
-    return this.t;
-  }
-  advance(ms: number) {
-    const end = this.t + ms;
-    for (;;) {
-      const due = [...this.pending.entries()].filter(([, p]) => p.at <= end).sort((a, b) => a[1].at - b[1].at)[0];
-      if (!due) break;
-      this.pending.delete(due[0]);
-      this.t = due[1].at;
-      due[1].fn();
-    }
-    this.t = end;
-  }
-}
+import { LiveSocket, type LinkInfo } from "../src/live/socket";
+import type { StreamMessage } from "../src/live/frameTypes";
+import { FakeSocket, FakeTimers } from "./liveFakes";
 
 function setup() {
   const sockets: FakeSocket[] = [];
   const links: LinkInfo[] = [];
-  const messages: LiveMessage[] = [];
+  const messages: StreamMessage[] = [];
   const timers = new FakeTimers();
   let unauthorized = 0;
   const live = new LiveSocket({
@@ -93,7 +37,11 @@ describe("LiveSocket", () => {
     expect(JSON.parse(sockets[0]!.sent[0]!)).toEqual({
       type: "subscribe",
       signals: ["time_s", "speed_measured_rad_per_s"],
+      format: "binary",
+      max_samples_per_s: null,
     });
+    expect(sockets[0]!.url).toBe("ws://host/api/live?format=binary&signals=time_s,speed_measured_rad_per_s");
+    expect(sockets[0]!.binaryType).toBe("arraybuffer");
     sockets[0]!.message({ type: "state", run_id: null, state: {}, health: {}, alarms: [] });
     sockets[0]!.onmessage?.({ data: "not json" }); // ignored
     expect(messages).toHaveLength(1);
@@ -161,7 +109,12 @@ describe("LiveSocket", () => {
     live.start();
     sockets[0]!.open();
     live.subscribe(["*"]);
-    expect(JSON.parse(sockets[0]!.sent[1]!)).toEqual({ type: "subscribe", signals: ["*"] });
+    expect(JSON.parse(sockets[0]!.sent[1]!)).toEqual({
+      type: "subscribe",
+      signals: ["*"],
+      format: "binary",
+      max_samples_per_s: null,
+    });
     live.stop();
     expect(sockets[0]!.closed).toBe(1000);
     timers.advance(60_000);
