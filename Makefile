@@ -68,8 +68,11 @@ openapi: $(STAMP)
 	$(BIN)/python scripts/dump_openapi.py
 	cd frontend && $(NPM) run gen:api
 
+# then the live fan-out (tests/benchmarks/live_fanout_bench.py): 20/100/500 viewers of a live
+# HILS run, embedded JSON and binary, and through NATS (/usr/sbin/nats-server) + two gateways
 bench: $(STAMP) frontend/dist/index.html chromium compile
 	$(BIN)/python -m tests.benchmarks.run_all
+	$(BIN)/python -m tests.benchmarks.live_fanout_bench
 
 lint: $(STAMP)
 	$(BIN)/ruff check backend tests

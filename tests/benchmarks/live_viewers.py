@@ -41,6 +41,7 @@ import argparse
 import asyncio
 import json
 import os
+import re
 import struct
 import sys
 import time
@@ -97,7 +98,10 @@ def batch_arrays(frame: bytes) -> tuple[dict[str, Any], dict[str, dict[str, floa
     rest = at + 8 * (2 * k + n)
     if k > 1:
         cols[1:] = np.frombuffer(frame, "<f4", n * (k - 1), rest).reshape(k - 1, n)
-    bounds = {"min": dict(zip(names, lo.tolist())), "max": dict(zip(names, hi.tolist()))}
+    bounds = {
+        "min": dict(zip(names, lo.tolist(), strict=True)),
+        "max": dict(zip(names, hi.tolist(), strict=True)),
+    }
     return header, bounds, cols
 
 
@@ -106,34 +110,21 @@ def latency_s(header: dict[str, Any], receipt_s: float) -> float:
     return receipt_s - float(header["server_time_s"])
 
 
-def _number_after(text: str, key: str) -> float | None:
-    i = text.find(key)
-    if i < 0:
-        return None
-    i += len(key)
-    j = i
-    while j < len(text) and text[j] not in ",}":
-        j += 1
-    try:
-        return float(text[i:j])
-    except ValueError:
-        return None
+# pydantic's model_dump_json of a LiveBatch: compact, fields in the model's order
+BATCH_PREFIX = re.compile(r'\{"type":"batch","run_id":"[^"]*","seq":(\d+),"server_time_s":([^,}]+)')
 
 
 def text_batch_fields(text: str) -> tuple[int, float] | None:
     """``(seq, server_time_s)`` of a JSON batch message (None: not a batch). Reads the two
-    fields without parsing the batch's columns; falls back to ``json.loads``."""
-    if not text.startswith('{"type":"batch"'):
-        if '"batch"' not in text[:40]:
-            return None
-        msg = json.loads(text)
-        return (int(msg["seq"]), float(msg["server_time_s"])) if msg["type"] == "batch" else None
-    seq = _number_after(text, '"seq":')
-    t = _number_after(text, '"server_time_s":')
-    if seq is None or t is None:
-        msg = json.loads(text)
-        return int(msg["seq"]), float(msg["server_time_s"])
-    return int(seq), t
+    fields from the text's start without parsing the batch's columns; ``json.loads`` when the
+    text is not laid out as the console writes it."""
+    m = BATCH_PREFIX.match(text)
+    if m is not None:
+        return int(m.group(1)), float(m.group(2))
+    if '"batch"' not in text[:64]:
+        return None
+    msg = json.loads(text)
+    return (int(msg["seq"]), float(msg["server_time_s"])) if msg.get("type") == "batch" else None
 
 
 @dataclass
@@ -215,6 +206,7 @@ async def run_viewer(
     token: str,
     fmt: str,
     max_samples_per_s: float | None,
+    compression: str,
     gate: asyncio.Semaphore,
     ready: asyncio.Event,
     stop: asyncio.Event,
@@ -227,7 +219,11 @@ async def run_viewer(
     try:
         async with gate:
             ws = await asyncio.wait_for(
-                connect(viewer_url(v.url, token, fmt, max_samples_per_s), max_size=2**24),
+                connect(
+                    viewer_url(v.url, token, fmt, max_samples_per_s),
+                    max_size=2**24,
+                    compression=None if compression == "none" else "deflate",
+                ),
                 CONNECT_TIMEOUT_S,
             )
             await ws.send(json.dumps(subscribe))
@@ -238,7 +234,7 @@ async def run_viewer(
         v.close_code = exc.rcvd.code if exc.rcvd else None
         v.error = f"closed at connect: {v.close_code} {exc.rcvd.reason if exc.rcvd else ''}"
         return
-    except (OSError, TimeoutError, Exception) as exc:  # noqa: BLE001 (reported, not raised)
+    except Exception as exc:  # reported in the ready line, not raised
         v.error = f"connect: {type(exc).__name__}: {exc}"
         return
     finally:
@@ -277,9 +273,11 @@ async def main_async(args: argparse.Namespace) -> None:
     events = [asyncio.Event() for _ in viewers]
     tasks = [
         asyncio.create_task(
-            run_viewer(v, args.token, args.format, args.max_samples_per_s, gate, e, stop)
+            run_viewer(
+                v, args.token, args.format, args.max_samples_per_s, args.compression, gate, e, stop
+            )
         )
-        for v, e in zip(viewers, events)
+        for v, e in zip(viewers, events, strict=True)
     ]
     await asyncio.gather(*(e.wait() for e in events))
     errors = sorted({v.error for v in viewers if v.error})
@@ -312,6 +310,8 @@ def main() -> None:
     ap.add_argument("--viewers", type=int, required=True)
     ap.add_argument("--format", choices=("json", "binary"), default="json")
     ap.add_argument("--max-samples-per-s", type=float, default=None)
+    ap.add_argument("--compression", choices=("deflate", "none"), default="deflate",
+                    help="permessage-deflate offered (as browsers do) or not")  # fmt: skip
     ap.add_argument("--cpus", default="", help="CPUs to run on, e.g. 0 (default: unchanged)")
     args = ap.parse_args()
     if args.cpus:

@@ -9,7 +9,6 @@ import struct
 
 import numpy as np
 import pytest
-
 from tests.benchmarks.live_viewers import (
     Viewer,
     batch_arrays,
@@ -85,7 +84,8 @@ def test_a_frame_of_the_wrong_shape_is_refused() -> None:
 def test_json_batch_fields_and_viewer_counts() -> None:
     batch = {"type": "batch", "run_id": "r", "seq": 7, "server_time_s": 1766050000.5,
              "pushed_time_s": None, "newest_push_s": None, "rows_in_batch": 33, "stride": 5,
-             "signals": {"time_s": [1.0]}, "min": {"time_s": 1.0}, "max": {"time_s": 1.0}}  # fmt: skip
+             "signals": {"time_s": [1.0]}, "min": {"time_s": 1.0},
+             "max": {"time_s": 1.0}}  # fmt: skip
     text = json.dumps(batch, separators=(",", ":"))  # as pydantic's model_dump_json
     assert text_batch_fields(text) == (7, 1766050000.5)
     assert text_batch_fields(json.dumps(batch)) == (7, 1766050000.5)  # spaced: the fallback
