@@ -45,6 +45,18 @@ def cpu_s(pids: list[int]) -> float:
     return total / CLK_TCK
 
 
+def run_queue_wait_s(pids: list[int]) -> float:
+    """Time the processes' threads were runnable but waiting for a CPU [s]: the second field
+    of ``/proc/<pid>/task/<tid>/schedstat`` [ns], summed (threads that ended are not counted).
+    High beside a low CPU share: the process is starved by the host, not busy or blocked."""
+    total = 0
+    for pid in pids:
+        for stat in Path(f"/proc/{pid}/task").glob("*/schedstat"):
+            with contextlib.suppress(OSError, IndexError, ValueError):
+                total += int(stat.read_text().split()[1])
+    return total / 1e9
+
+
 @dataclass
 class Monitor:
     """One JSON viewer of ``/api/live`` subscribed to ``missed_periods`` (a thread, the sync

@@ -56,6 +56,7 @@ from tests.benchmarks.live_bench_support import (
     ViewerGroup,
     cpu_s,
     run_campaign,
+    run_queue_wait_s,
 )
 from tests.e2e.support import ApiFailure, ConsoleServer
 
@@ -66,7 +67,7 @@ GOAL_RATE_HZ = 29.0  # every viewer of 100: 30 batches/s nominal, one tick of ji
 GOAL_P99_100_MS = 100.0
 GOAL_P99_500_BROKER_MS = 250.0
 SETTLE_S = 2.0  # after every viewer connected, before the window
-RUN_START_TIMEOUT_S = 180.0
+RUN_START_TIMEOUT_S = 600.0  # the run's start compiles the kernels when numba's cache is cold
 
 
 def require_new_protocol(srv: ConsoleServer, token: str) -> dict[str, Any]:
@@ -81,9 +82,9 @@ def require_new_protocol(srv: ConsoleServer, token: str) -> dict[str, Any]:
 
 
 def steps_duration_s(counts: tuple[int, ...], window_s: float) -> float:
-    """Plant time the run must last for every step: connect (~50 viewers/s), settle, window,
-    collect, plus the bring-up margin [s]."""
-    return sum(n / 50.0 + SETTLE_S + window_s + 6.0 for n in counts) + 20.0
+    """Plant time the run must last for every step: connect (~20 viewers/s on a loaded host),
+    settle, window, collect and close, plus a margin [s]; the run is stopped after the last."""
+    return sum(n / 20.0 + SETTLE_S + window_s + 10.0 for n in counts) + 20.0
 
 
 def measure_step(
@@ -104,12 +105,14 @@ def measure_step(
             raise RuntimeError(f"{n - ready['connected']} of {n} viewers did not connect: "
                                f"{ready['errors']}")  # fmt: skip
         time.sleep(SETTLE_S)
+        wait0 = run_queue_wait_s(pids["console"])
         before = {k: cpu_s(v) for k, v in {**pids, "load": group.pids}.items()}
         t0 = time.time()
         group.start()
         time.sleep(window_s)
         t1 = time.time()
         after = {k: cpu_s(v) for k, v in {**pids, "load": group.pids}.items()}
+        wait1 = run_queue_wait_s(pids["console"])
         results = group.stop()
     finally:
         group.close()
@@ -123,6 +126,7 @@ def measure_step(
     rates = np.array([v["rate_hz"] for v in viewers])
     wall = t1 - t0
     cpu = {k: 100.0 * (after[k] - before[k]) / wall for k in after}
+    cpu["console_wait"] = 100.0 * (wait1 - wait0) / wall
     return {
         "mode": mode, "viewers": n, "window_s": wall,
         "rate_median": float(np.median(rates)), "rate_min": float(rates.min()),
@@ -214,7 +218,8 @@ def _ms(x: float) -> str:
 
 
 HEADER = ["mode", "viewers", "batches/s per viewer median / min", "latency p50 / p99 / max ms",
-          "resyncs", "seq gaps", "disconnects", "console CPU %", "gateways CPU % (nats)",
+          "resyncs", "seq gaps", "disconnects", "console CPU % (waiting for a CPU %)",
+          "gateways CPU % (nats)",
           "load generator CPU %", "missed periods", "goal", "met"]  # fmt: skip
 
 
@@ -231,7 +236,8 @@ def table_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
         out.append([
             r["mode"], str(r["viewers"]), f"{r['rate_median']:.1f} / {r['rate_min']:.1f}",
             f"{_ms(r['p50'])} / {_ms(r['p99'])} / {_ms(r['max'])}", str(r["resyncs"]),
-            str(r["gaps"]), str(r["disconnects"]), f"{cpu['console']:.0f}", gw,
+            str(r["gaps"]), str(r["disconnects"]),
+            f"{cpu['console']:.0f} ({cpu['console_wait']:.0f})", gw,
             f"{cpu['load']:.0f}", f"{r['missed']}{ended}", *goal(r),
         ])  # fmt: skip
     return out
