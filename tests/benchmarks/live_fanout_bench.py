@@ -137,7 +137,7 @@ def measure_step(
         "gaps": sum(v["seq_gaps"] for v in viewers),
         "disconnects": sum(v["disconnected"] for v in viewers),
         "cpu": cpu, "missed": monitor.missed_between(t0, t1),
-        "run_ended": monitor.ended_before(t1),
+        "run_ended": monitor.ended_before(t1), "load_1min": os.getloadavg()[0],
     }  # fmt: skip
 
 
@@ -191,9 +191,16 @@ def run_mode(mode: str, counts: tuple[int, ...], window_s: float, processes: int
                 if monitor.ended_before(time.time()):
                     rows.append({"mode": mode, "viewers": n, "skipped": "the run had ended"})
                     continue
-                rows.append(
-                    measure_step(mode, n, urls, viewer_token, window_s, monitor, pids, processes)
-                )
+                try:
+                    rows.append(
+                        measure_step(
+                            mode, n, urls, viewer_token, window_s, monitor, pids, processes
+                        )
+                    )
+                except RuntimeError as exc:  # viewers that did not connect, a generator that died
+                    if isinstance(exc, NotSupported):
+                        raise
+                    rows.append({"mode": mode, "viewers": n, "skipped": str(exc)[:300]})
                 time.sleep(1.0)  # the closed viewers gone before the next step
         record = run.record
     return {"mode": mode, "rows": rows, "record": record, "load": (load0, os.getloadavg())}
@@ -220,7 +227,8 @@ def _ms(x: float) -> str:
 HEADER = ["mode", "viewers", "batches/s per viewer median / min", "latency p50 / p99 / max ms",
           "resyncs", "seq gaps", "disconnects", "console CPU % (waiting for a CPU %)",
           "gateways CPU % (nats)",
-          "load generator CPU %", "missed periods", "goal", "met"]  # fmt: skip
+          "load generator CPU %", "missed periods", "host load (1 min)", "goal",
+          "met"]  # fmt: skip
 
 
 def table_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
@@ -238,7 +246,8 @@ def table_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
             f"{_ms(r['p50'])} / {_ms(r['p99'])} / {_ms(r['max'])}", str(r["resyncs"]),
             str(r["gaps"]), str(r["disconnects"]),
             f"{cpu['console']:.0f} ({cpu['console_wait']:.0f})", gw,
-            f"{cpu['load']:.0f}", f"{r['missed']}{ended}", *goal(r),
+            f"{cpu['load']:.0f}", f"{r['missed'] if r['missed'] >= 0 else 'unknown'}{ended}",
+            f"{r['load_1min']:.1f}", *goal(r),
         ])  # fmt: skip
     return out
 
