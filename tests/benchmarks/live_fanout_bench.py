@@ -5,8 +5,12 @@ One HILS run per mode (the demo HILS campaign created over REST with enough repe
 the viewer counts stepped inside it. Per step: the viewers connect (``live_viewers.py``,
 ``PROCESSES`` processes pinned off the real-time worker's CPU), settle, then for ``window_s``
 count batches and their latency (receipt - ``server_time_s``); the step's row gives batches/s
-per viewer (median, min), pooled latency p50/p99/max, resyncs, disconnects, the CPU of the
-console process, of the gateways and of the load generator (utime + stime of ``/proc/<pid>/stat``
+per viewer (median, min), the run's rows per second the slowest viewer's batches covered
+(``rows_in_batch`` summed: 1000 at 1 kHz when no rows are lost, merged ticks included), pooled
+latency p50/p99/max, resyncs, ``seq`` gaps, batches a gateway marked degraded, disconnects, the
+CPU of the console process (beside it the time its threads waited for a CPU, from
+``/proc/<pid>/task/*/schedstat``: a starved console shows a high wait at a low CPU share), of
+the gateways and nats-server and of the load generator (utime + stime of ``/proc/<pid>/stat``
 over the window, % of one core) and the HILS run's missed periods in the window: the worker's
 own cumulative ``missed_periods`` column, read from the batches of a monitor connection
 (subscribed to that column; a batch's max is the counter at its newest row) and windowed by
@@ -130,6 +134,9 @@ def measure_step(
     return {
         "mode": mode, "viewers": n, "window_s": wall,
         "rate_median": float(np.median(rates)), "rate_min": float(rates.min()),
+        "rows_min": min(v["rows_per_s"] for v in viewers),
+        "degraded": sum(v["degraded_batches"] for v in viewers),
+        "reasons": sorted({x for v in viewers for x in v["gateway_reasons"]}),
         "p50": float(np.percentile(lat, 50)) if len(lat) else math.nan,
         "p99": float(np.percentile(lat, 99)) if len(lat) else math.nan,
         "max": float(lat.max()) if len(lat) else math.nan,
@@ -224,11 +231,12 @@ def _ms(x: float) -> str:
     return f"{x:.0f}" if x >= 10 else f"{x:.1f}"
 
 
-HEADER = ["mode", "viewers", "batches/s per viewer median / min", "latency p50 / p99 / max ms",
-          "resyncs", "seq gaps", "disconnects", "console CPU % (waiting for a CPU %)",
-          "gateways CPU % (nats)",
-          "load generator CPU %", "missed periods", "host load (1 min)", "goal",
-          "met"]  # fmt: skip
+HEADER = [
+    "mode", "viewers", "batches/s per viewer median / min", "rows/s per viewer min",
+    "latency p50 / p99 / max ms", "resyncs", "seq gaps", "degraded batches", "disconnects",
+    "console CPU % (waiting for a CPU %)", "gateways CPU % (nats)", "load generator CPU %",
+    "missed periods", "host load (1 min)", "goal", "met",
+]  # fmt: skip
 
 
 def table_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
@@ -243,8 +251,8 @@ def table_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
         ended = " (run ended)" if r["run_ended"] else ""
         out.append([
             r["mode"], str(r["viewers"]), f"{r['rate_median']:.1f} / {r['rate_min']:.1f}",
-            f"{_ms(r['p50'])} / {_ms(r['p99'])} / {_ms(r['max'])}", str(r["resyncs"]),
-            str(r["gaps"]), str(r["disconnects"]),
+            f"{r['rows_min']:.0f}", f"{_ms(r['p50'])} / {_ms(r['p99'])} / {_ms(r['max'])}",
+            str(r["resyncs"]), str(r["gaps"]), str(r["degraded"]), str(r["disconnects"]),
             f"{cpu['console']:.0f} ({cpu['console_wait']:.0f})", gw,
             f"{cpu['load']:.0f}", f"{r['missed'] if r['missed'] >= 0 else 'unknown'}{ended}",
             f"{r['load_1min']:.1f}", *goal(r),
@@ -263,6 +271,9 @@ def print_mode(table: Callable[..., None], res: dict[str, Any], window_s: float)
         HEADER,
         table_rows(res["rows"]),
     )
+    for r in res["rows"]:
+        if r.get("reasons"):
+            print(f"{r['mode']} {r['viewers']}: gateways degraded: {'; '.join(r['reasons'][:3])}")
     print(
         f"run {rec.get('id')}: {rec.get('status')} ({rec.get('cause')}); whole run: "
         f"missed_periods {stats.get('missed_periods')}, overruns {stats.get('overruns')}, "

@@ -15,9 +15,9 @@ one JSON line per event on stdout:
   hello (or gave up connecting);
 - after ``start`` on stdin: the measurement window begins (counts reset);
 - after ``stop`` on stdin: ``{"event": "result", "window_s", "viewers": [per viewer: batches,
-  rate_hz, p50_ms, p99_ms, max_ms, resyncs, seq_gaps, disconnected, close_code, text_batches,
-  binary_batches], "latencies_ms": [every batch's latency in the window, all viewers]}``, then
-  the viewers close and the process exits.
+  rate_hz, rows_per_s, degraded_batches, gateway_reasons, p50_ms, p99_ms, max_ms, resyncs,
+  seq_gaps, disconnected, close_code, text_batches, binary_batches], "latencies_ms": [every
+  batch's latency in the window, all viewers]}``, then the viewers close and the process exits.
 
 Latency of a batch = receipt wall time (``time.time()`` when the message is read) minus the
 batch's ``server_time_s`` (the server's wall clock when it encoded the batch; same host, same
@@ -46,7 +46,7 @@ import struct
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 from urllib.parse import urlencode
 
 import numpy as np
@@ -110,21 +110,42 @@ def latency_s(header: dict[str, Any], receipt_s: float) -> float:
     return receipt_s - float(header["server_time_s"])
 
 
+class BatchFields(NamedTuple):
+    """What a viewer counts of a batch."""
+
+    seq: int
+    server_time_s: float  # the server's wall clock when it encoded the batch [s since the epoch]
+    rows_in_batch: int  # rows that arrived before striding (merged ticks: all of theirs)
+    degraded: bool  # a gateway's health says it fell behind (merges ticks)
+
+
+def header_fields(header: dict[str, Any]) -> BatchFields:
+    """The counted fields of a batch's header (binary) or whole message (JSON)."""
+    gateway = header.get("gateway") or {}
+    return BatchFields(int(header["seq"]), float(header["server_time_s"]),
+                       int(header["rows_in_batch"]), bool(gateway.get("degraded")))  # fmt: skip
+
+
 # pydantic's model_dump_json of a LiveBatch: compact, fields in the model's order
 BATCH_PREFIX = re.compile(r'\{"type":"batch","run_id":"[^"]*","seq":(\d+),"server_time_s":([^,}]+)')
+ROWS_IN_BATCH = re.compile(r'"rows_in_batch":(\d+)')
+LOOK_AHEAD_CHARS = 200  # from server_time_s to rows_in_batch: two timestamps
 
 
-def text_batch_fields(text: str) -> tuple[int, float] | None:
-    """``(seq, server_time_s)`` of a JSON batch message (None: not a batch). Reads the two
-    fields from the text's start without parsing the batch's columns; ``json.loads`` when the
-    text is not laid out as the console writes it."""
+def text_batch_fields(text: str) -> BatchFields | None:
+    """The counted fields of a JSON batch message (None: not a batch), read from the text
+    without parsing the batch's columns; ``json.loads`` when the text is not laid out as the
+    console writes it."""
     m = BATCH_PREFIX.match(text)
     if m is not None:
-        return int(m.group(1)), float(m.group(2))
+        rows = ROWS_IN_BATCH.search(text, m.end(), m.end() + LOOK_AHEAD_CHARS)
+        if rows is not None:
+            degraded = '"degraded":true' in text
+            return BatchFields(int(m.group(1)), float(m.group(2)), int(rows.group(1)), degraded)
     if '"batch"' not in text[:64]:
         return None
     msg = json.loads(text)
-    return (int(msg["seq"]), float(msg["server_time_s"])) if msg.get("type") == "batch" else None
+    return header_fields(msg) if msg.get("type") == "batch" else None
 
 
 @dataclass
@@ -134,6 +155,8 @@ class Viewer:
     url: str
     counting: bool = False
     batches: int = 0
+    rows: int = 0  # rows_in_batch summed: the run's rows this viewer's batches covered
+    degraded_batches: int = 0
     text_batches: int = 0
     binary_batches: int = 0
     resyncs: int = 0
@@ -144,32 +167,40 @@ class Viewer:
     close_code: int | None = None
     error: str | None = None
     latencies_ms: list[float] = field(default_factory=list)
+    gateway_reasons: set[str] = field(default_factory=set)
 
     def reset(self) -> None:
-        self.batches = self.text_batches = self.binary_batches = 0
+        self.batches = self.rows = self.degraded_batches = 0
+        self.text_batches = self.binary_batches = 0
+        self.gateway_reasons = set()
         self.resyncs = self.seq_gaps = 0
         self.latencies_ms = []
 
-    def on_batch(self, seq: int, server_time_s: float, receipt_s: float, binary: bool) -> None:
-        if self.last_seq is not None and seq > self.last_seq + 1 and self.counting:
-            self.seq_gaps += seq - self.last_seq - 1
-        self.last_seq = seq
+    def on_batch(self, f: BatchFields, receipt_s: float, binary: bool) -> None:
+        if self.last_seq is not None and f.seq > self.last_seq + 1 and self.counting:
+            self.seq_gaps += f.seq - self.last_seq - 1
+        self.last_seq = f.seq
         if not self.counting:
             return
         self.batches += 1
+        self.rows += f.rows_in_batch
+        self.degraded_batches += f.degraded
         self.binary_batches += binary
         self.text_batches += not binary
-        self.latencies_ms.append(1e3 * (receipt_s - server_time_s))
+        self.latencies_ms.append(1e3 * (receipt_s - f.server_time_s))
 
     def on_message(self, msg: str | bytes, receipt_s: float) -> None:
         if isinstance(msg, bytes):
             h = batch_header(msg)
             if h.get("type") == "batch":
-                self.on_batch(int(h["seq"]), float(h["server_time_s"]), receipt_s, True)
+                self.on_batch(header_fields(h), receipt_s, True)
+                reason = (h.get("gateway") or {}).get("reason")
+                if reason and self.counting:
+                    self.gateway_reasons.add(str(reason)[:200])
             return
         fields = text_batch_fields(msg)
         if fields is not None:
-            self.on_batch(*fields, receipt_s, False)
+            self.on_batch(fields, receipt_s, False)
         elif msg.startswith('{"type":"resync"') and self.counting:
             self.resyncs += 1
 
@@ -180,6 +211,9 @@ class Viewer:
             "url": self.url,
             "batches": self.batches,
             "rate_hz": self.batches / window_s,
+            "rows_per_s": self.rows / window_s,
+            "degraded_batches": self.degraded_batches,
+            "gateway_reasons": sorted(self.gateway_reasons),
             "p50_ms": pct(50),
             "p99_ms": pct(99),
             "max_ms": float(lat.max()) if len(lat) else None,

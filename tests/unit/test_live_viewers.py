@@ -25,7 +25,9 @@ SPEED = [101.25, 102.5, float("nan")]  # NaN: a non-finite value
 TORQUE = [-310.0, -305.125, -300.0625]  # exact in float32
 
 
-def frame(server_time_s: float = 1_766_050_000.125, gateway: bool = False) -> bytes:
+def frame(
+    server_time_s: float = 1_766_050_000.125, gateway: bool = False, degraded: bool = False
+) -> bytes:
     """magic, uint32 H, H bytes of JSON, zeros to a multiple of 8, min[k], max[k] float64,
     time_s[n] float64, each other signal float32[n], all little-endian."""
     header: dict[str, object] = {
@@ -34,8 +36,9 @@ def frame(server_time_s: float = 1_766_050_000.125, gateway: bool = False) -> by
         "rows_in_batch": 15, "stride": 5, "rows": 3, "signals": SIGNALS,
     }  # fmt: skip
     if gateway:
+        reason = "fell behind: ticks merged" if degraded else None
         header["gateway"] = {"name": "gateway-1", "rate_hz": 30.0, "nominal_rate_hz": 30.0,
-                             "degraded": False, "reason": None}  # fmt: skip
+                             "degraded": degraded, "reason": reason}  # fmt: skip
     text = json.dumps(header).encode()
     out = b"HLB1" + struct.pack("<I", len(text)) + text
     out += b"\0" * (-len(out) % 8)
@@ -87,19 +90,26 @@ def test_json_batch_fields_and_viewer_counts() -> None:
              "signals": {"time_s": [1.0]}, "min": {"time_s": 1.0},
              "max": {"time_s": 1.0}}  # fmt: skip
     text = json.dumps(batch, separators=(",", ":"))  # as pydantic's model_dump_json
-    assert text_batch_fields(text) == (7, 1766050000.5)
-    assert text_batch_fields(json.dumps(batch)) == (7, 1766050000.5)  # spaced: the fallback
+    assert text_batch_fields(text) == (7, 1766050000.5, 33, False)
+    assert text_batch_fields(json.dumps(batch)) == (7, 1766050000.5, 33, False)  # the fallback
+    gw = {"name": "gateway-2", "rate_hz": 12.0, "nominal_rate_hz": 30.0, "degraded": True,
+          "reason": "behind"}  # fmt: skip
+    degraded = json.dumps({**batch, "gateway": gw}, separators=(",", ":"))
+    assert text_batch_fields(degraded) == (7, 1766050000.5, 33, True)
     assert text_batch_fields('{"type":"state","server_time_s":1.0}') is None
 
     v = Viewer("ws://x/api/live")
     v.on_message(text, 1766050000.6)  # before the window: not counted
     v.counting = True
     v.on_message(text.replace('"seq":7', '"seq":8'), 1766050000.52)
-    v.on_message(frame(1766050000.55).replace(b'"seq": 42', b'"seq": 11'), 1766050000.6)
+    f = frame(1766050000.55, gateway=True, degraded=True).replace(b'"seq": 42', b'"seq": 11')
+    v.on_message(f, 1766050000.6)
     v.on_message('{"type":"resync","dropped":1}', 1766050000.7)
     s = v.summary(window_s=2.0)
     assert (s["batches"], s["text_batches"], s["binary_batches"]) == (2, 1, 1)
     assert s["seq_gaps"] == 2 and s["resyncs"] == 1 and s["rate_hz"] == 1.0
+    assert s["rows_per_s"] == (33 + 15) / 2.0 and s["degraded_batches"] == 1
+    assert s["gateway_reasons"] == ["fell behind: ticks merged"]
     assert np.allclose(v.latencies_ms, [20.0, 50.0], atol=1e-3)
     assert s["max_ms"] == pytest.approx(50.0, abs=1e-3)
 
