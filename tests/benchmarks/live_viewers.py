@@ -283,6 +283,9 @@ async def run_viewer(
             v.close_code = exc.rcvd.code if exc.rcvd else None
     except asyncio.CancelledError:
         pass
+    except ValueError as exc:  # a frame that is not the layout: reported, the viewer stops
+        v.error = f"decode: {exc}"
+        v.disconnected = True
     finally:
         await ws.close()
 
