@@ -76,7 +76,7 @@ openapi: $(STAMP)
 
 # then the live fan-out (tests/benchmarks/live_fanout_bench.py): 20/100/500 viewers of a live
 # HILS run, embedded JSON and binary, and through NATS (/usr/sbin/nats-server) + two gateways
-bench: $(STAMP) frontend/dist/index.html chromium compile
+bench: $(STAMP) frontend/dist/index.html chromium nats compile
 	$(BIN)/python -m tests.benchmarks.run_all
 	$(BIN)/python -m tests.benchmarks.field_import_bench
 	@# calibration: one least-squares iteration (base point + a 3-column Jacobian) on 1 and 2 Dask workers

@@ -1,6 +1,6 @@
 """Calibrations in the console (routes/calibrations.py, hils.app.calibrations): roles; bad
-documents answered 422 at their field; 409 beside a study and a HILS run (and a HILS start
-refused while one runs); a small calibration through to ``done`` on a 1-worker LocalCluster
+documents answered 422 at their field; 409 beside a study and a HILS run (and a study and a
+HILS start refused while one runs); a small calibration through to ``done`` on a 1-worker LocalCluster
 with its result, overlay and machine version; a calibration left running at a restart is
 interrupted.
 
@@ -185,6 +185,9 @@ def test_refused_beside_a_study_or_a_hils_run(client, login, monkeypatch):
         hils = campaign_ids(client, op)["demo-hils"]
         r = client.post(f"/api/campaigns/{hils}/runs", headers=op)
         assert r.status_code == 409 and "calibration 'busy'" in r.json()["detail"], r.text
+        sid = client.get("/api/studies", headers=eng).json()[0]["id"]  # a seeded demo study
+        r = client.post(f"/api/studies/{sid}/run", headers=eng)
+        assert r.status_code == 409 and "calibration 'busy'" in r.text, r.text
     finally:
         client.app.state.calibration_manager.job = None
     r = client.post(f"/api/campaigns/{hils}/runs", headers=op)

@@ -137,6 +137,7 @@ def cycle_summary(name: str, models_dir: Path) -> CycleSummary:
         rows=len(c.time_s),
         swing_angle_deg=round(angle, 3) if angle is not None else None,
         peak_motor_speed_rad_per_s=float(np.abs(c.column("motor_speed_target_rad_per_s")).max()),
+        reference_signals=list(c.metadata.get("provenance", {}).get("reference_signals", [])),
     )
 
 

@@ -191,6 +191,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         app.state.study_manager = studies
         calibrations = CalibrationManager(settings, session_factory, manager, studies)
         app.state.calibration_manager = calibrations
+        studies.calibrations = calibrations  # one at a time on the study engine's cluster
         # a HILS start is refused while a study or a calibration has the CPUs
         manager.studies = HilsBlockers(studies, calibrations)
         scene = SceneService(settings)

@@ -891,6 +891,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/live/endpoints": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Endpoints
+         * @description Where viewers connect: the gateways (one at random, then the next on close or failure,
+         *     last the fallback, this console's own ``/api/live``).
+         */
+        get: operations["endpoints_api_live_endpoints_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/metrics": {
         parameters: {
             query?: never;
@@ -1334,6 +1355,220 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/calibration-parameters": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Calibration Parameters
+         * @description The machine's declared keys, with units, declared ranges and its current values.
+         */
+        get: operations["list_calibration_parameters_api_calibration_parameters_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/calibrations": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Calibrations
+         * @description Newest first.
+         */
+        get: operations["list_calibrations_api_calibrations_get"];
+        put?: never;
+        /** Start Calibration */
+        post: operations["start_calibration_api_calibrations_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/calibrations/{calibration_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Calibration */
+        get: operations["get_calibration_api_calibrations__calibration_id__get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/calibrations/{calibration_id}/cancel": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Cancel Calibration
+         * @description Stop the running calibration between two evaluation batches (``cancelled`` then).
+         */
+        post: operations["cancel_calibration_api_calibrations__calibration_id__cancel_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/calibrations/{calibration_id}/overlay": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Calibration Overlay
+         * @description Measured, before and after over the window, on one decimated time axis.
+         */
+        get: operations["calibration_overlay_api_calibrations__calibration_id__overlay_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/cycle-imports": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Upload
+         * @description Store a measured log (the raw bytes as the body) and list its channels.
+         */
+        post: operations["upload_api_cycle_imports_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/cycle-imports/{id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get One */
+        get: operations["get_one_api_cycle_imports__id__get"];
+        put?: never;
+        post?: never;
+        /** Delete */
+        delete: operations["delete_api_cycle_imports__id__delete"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/cycle-imports/{id}/preview": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Preview
+         * @description The cycle (and measured reference) the mapping makes of the log, decimated.
+         */
+        post: operations["preview_api_cycle_imports__id__preview_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/cycle-imports/{id}/save": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Save
+         * @description Write the cycle, its sidecar and its measured reference into the models directory.
+         */
+        post: operations["save_api_cycle_imports__id__save_post"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/cycles/{name}/reference": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Reference */
+        get: operations["reference_api_cycles__name__reference_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/runs/{run_id}/measured": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Measured
+         * @description The run against its cycle's measured reference (default signals: every reference
+         *     signal the run has), the measurement shifted by its estimated delay.
+         */
+        get: operations["measured_api_runs__run_id__measured_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -1570,6 +1805,191 @@ export interface components {
             bench?: {
                 [key: string]: unknown;
             } | null;
+        };
+        /** BridgedGapPublic */
+        BridgedGapPublic: {
+            /** Channel */
+            channel: string;
+            /**
+             * Start S
+             * @description cycle time [s]
+             */
+            start_s: number;
+            /** End S */
+            end_s: number;
+        };
+        /** Calibration */
+        Calibration: {
+            /** Id */
+            id: number;
+            /** Name */
+            name: string;
+            /** Machine */
+            machine: string;
+            /** Cycle */
+            cycle: string;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "queued" | "running" | "done" | "failed" | "cancelled" | "interrupted";
+            /** Document */
+            document: {
+                [key: string]: unknown;
+            };
+            /** Error */
+            error: string | null;
+            /** Created By */
+            created_by: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Started At */
+            started_at: string | null;
+            /** Ended At */
+            ended_at: string | null;
+            progress: components["schemas"]["CalibrationProgress"];
+            result: components["schemas"]["CalibrationResult"] | null;
+        };
+        /**
+         * CalibrationDocument
+         * @description Body of POST /api/calibrations.
+         */
+        CalibrationDocument: {
+            /**
+             * Document
+             * @description the calibration document (calibration, parameters, signals)
+             */
+            document: {
+                [key: string]: unknown;
+            };
+        };
+        /**
+         * CalibrationOverlay
+         * @description The window's signals, min/max-decimated on one time axis (``app/traces/decimate.py``).
+         */
+        CalibrationOverlay: {
+            /** Time S */
+            time_s: number[];
+            /** Units */
+            units: {
+                [key: string]: string;
+            };
+            /** Measured */
+            measured: {
+                [key: string]: (number | null)[];
+            };
+            /** Before */
+            before: {
+                [key: string]: (number | null)[];
+            };
+            /** After */
+            after: {
+                [key: string]: (number | null)[];
+            };
+        };
+        /**
+         * CalibrationParameter
+         * @description A declared key of a machine: what a calibration may fit, and its value now.
+         */
+        CalibrationParameter: {
+            /** Key */
+            key: string;
+            /** Unit */
+            unit: string;
+            /** Description */
+            description: string;
+            /**
+             * Min
+             * @description the declared minimum [unit] (null: unbounded)
+             */
+            min: number | null;
+            /**
+             * Max
+             * @description the declared maximum [unit] (null: unbounded)
+             */
+            max: number | null;
+            /**
+             * Value
+             * @description the machine file's value (else the declared default)
+             */
+            value: number;
+        };
+        /** CalibrationProgress */
+        CalibrationProgress: {
+            /**
+             * Evaluations
+             * @description simulations run so far
+             */
+            evaluations: number;
+            /** Max Evaluations */
+            max_evaluations: number;
+            /**
+             * Iteration
+             * @description Jacobians (least squares) or generations (evolution)
+             */
+            iteration: number;
+            /**
+             * Cost
+             * @description 0.5 sum r^2 of the last evaluation
+             */
+            cost: number | null;
+            /** Best Cost */
+            best_cost: number | null;
+            /** Elapsed S */
+            elapsed_s: number;
+        };
+        /** CalibrationResult */
+        CalibrationResult: {
+            /** Parameters */
+            parameters: components["schemas"]["FittedParameterPublic"][];
+            /** Signals */
+            signals: components["schemas"]["SignalResidual"][];
+            /** Cost Before */
+            cost_before: number;
+            /** Cost After */
+            cost_after: number;
+            /** Evaluations */
+            evaluations: number;
+            /**
+             * Delay S
+             * @description the measurement's delay behind the model [s]
+             */
+            delay_s: number;
+            /**
+             * Machine Written
+             * @description the new machine's name (null: none)
+             */
+            machine_written: string | null;
+            /** Correlation */
+            correlation: (number | null)[][];
+        };
+        /** CalibrationSummary */
+        CalibrationSummary: {
+            /** Id */
+            id: number;
+            /** Name */
+            name: string;
+            /** Machine */
+            machine: string;
+            /** Cycle */
+            cycle: string;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "queued" | "running" | "done" | "failed" | "cancelled" | "interrupted";
+            /** Created By */
+            created_by: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Ended At */
+            ended_at: string | null;
         };
         /**
          * CampaignDocument
@@ -1847,6 +2267,11 @@ export interface components {
              * @description largest |motor speed target| of the cycle [rad/s]
              */
             peak_motor_speed_rad_per_s: number;
+            /**
+             * Reference Signals
+             * @description signals of the cycle's measured reference (an imported log's outputs; empty: a synthetic cycle, nothing to compare a run with or calibrate against)
+             */
+            reference_signals?: string[];
             /** Description */
             description: string;
             /** Source */
@@ -1857,6 +2282,8 @@ export interface components {
             columns: components["schemas"]["CycleColumn"][];
             /** Phases */
             phases: components["schemas"]["CyclePhase"][];
+            /** @description where a cycle imported from a measured log came from; None: not imported */
+            provenance?: components["schemas"]["CycleProvenance"] | null;
         };
         /** CyclePhase */
         CyclePhase: {
@@ -1894,6 +2321,29 @@ export interface components {
                 [key: string]: number[];
             };
         };
+        /**
+         * CycleProvenance
+         * @description Where an imported cycle came from (its sidecar's ``[provenance]``).
+         */
+        CycleProvenance: {
+            /** Source File */
+            source_file: string;
+            /** Source Sha256 */
+            source_sha256: string;
+            /** Source Format */
+            source_format: string;
+            /** Imported At */
+            imported_at: string;
+            /** Imported By */
+            imported_by: string;
+            /**
+             * Mapping
+             * @description the mapping document as TOML text
+             */
+            mapping: string;
+            /** Reference Signals */
+            reference_signals: string[];
+        };
         /** CycleSummary */
         CycleSummary: {
             /** Name */
@@ -1914,6 +2364,11 @@ export interface components {
              * @description largest |motor speed target| of the cycle [rad/s]
              */
             peak_motor_speed_rad_per_s: number;
+            /**
+             * Reference Signals
+             * @description signals of the cycle's measured reference (an imported log's outputs; empty: a synthetic cycle, nothing to compare a run with or calibrate against)
+             */
+            reference_signals?: string[];
         };
         /** EstopPublic */
         EstopPublic: {
@@ -2008,6 +2463,31 @@ export interface components {
             mode: string | null;
             /** Integer */
             integer: boolean;
+        };
+        /** FittedParameterPublic */
+        FittedParameterPublic: {
+            /** Key */
+            key: string;
+            /** Unit */
+            unit: string;
+            /** Initial */
+            initial: number;
+            /** Fitted */
+            fitted: number;
+            /**
+             * Std
+             * @description standard error [unit] (null: not identifiable)
+             */
+            std: number | null;
+            /**
+             * Ci Low
+             * @description approximate 95 % interval [unit]
+             */
+            ci_low: number | null;
+            /** Ci High */
+            ci_high: number | null;
+            /** At Bound */
+            at_bound: boolean;
         };
         /** HTTPValidationError */
         HTTPValidationError: {
@@ -2232,6 +2712,21 @@ export interface components {
             /** Elapsed S */
             elapsed_s: number;
         };
+        /** ImportPreview */
+        ImportPreview: {
+            /** Duration S */
+            duration_s: number;
+            /** Sample Period S */
+            sample_period_s: number;
+            /** Rows */
+            rows: number;
+            cycle: components["schemas"]["PreviewSeries"];
+            reference: components["schemas"]["ReferenceSeries"];
+            /** Bridged Gaps */
+            bridged_gaps: components["schemas"]["BridgedGapPublic"][];
+            /** Warnings */
+            warnings: string[];
+        };
         /**
          * LatchPublic
          * @description The newest unacknowledged tripped HILS run (what every console shows).
@@ -2314,6 +2809,39 @@ export interface components {
             rule: string;
         };
         /**
+         * LiveEndpoint
+         * @description A gateway process a browser may connect its live view to.
+         */
+        LiveEndpoint: {
+            /**
+             * Name
+             * @description the gateway's name
+             */
+            name: string;
+            /**
+             * Url
+             * @description its WebSocket URL (ws://host:port/api/live)
+             */
+            url: string;
+        };
+        /**
+         * LiveEndpoints
+         * @description ``GET /api/live/endpoints``: where viewers connect (one picked at random, then the next
+         *     on close or failure, last the fallback).
+         */
+        LiveEndpoints: {
+            /**
+             * Endpoints
+             * @description gateways (empty: the console itself)
+             */
+            endpoints: components["schemas"]["LiveEndpoint"][];
+            /**
+             * Fallback
+             * @description the console's own live socket path
+             */
+            fallback: string;
+        };
+        /**
          * LiveQueueCounts
          * @description Items of the bench queue's current pass by state.
          */
@@ -2329,6 +2857,68 @@ export interface components {
              * @description stopped by a trip or a failed run, or skipped
              */
             stopped: number;
+        };
+        /** LogChannel */
+        LogChannel: {
+            /** Name */
+            name: string;
+            /**
+             * Unit
+             * @description the unit the log gives ('' when it gives none)
+             */
+            unit: string;
+            /** Samples */
+            samples: number;
+            /**
+             * Rate Hz
+             * @description 1 / the median sample interval [Hz]
+             */
+            rate_hz: number;
+            /**
+             * Start S
+             * @description first sample time on the log's axis [s]
+             */
+            start_s: number;
+            /** End S */
+            end_s: number;
+            /**
+             * Min
+             * @description smallest finite value (None: no finite sample)
+             */
+            min: number | null;
+            /** Max */
+            max: number | null;
+        };
+        /** LogUpload */
+        LogUpload: {
+            /**
+             * Id
+             * @description 32 hex digits, random
+             */
+            id: string;
+            /** Filename */
+            filename: string;
+            /**
+             * Format
+             * @enum {string}
+             */
+            format: "mf4" | "csv" | "parquet";
+            /** Size Bytes */
+            size_bytes: number;
+            /** Sha256 */
+            sha256: string;
+            /**
+             * Duration S
+             * @description last sample time minus first over all channels [s]
+             */
+            duration_s: number;
+            /**
+             * Time Channel
+             * @description CSV/Parquet: the column read as the time axis (not among the channels: the mapping's source.time_channel); null for MF4 (each channel's own master)
+             */
+            time_channel?: string | null;
+            /** Channels */
+            channels: components["schemas"]["LogChannel"][];
         };
         /** LoginRequest */
         LoginRequest: {
@@ -2415,6 +3005,89 @@ export interface components {
             /** Description */
             description: string;
         };
+        /** MeasuredComparison */
+        MeasuredComparison: {
+            /** Run Id */
+            run_id: string;
+            /** Cycle */
+            cycle: string;
+            /** Source File */
+            source_file: string;
+            /**
+             * Delay S
+             * @description the measurement's delay behind the run [s]
+             */
+            delay_s: number;
+            /** Delay Signal */
+            delay_signal: string;
+            /**
+             * Window S
+             * @description common window, cycle time [s]
+             */
+            window_s: [
+                number,
+                number
+            ];
+            /** Signals */
+            signals: components["schemas"]["MeasuredSignal"][];
+            /** Time S */
+            time_s: number[];
+            /** Run */
+            run: {
+                [key: string]: (number | null)[];
+            };
+            /**
+             * Measured
+             * @description shifted by delay_s
+             */
+            measured: {
+                [key: string]: (number | null)[];
+            };
+        };
+        /** MeasuredReferenceTrace */
+        MeasuredReferenceTrace: {
+            /** Cycle */
+            cycle: string;
+            /** Source File */
+            source_file: string;
+            /** Time S */
+            time_s: number[];
+            /** Columns */
+            columns: {
+                [key: string]: (number | null)[];
+            };
+            /** Units */
+            units: {
+                [key: string]: string;
+            };
+        };
+        /** MeasuredSignal */
+        MeasuredSignal: {
+            /** Signal */
+            signal: string;
+            /** Unit */
+            unit: string;
+            /**
+             * Column
+             * @description the run's column compared (a HILS run's measured speed)
+             */
+            column: string;
+            /** Rms Difference */
+            rms_difference: number | null;
+            /** Max Abs Difference */
+            max_abs_difference: number | null;
+            /** Mean Difference */
+            mean_difference: number | null;
+            /**
+             * Reference Range
+             * @description max - min of the measurement (window)
+             */
+            reference_range: number | null;
+            /** Rms Pct Of Range */
+            rms_pct_of_range: number | null;
+            /** Max Pct Of Range */
+            max_pct_of_range: number | null;
+        };
         /** NoteCreate */
         NoteCreate: {
             /**
@@ -2448,6 +3121,30 @@ export interface components {
             name: string;
             /** Description */
             description?: string | null;
+        };
+        /** PreviewRequest */
+        PreviewRequest: {
+            /**
+             * Mapping
+             * @description the mapping document (hils.fielddata.mapping)
+             */
+            mapping: {
+                [key: string]: unknown;
+            };
+            /**
+             * Max Points
+             * @default 1000
+             */
+            max_points?: number;
+        };
+        /** PreviewSeries */
+        PreviewSeries: {
+            /** Time S */
+            time_s: number[];
+            /** Columns */
+            columns: {
+                [key: string]: number[];
+            };
         };
         /** QueueItemCreate */
         QueueItemCreate: {
@@ -2715,6 +3412,19 @@ export interface components {
              * @default 3600
              */
             host_check_max_age_s?: number;
+        };
+        /** ReferenceSeries */
+        ReferenceSeries: {
+            /** Time S */
+            time_s: number[];
+            /** Columns */
+            columns: {
+                [key: string]: (number | null)[];
+            };
+            /** Units */
+            units: {
+                [key: string]: string;
+            };
         };
         /** ResultAssessment */
         ResultAssessment: {
@@ -3222,6 +3932,20 @@ export interface components {
              */
             status?: string | null;
         };
+        /** SaveRequest */
+        SaveRequest: {
+            /**
+             * Name
+             * @description the new cycle's name
+             */
+            name: string;
+            /** Mapping */
+            mapping: {
+                [key: string]: unknown;
+            };
+            /** Title */
+            title?: string | null;
+        };
         /** ScenePose */
         ScenePose: {
             /** Swing Angle Rad */
@@ -3349,6 +4073,22 @@ export interface components {
              * @description from the name's suffix; empty for codes and counters
              */
             unit: string;
+        };
+        /** SignalResidual */
+        SignalResidual: {
+            /** Signal */
+            signal: string;
+            /** Unit */
+            unit: string;
+            /** Weight */
+            weight: number;
+            /**
+             * Rms Before Pct
+             * @description RMS of sim - meas in % of its range
+             */
+            rms_before_pct: number | null;
+            /** Rms After Pct */
+            rms_after_pct: number | null;
         };
         /** SignalsPublic */
         SignalsPublic: {
@@ -3880,6 +4620,75 @@ export interface components {
             max: {
                 [key: string]: number | null;
             };
+            /**
+             * Gateway
+             * @description the gateway process that sent it (absent: the console itself)
+             */
+            gateway?: components["schemas"]["LiveGateway"];
+        };
+        /**
+         * LiveBatchHeader
+         * @description The JSON header of a binary batch frame (``hils.app.live.frames``): ``LiveBatch``'s
+         *     fields without the columns; the columns follow the header as float64/float32 arrays.
+         */
+        LiveBatchHeader: {
+            /**
+             * Type
+             * @constant
+             */
+            type: "batch";
+            /** Run Id */
+            run_id: string;
+            /**
+             * Seq
+             * @description batch number, as LiveBatch.seq
+             */
+            seq: number;
+            /**
+             * Server Time S
+             * @description as LiveBatch.server_time_s [s since the epoch]
+             */
+            server_time_s: number;
+            /**
+             * Pushed Time S
+             * @description as LiveBatch.pushed_time_s [s, epoch]
+             */
+            pushed_time_s: number | null;
+            /**
+             * Newest Push S
+             * @description as LiveBatch.newest_push_s [s, epoch]
+             */
+            newest_push_s: number | null;
+            /**
+             * Rows In Batch
+             * @description rows that arrived (before striding)
+             */
+            rows_in_batch: number;
+            /**
+             * Stride
+             * @description every stride-th row of the run is sent
+             */
+            stride: number;
+            /**
+             * Rows
+             * @description n: strided rows in the frame (length of every column)
+             */
+            rows: number;
+            /**
+             * Signals
+             * @description the k signals, time_s first: min[k], max[k] (float64), time_s[n] (float64), then each other signal's n values (float32), in this order
+             */
+            signals: string[];
+            /**
+             * First Row
+             * @description tick frames between the publisher and a hub only: the run's row index of the first strided row (the stride grid of the run)
+             */
+            first_row?: number;
+            /**
+             * Gateway
+             * @description the gateway process that sent it (absent: the console itself)
+             */
+            gateway?: components["schemas"]["LiveGateway"];
         };
         /**
          * LiveBenchFault
@@ -3934,6 +4743,37 @@ export interface components {
             type: "error";
             /** Message */
             message: string;
+        };
+        /**
+         * LiveGateway
+         * @description The health of the gateway process a viewer is connected to.
+         */
+        LiveGateway: {
+            /**
+             * Name
+             * @description the gateway's name (gateway-1, ...)
+             */
+            name: string;
+            /**
+             * Rate Hz
+             * @description batches per second it sends now [Hz]
+             */
+            rate_hz: number;
+            /**
+             * Nominal Rate Hz
+             * @description batches per second of the publisher [Hz]
+             */
+            nominal_rate_hz: number;
+            /**
+             * Degraded
+             * @description it falls behind: it merges ticks and sends at a lower rate (no row lost)
+             */
+            degraded: boolean;
+            /**
+             * Reason
+             * @description why it is degraded (null: it is not)
+             */
+            reason: string | null;
         };
         /**
          * LiveHealth
@@ -4491,6 +5331,11 @@ export interface components {
              * @description the running (or cancelling) study and the last one that ended
              */
             studies?: components["schemas"]["LiveStudy"][];
+            /**
+             * Gateway
+             * @description the gateway process that sent it (absent: the console itself)
+             */
+            gateway?: components["schemas"]["LiveGateway"];
         };
         /**
          * LiveStudy
@@ -4554,6 +5399,19 @@ export interface components {
              * @default null
              */
             signals?: string[] | null;
+            /**
+             * Format
+             * @description batches as JSON text or as binary frames (hils.app.live.frames)
+             * @default json
+             * @enum {string}
+             */
+            format?: "json" | "binary";
+            /**
+             * Max Samples Per S
+             * @description this viewer's decimation [1/s]: stride max(hub stride, ceil(row rate / this)), on the run's row grid; null: the hub's samples_per_s
+             * @default null
+             */
+            max_samples_per_s?: number | null;
         };
         /**
          * LiveTrip
@@ -6462,6 +7320,26 @@ export interface operations {
             };
         };
     };
+    endpoints_api_live_endpoints_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LiveEndpoints"];
+                };
+            };
+        };
+    };
     metrics_metrics_get: {
         parameters: {
             query?: never;
@@ -7448,6 +8326,520 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
                 };
+            };
+        };
+    };
+    list_calibration_parameters_api_calibration_parameters_get: {
+        parameters: {
+            query: {
+                machine: string;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CalibrationParameter"][];
+                };
+            };
+            /** @description invalid field: detail[].loc and detail[].field name it */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    list_calibrations_api_calibrations_get: {
+        parameters: {
+            query?: {
+                limit?: number;
+                offset?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CalibrationSummary"][];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    start_calibration_api_calibrations_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["CalibrationDocument"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Calibration"];
+                };
+            };
+            /** @description a conflict: detail names the field and why */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description invalid field: detail[].loc and detail[].field name it */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    get_calibration_api_calibrations__calibration_id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                calibration_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Calibration"];
+                };
+            };
+            /** @description no such calibration */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    cancel_calibration_api_calibrations__calibration_id__cancel_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description row id */
+                calibration_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["Calibration"];
+                };
+            };
+            /** @description no such calibration */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a conflict: detail names the field and why */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    calibration_overlay_api_calibrations__calibration_id__overlay_get: {
+        parameters: {
+            query?: {
+                max_points?: number;
+            };
+            header?: never;
+            path: {
+                /** @description row id */
+                calibration_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CalibrationOverlay"];
+                };
+            };
+            /** @description no such calibration */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a conflict: detail names the field and why */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    upload_api_cycle_imports_post: {
+        parameters: {
+            query: {
+                /** @description e.g. log.mf4 */
+                filename: string;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/octet-stream": string;
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LogUpload"];
+                };
+            };
+            /** @description field filename (suffix) or body (unreadable log) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    get_one_api_cycle_imports__id__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the upload's id */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LogUpload"];
+                };
+            };
+            /** @description no such upload (deleted, or older than 24 h) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    delete_api_cycle_imports__id__delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the upload's id */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description no such upload (deleted, or older than 24 h) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    preview_api_cycle_imports__id__preview_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the upload's id */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PreviewRequest"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ImportPreview"];
+                };
+            };
+            /** @description no such upload (deleted, or older than 24 h) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a mapping problem at loc ['body', 'mapping', ...path] */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    save_api_cycle_imports__id__save_post: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                /** @description the upload's id */
+                id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["SaveRequest"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CycleDetail"];
+                };
+            };
+            /** @description no such upload (deleted, or older than 24 h) */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description field name: that cycle exists */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a mapping problem at loc ['body', 'mapping', ...path] */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    reference_api_cycles__name__reference_get: {
+        parameters: {
+            query?: {
+                max_points?: number;
+            };
+            header?: never;
+            path: {
+                /** @description a cycle of GET /api/cycles */
+                name: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["MeasuredReferenceTrace"];
+                };
+            };
+            /** @description unknown cycle, or it has no reference */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    measured_api_runs__run_id__measured_get: {
+        parameters: {
+            query?: {
+                /** @description comma separated names */
+                signals?: string | null;
+                delay_signal?: string | null;
+                max_points?: number;
+            };
+            header?: never;
+            path: {
+                /** @description run id */
+                run_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["MeasuredComparison"];
+                };
+            };
+            /** @description no such run, or it has no trace yet */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description field run_id (its cycle has no reference) or signals */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
         };
     };

@@ -67,6 +67,7 @@ def _public(up: Upload) -> LogUpload:
         size_bytes=m["size_bytes"],
         sha256=m["sha256"],
         duration_s=m["duration_s"],
+        time_channel=m.get("time_channel"),
         channels=m["channels"],
     )
 

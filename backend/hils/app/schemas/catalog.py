@@ -57,6 +57,11 @@ class CycleSummary(BaseModel):
     peak_motor_speed_rad_per_s: float = Field(
         description="largest |motor speed target| of the cycle [rad/s]"
     )
+    reference_signals: list[str] = Field(
+        default_factory=list,
+        description="signals of the cycle's measured reference (an imported log's outputs; "
+        "empty: a synthetic cycle, nothing to compare a run with or calibrate against)",
+    )
 
 
 class CycleProvenance(BaseModel):

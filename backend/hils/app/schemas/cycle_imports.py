@@ -28,6 +28,11 @@ class LogUpload(BaseModel):
     size_bytes: int
     sha256: str
     duration_s: float = Field(description="last sample time minus first over all channels [s]")
+    time_channel: str | None = Field(
+        None,
+        description="CSV/Parquet: the column read as the time axis (not among the channels: "
+        "the mapping's source.time_channel); null for MF4 (each channel's own master)",
+    )
     channels: list[LogChannel]
 
 

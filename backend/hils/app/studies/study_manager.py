@@ -95,6 +95,9 @@ class StudyManager:
         self.job: StudyJob | None = None
         self.last: dict[str, Any] | None = None  # the last ended study, for the consoles
         self._stopping = False
+        # the calibration manager (app/calibrations), set by the lifespan: a calibration takes
+        # the same Dask slot, so a study waits while one runs
+        self.calibrations: Any = None
 
     # ------------------------------------------------------------------ queries (any thread)
     @property
@@ -133,6 +136,11 @@ class StudyManager:
             if self.job is not None:
                 j = self.job
                 raise StudyConflict(f"study {j.name!r} (id {j.study_id}) is running: one at a time")
+            cal = self.calibrations.running() if self.calibrations is not None else None
+            if cal is not None:
+                raise StudyConflict(
+                    f"calibration {cal.name!r} (id {cal.calibration_id}) is running: a study waits"
+                )
             rm = self.run_manager
             if rm is not None:
                 hils = next((r for r in rm.active.values() if r.mode == "hils"), None)
