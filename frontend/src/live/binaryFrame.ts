@@ -132,6 +132,6 @@ export function decodeBatchFrame(data: ArrayBuffer | ArrayBufferView): StreamBat
     signals[name] = f32(buf, at, n);
     at += 4 * n;
   });
-  const { rows: _rows, signals: _names, ...fields } = header;
+  const { rows: _rows, signals: _names, first_row: _first, ...fields } = header;
   return { ...fields, pushed_time_s: header.pushed_time_s ?? null, newest_push_s: header.newest_push_s ?? null, signals, min, max };
 }

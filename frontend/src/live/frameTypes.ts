@@ -1,9 +1,8 @@
 /**
- * The new shapes of the scalable live stream, declared by hand: they mirror the pydantic models
- * of `hils.app.schemas.live` (binary batch header, gateway health, `GET /api/live/endpoints`,
- * the subscribe fields `format` and `max_samples_per_s`) until `src/api/schema.d.ts` is
- * regenerated from the server's OpenAPI document (`npm run gen:api`); then these become
- * aliases there, in messages.ts, like every other live message.
+ * The shapes of the scalable live stream: binary batch header, gateway health,
+ * `GET /api/live/endpoints`, the subscribe fields `format` and `max_samples_per_s`. They are the
+ * pydantic models of `hils.app.schemas.live`, so these are aliases of the types generated from
+ * the server's OpenAPI document (src/api/schema.d.ts, `npm run gen:api`), like messages.ts.
  *
  * Binary batch frame (a WebSocket binary message; the control messages stay JSON text),
  * little-endian:
@@ -17,69 +16,37 @@
  *              float64[n]  time_s of the n strided rows
  *              float32[n]  each other signal's n strided values, column after column (NaN: not finite)
  */
-import type { BatchMessage, LiveMessage, StateMessage } from "./messages";
+import type { components } from "../api/schema";
+import type { BatchMessage, LiveMessage, SubscribeMessage } from "./messages";
+
+type Schemas = components["schemas"];
 
 /** The 4 bytes a binary batch frame starts with. */
 export const FRAME_MAGIC = "HLB1";
 
 /** Wire format of the batches a viewer asks for (`format` of subscribe; "json" by default). */
-export type LiveFormat = "json" | "binary";
+export type LiveFormat = NonNullable<SubscribeMessage["format"]>;
 
-/** A gateway's health (`gateway` of a batch header and of the state message, optional). */
-export interface LiveGateway {
-  name: string;
-  rate_hz: number; // batches per second it sends now [1/s]
-  nominal_rate_hz: number; // batches per second it sends when it keeps up [1/s]
-  degraded: boolean; // it falls behind: it merges ticks (no row lost at the stride) and sends fewer
-  reason: string | null; // why it is degraded
-}
+/**
+ * A gateway's health (`gateway` of a batch header and of the state message; absent when the
+ * console itself sends): batches per second now and when it keeps up, degraded and why.
+ */
+export type LiveGateway = Schemas["LiveGateway"];
 
-/** One live gateway a browser may connect to (`GET /api/live/endpoints`). */
-export interface LiveEndpoint {
-  name: string; // "gateway-1"
-  url: string; // "ws://HOST:8101/api/live"
-}
+/** `GET /api/live/endpoints`: the gateways a browser may connect to; none means the console's own `fallback`. */
+export type LiveEndpoints = Schemas["LiveEndpoints"];
 
-/** `GET /api/live/endpoints`: empty `endpoints` means the console's own `fallback`. */
-export interface LiveEndpoints {
-  endpoints: LiveEndpoint[];
-  fallback: string; // "/api/live"
-}
-
-/** What a client sends (extends LiveSubscribe): the signals, the format and its decimation. */
-export interface StreamSubscribe {
-  type: "subscribe";
-  signals: readonly string[] | null; // null: the server's defaults, ["*"]: every column
-  format: LiveFormat;
-  max_samples_per_s: number | null; // this viewer's decimation [1/s] (null: the hub's samples_per_s)
-}
+/** What a client sends: the signals (null: the server's defaults, ["*"]: every column), the format and its decimation. */
+export type StreamSubscribe = Required<SubscribeMessage>;
 
 /** The header of a binary batch frame: the JSON batch's fields without its numbers. */
-export interface BinaryBatchHeader {
-  type: "batch";
-  run_id: string;
-  seq: number;
-  server_time_s: number;
-  pushed_time_s: number | null;
-  newest_push_s: number | null;
-  rows_in_batch: number; // rows that arrived (before striding)
-  stride: number;
-  rows: number; // n: strided rows in the frame
-  signals: string[]; // k names, "time_s" first
-  gateway?: LiveGateway | null;
-}
+export type BinaryBatchHeader = Schemas["LiveBatchHeader"];
 
 /** A column of a batch: JSON numbers with null, or a typed array with NaN for "not finite". */
 export type BatchColumn = ArrayLike<number | null>;
 
 /** A batch as the store takes it, decoded from JSON text or from a binary frame. */
-export type StreamBatch = Omit<BatchMessage, "signals"> & {
-  signals: Record<string, BatchColumn>;
-  gateway?: LiveGateway | null;
-};
-
-/** The state message, with the gateway's health when a gateway sends it. */
-export type StreamState = StateMessage & { gateway?: LiveGateway | null };
+export type StreamBatch = Omit<BatchMessage, "signals"> & { signals: Record<string, BatchColumn> };
 
 /** What the socket delivers to the store. */
-export type StreamMessage = Exclude<LiveMessage, BatchMessage | StateMessage> | StreamBatch | StreamState;
+export type StreamMessage = Exclude<LiveMessage, BatchMessage> | StreamBatch;

@@ -198,7 +198,8 @@ export class LiveSocket {
   }
 
   private subscribeMessage(): StreamSubscribe {
-    return { type: "subscribe", signals: this.signals, format: this.format, max_samples_per_s: this.maxSamplesPerS };
+    const signals = this.signals === null ? null : [...this.signals];
+    return { type: "subscribe", signals, format: this.format, max_samples_per_s: this.maxSamplesPerS };
   }
 
   private sendSubscribe(): void {
