@@ -143,7 +143,7 @@ const ROUTES: RouteEntry[] = [
     path: "/calibrations/:id",
     min: "viewer",
     what: "Calibrations",
-    page: ({ session }, p) => <CalibrationPage session={session} id={p.id!} />,
+    page: ({ session }, p) => <CalibrationPage session={session} id={Number(p.id)} />,
   },
   { path: "/runs", min: "viewer", what: "Runs", nav: "Runs", page: ({ session }) => <RunsPage session={session} /> },
   { path: "/compare", min: "viewer", what: "Comparing runs", nav: "Compare", page: ({ session }) => <ComparePage session={session} /> },

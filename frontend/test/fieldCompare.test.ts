@@ -55,6 +55,11 @@ describe("a run against its measurement -> plot series and table", () => {
     expect(swing!.rmsPct).toBeNull();
   });
 
+  it("a difference the server could not compute (null) stays null, not 0", () => {
+    const none = { signal: "arm_stroke_m", unit: "m", column: "s_arm", rms_difference: null, max_abs_difference: null, mean_difference: null, reference_range: null, rms_pct_of_range: null, max_pct_of_range: null };
+    expect(differenceRows([none])[0]).toMatchObject({ unit: "mm", rms: null, maxAbs: null, mean: null, range: null });
+  });
+
   it("formats the delay in ms with its sign", () => {
     expect(formatDelay(0.12)).toBe("+120 ms");
     expect(formatDelay(-0.0449)).toBe("-45 ms");

@@ -2,7 +2,7 @@ import { describe, expect, it } from "vitest";
 import { ApiError, errorFrom, placeFieldErrors } from "../src/api/errors";
 import { relativeFieldErrors } from "../src/fielddata/fieldApi";
 import { formOfToml, mappingToml } from "../src/fielddata/mappingFile";
-import { type MappingForm, csvTimeColumn, formOfMapping, guessMapping, mappingFieldNames, mappingOf, newMappingForm } from "../src/fielddata/mappingForm";
+import { type MappingForm, formOfMapping, guessMapping, mappingFieldNames, mappingOf, newMappingForm } from "../src/fielddata/mappingForm";
 import { TomlError, readToml, writeToml } from "../src/fielddata/mappingToml";
 
 /** A form as an engineer fills it for a CSV log of a 20 t excavator. */
@@ -107,11 +107,16 @@ describe("mapping form <-> mapping object <-> TOML", () => {
     expect(g.inputs.bucket_pilot_Pa.source).toBe("none");
   });
 
-  it("finds a CSV's time column: the header name no channel has", () => {
-    const channels = [{ name: "p_boom" }, { name: "n_swing" }];
-    expect(csvTimeColumn("t [s],p_boom [bar],n_swing [rpm]", channels)).toBe("t");
-    expect(csvTimeColumn('\uFEFF"Zeit (ms)";p_boom;n_swing', channels)).toBe("Zeit");
-    expect(csvTimeColumn("p_boom\tn_swing", channels)).toBeNull();
+  it("takes the time column the server read (CSV, Parquet) over a guess", () => {
+    const channels = [
+      { name: "time", unit: "s" },
+      { name: "p_boom", unit: "bar" },
+    ];
+    expect(guessMapping(newMappingForm(), channels, "Zeit").source.time_channel).toBe("Zeit");
+    expect(guessMapping(newMappingForm(), channels, null).source.time_channel).toBe("time");
+    const typed = newMappingForm();
+    typed.source.time_channel = "t_ms";
+    expect(guessMapping(typed, channels, "Zeit").source.time_channel).toBe("t_ms");
   });
 
   it("reads the mapping a cycle's provenance carries as TOML", () => {

@@ -15,11 +15,14 @@ from __future__ import annotations
 
 import csv
 import math
+import shutil
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from .support import ROOT, USER_PASSWORD, shot
+from .support import ROOT, USER_PASSWORD, ConsoleServer, shot
 
 SIM_TIMEOUT_S = 600.0  # a cold numba cache compiles for minutes on a loaded 2-core machine
 NO_3D = "localStorage.setItem('hils.3d', 'off')"
@@ -30,6 +33,22 @@ LOG_PERIOD_S = 0.01  # the logger's 100 Hz
 DELAY_S = 0.20  # the logger's channels of the strokes run this late
 NAME = "e2e-field-log"
 STROKES = ("boom_stroke_m", "arm_stroke_m")
+
+
+@pytest.fixture(scope="module")
+def server(
+    prerequisites: None, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[ConsoleServer]:
+    """The console on a copy of models/: the saved cycle (models/cycles/NAME.*) is the copy's,
+    not left in the checkout (where a second run would find its name taken)."""
+    base = tmp_path_factory.mktemp("console")
+    models = base / "models"
+    shutil.copytree(ROOT / "models", models)
+    srv = ConsoleServer(base, extra_env={"HILS_MODELS_DIR": str(models)}).start()
+    try:
+        yield srv
+    finally:
+        srv.stop()
 
 
 def _cycle_columns() -> dict[str, np.ndarray]:
@@ -96,7 +115,8 @@ def test_a_measured_log_becomes_a_cycle_and_a_run_on_it_matches_it(page_as, serv
     assert "upload=" in page.url
     row = table.locator('tr[data-channel="p_boom"]')
     assert "bar" in row.inner_text(), row.inner_text()
-    # the time column is the log's time axis, not a channel: the page found it in the header
+    # the time column is the log's time axis, not a channel: the server names it
+    # (LogUpload.time_channel)
     assert table.locator("tbody tr").count() == 6
     assert page.locator('input[name="source.time_channel"]').input_value() == "t"
 
@@ -193,13 +213,19 @@ def test_a_measured_log_becomes_a_cycle_and_a_run_on_it_matches_it(page_as, serv
     assert abs(shown - by_signal["boom_stroke_m"]["rms_pct_of_range"]) < 0.01
 
     # -- the calibration form takes the measured cycle and its reference signals
+    asked: list[str] = []
+    page.on("request", lambda r: asked.append(r.url) if "/api/cycles/" in r.url else None)
     page.goto(f"{server.base}/calibrations/new?cycle={NAME}")
     form_cycle = page.locator('select[name="calibration.cycle"]')
     form_cycle.wait_for()
+    # a function, not an expression: the console's CSP has no 'unsafe-eval'
     page.wait_for_function(
-        f"document.querySelector('select[name=\"calibration.cycle\"]').value === '{NAME}'"
+        f"() => document.querySelector('select[name=\"calibration.cycle\"]')?.value === '{NAME}'"
     )
     assert page.get_by_test_id("cal-signal-row").count() == len(STROKES)
+    page.get_by_test_id("cycle-provenance").wait_for()
+    # the measured cycles come from the list's reference_signals: one detail, the chosen one's
+    assert [u.split("/api/cycles/", 1)[1] for u in asked] == [NAME], asked
     page.get_by_test_id("cal-add-param").click()
     prow = page.get_by_test_id("cal-param-row").first
     key = prow.locator('select[name="parameters[0].key"]').input_value()

@@ -1,6 +1,7 @@
 /**
  * A new calibration (/calibrations/new, engineers): the machine, a measured cycle (only cycles
- * with a measured reference), the parameters to fit (from the machine's declarations, range and
+ * with a measured reference: `reference_signals` of GET /api/cycles; the chosen one's detail
+ * for its provenance and the machine its mapping names), the parameters to fit (from the machine's declarations, range and
  * start prefilled), the compared signals (the cycle's reference signals, with weights), window,
  * time step, method, evaluation budget and delay; the server's errors at their fields
  * (`parameters[0].min`, `calibration.cycle`, a 409 "a run or study is running" at the form).
@@ -8,7 +9,7 @@
  */
 import { useEffect, useMemo, useState } from "preact/hooks";
 import { ApiError } from "../api/errors";
-import type { MachineSummary } from "../api/types";
+import type { CycleDetail, CycleSummary, MachineSummary } from "../api/types";
 import { ErrorText } from "../components/ErrorText";
 import { TextField } from "../components/TextField";
 import { navigate, onLinkClick } from "../router";
@@ -24,14 +25,14 @@ import {
   signalRowsOf,
 } from "./calibrationForm";
 import { CycleProvenanceView } from "./CycleProvenance";
-import { type CycleWithProvenance, FieldDataApi, relativeFieldErrors } from "./fieldApi";
+import { FieldDataApi, relativeFieldErrors } from "./fieldApi";
 import { DEFAULT_MACHINE } from "./mappingForm";
 import { readToml } from "./mappingToml";
-import type { CalibrationParameterInfo } from "./types";
+import type { CalibrationParameter } from "./types";
 import "./fielddata.css";
 
 /** The machine a measured cycle was mapped for (its mapping's [machine] name), else the default one. */
-function machineOfCycle(cycle: CycleWithProvenance | null, machines: string[]): string {
+function machineOfCycle(cycle: CycleDetail | null, machines: string[]): string {
   let named = "";
   try {
     const m = readToml(cycle?.provenance?.mapping ?? "").machine;
@@ -47,8 +48,9 @@ export function CalibrationNewPage({ session }: { session: Session }) {
   const wanted = new URLSearchParams(window.location.search).get("cycle") ?? "";
   const [form, setForm] = useState<CalibrationForm>(() => newCalibrationForm("", wanted));
   const [machines, setMachines] = useState<MachineSummary[]>([]);
-  const [cycles, setCycles] = useState<CycleWithProvenance[] | null>(null);
-  const [infos, setInfos] = useState<CalibrationParameterInfo[]>([]);
+  const [cycles, setCycles] = useState<CycleSummary[] | null>(null); // the measured ones
+  const [chosen, setChosen] = useState<CycleDetail | null>(null); // the chosen cycle's detail
+  const [infos, setInfos] = useState<CalibrationParameter[]>([]);
   const [errors, setErrors] = useState<Record<string, string>>({});
   const [general, setGeneral] = useState<string[]>([]);
   const [error, setError] = useState<unknown>(null);
@@ -59,17 +61,19 @@ export function CalibrationNewPage({ session }: { session: Session }) {
     void (async () => {
       try {
         const [ms, cs] = await Promise.all([session.api.get("/api/machines"), session.api.get("/api/cycles")]);
-        const details = await Promise.all(cs.map((c) => fd.cycle(c.name).catch(() => null)));
+        const measured = cs.filter((c) => (c.reference_signals ?? []).length > 0);
+        const cycle = measured.find((c) => c.name === wanted) ?? measured[0];
+        // the chosen cycle's detail: the machine its mapping was made for (else the default one)
+        const detail = cycle ? await fd.cycle(cycle.name).catch(() => null) : null;
         if (stop) return;
-        const measured = details.filter((d): d is CycleWithProvenance => !!d?.provenance && d.provenance.reference_signals.length > 0);
         setMachines(ms);
         setCycles(measured);
-        const cycle = measured.find((c) => c.name === wanted) ?? measured[0];
+        setChosen(detail);
         setForm((f) => ({
           ...f,
-          machine: f.machine || machineOfCycle(cycle ?? null, ms.map((m) => m.name)),
+          machine: f.machine || machineOfCycle(detail, ms.map((m) => m.name)),
           cycle: cycle?.name ?? "",
-          signals: signalRowsOf(cycle?.provenance?.reference_signals ?? []),
+          signals: signalRowsOf(cycle?.reference_signals ?? []),
           name: f.name || (cycle ? `${cycle.name}-calibration` : ""),
         }));
       } catch (e) {
@@ -96,7 +100,19 @@ export function CalibrationNewPage({ session }: { session: Session }) {
     };
   }, [form.machine]);
 
-  const chosenCycle = cycles?.find((c) => c.name === form.cycle) ?? null;
+  useEffect(() => {
+    if (!cycles || !form.cycle || chosen?.name === form.cycle) return; // the first one comes with the list
+    let stop = false;
+    setChosen(null);
+    fd.cycle(form.cycle)
+      .then((d) => !stop && setChosen(d))
+      .catch(() => {}); // the provenance is not shown; the form works without it
+    return () => {
+      stop = true;
+    };
+  }, [form.cycle, cycles]);
+
+  const chosenCycle = chosen?.name === form.cycle ? chosen : null;
   const known = useMemo(() => calibrationFieldNames(form), [form]);
   const set = (patch: Partial<CalibrationForm>) => setForm({ ...form, ...patch });
   const indexes = signalIndexes(form.signals);
@@ -156,7 +172,7 @@ export function CalibrationNewPage({ session }: { session: Session }) {
             value={form.cycle}
             error={f("calibration.cycle")}
             disabled={busy}
-            onInput={(v) => set({ cycle: v, signals: signalRowsOf(cycles?.find((c) => c.name === v)?.provenance?.reference_signals ?? []) })}
+            onInput={(v) => set({ cycle: v, signals: signalRowsOf(cycles?.find((c) => c.name === v)?.reference_signals ?? []) })}
           >
             {(cycles ?? []).map((c) => (
               <option key={c.name} value={c.name}>

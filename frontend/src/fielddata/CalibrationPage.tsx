@@ -21,7 +21,7 @@ const POLL_MS = 1000;
 const ACTIVE = new Set(["queued", "running"]);
 const g = (v: number | null) => (v === null || !Number.isFinite(v) ? "–" : Number(v.toPrecision(4)).toString());
 
-export function CalibrationPage({ session, id }: { session: Session; id: string }) {
+export function CalibrationPage({ session, id }: { session: Session; id: number }) {
   const fd = useMemo(() => new FieldDataApi(session.api), [session.api]);
   const [cal, setCal] = useState<Calibration | null>(null);
   const [overlay, setOverlay] = useState<CalibrationOverlay | null>(null);

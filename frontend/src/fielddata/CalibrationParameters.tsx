@@ -2,11 +2,11 @@
 import { TextField } from "../components/TextField";
 import { prettyUnit } from "../plots/tracePlots";
 import { type ParameterRow, parameterRowOf } from "./calibrationForm";
-import type { CalibrationParameterInfo } from "./types";
+import type { CalibrationParameter } from "./types";
 
 interface Props {
   rows: ParameterRow[];
-  infos: CalibrationParameterInfo[];
+  infos: CalibrationParameter[];
   errors: Record<string, string>;
   disabled: boolean;
   onChange: (rows: ParameterRow[]) => void;

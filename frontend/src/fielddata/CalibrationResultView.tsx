@@ -11,6 +11,9 @@ import type { CalibrationResult } from "./types";
 
 const g = (v: number | null | undefined, digits = 4) => (v === null || v === undefined || !Number.isFinite(v) ? "–" : Number(v.toPrecision(digits)).toString());
 
+/** A residual in % of the measured range ("–": the server could not say, e.g. a flat measurement). */
+const pct = (v: number | null) => (v === null || !Number.isFinite(v) ? "–" : `${v.toFixed(2)} %`);
+
 export function CalibrationResultView({ result, cycle }: { result: CalibrationResult; cycle: string }) {
   const keys = result.parameters.map((p) => p.key);
   return (
@@ -64,9 +67,9 @@ export function CalibrationResultView({ result, cycle }: { result: CalibrationRe
               <td>{s.signal}</td>
               <td>{prettyUnit(s.unit)}</td>
               <td class="num">{g(s.weight)}</td>
-              <td class="num">{s.rms_before_pct.toFixed(2)} %</td>
+              <td class="num">{pct(s.rms_before_pct)}</td>
               <td class="num">
-                <strong>{s.rms_after_pct.toFixed(2)} %</strong>
+                <strong>{pct(s.rms_after_pct)}</strong>
               </td>
             </tr>
           ))}

@@ -11,9 +11,10 @@ import { ErrorText } from "../components/ErrorText";
 import { navigate, onLinkClick } from "../router";
 import type { Session } from "../session";
 import { ChannelTable, formatBytes } from "./ChannelTable";
-import { type CycleWithProvenance, FieldDataApi, relativeFieldErrors, type UploadHandle, uploadLog } from "./fieldApi";
+import type { CycleDetail } from "../api/types";
+import { FieldDataApi, relativeFieldErrors, type UploadHandle, uploadLog } from "./fieldApi";
 import { downloadText, formOfToml, mappingToml } from "./mappingFile";
-import { csvTimeColumn, guessMapping, type MappingForm, mappingFieldNames, mappingOf, newMappingForm } from "./mappingForm";
+import { guessMapping, type MappingForm, mappingFieldNames, mappingOf, newMappingForm } from "./mappingForm";
 import { MappingEditor } from "./MappingEditor";
 import { PreviewPanel } from "./PreviewPanel";
 import { SaveCycle } from "./SaveCycle";
@@ -42,7 +43,7 @@ export function ImportPage({ session }: { session: Session }) {
   const [busy, setBusy] = useState<"" | "preview" | "save">("");
   const [name, setName] = useState("");
   const [title, setTitle] = useState("");
-  const [saved, setSaved] = useState<CycleWithProvenance | null>(null);
+  const [saved, setSaved] = useState<CycleDetail | null>(null);
   const handle = useRef<UploadHandle | null>(null);
 
   useEffect(() => {
@@ -52,7 +53,7 @@ export function ImportPage({ session }: { session: Session }) {
       .then((u) => {
         if (stop) return;
         setUpload(u);
-        setForm((f) => guessMapping(f, u.channels));
+        setForm((f) => guessMapping(f, u.channels, u.time_channel));
         setName((n) => n || cycleNameOf(u.filename));
       })
       .catch((e) => !stop && setError(e));
@@ -89,12 +90,8 @@ export function ImportPage({ session }: { session: Session }) {
     const h = uploadLog(file, (sent, total) => setProgress({ sent, total }), () => session.lost());
     handle.current = h;
     h.done
-      .then(async (u) => {
-        const guessed = guessMapping(newMappingForm(), u.channels);
-        if (u.format === "csv" && !guessed.source.time_channel) {
-          const head = (await file.slice(0, 64 * 1024).text()).split(/\r?\n/, 1)[0] ?? "";
-          guessed.source.time_channel = csvTimeColumn(head, u.channels) ?? "";
-        }
+      .then((u) => {
+        const guessed = guessMapping(newMappingForm(), u.channels, u.time_channel);
         setUpload(u); // with its guessed mapping at once: the form never shows without it
         setForm(guessed);
         setErrors({});
@@ -238,7 +235,7 @@ export function ImportPage({ session }: { session: Session }) {
                 />
               </label>
             </div>
-            <MappingEditor form={form} channels={upload.channels} errors={errors} disabled={busy !== ""} onChange={edit} />
+            <MappingEditor form={form} channels={upload.channels} timeChannel={upload.time_channel} errors={errors} disabled={busy !== ""} onChange={edit} />
           </section>
           {general.length ? (
             <ul class="error general-errors" role="alert" data-testid="general-errors">

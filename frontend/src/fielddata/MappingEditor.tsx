@@ -11,6 +11,8 @@ import { CYCLE_INPUTS, type CycleInput, type LogChannel, OUTPUT_SIGNALS } from "
 interface Props {
   form: MappingForm;
   channels: LogChannel[];
+  /** the column the server read as the time axis (CSV/Parquet; null for MF4) */
+  timeChannel?: string | null | undefined;
   errors: Record<string, string>;
   disabled: boolean;
   onChange: (form: MappingForm) => void;
@@ -40,7 +42,7 @@ function ChannelOptions({ channels, empty }: { channels: LogChannel[]; empty: st
   );
 }
 
-export function MappingEditor({ form, channels, errors, disabled, onChange }: Props) {
+export function MappingEditor({ form, channels, timeChannel, errors, disabled, onChange }: Props) {
   const setSection = <S extends "source" | "resample" | "machine">(s: S, k: keyof MappingForm[S], v: string) =>
     onChange({ ...form, [s]: { ...form[s], [k]: v } });
   const setInput = (n: CycleInput, patch: Partial<InputRow>) => onChange({ ...form, inputs: { ...form.inputs, [n]: { ...form.inputs[n], ...patch } } });
@@ -71,7 +73,7 @@ export function MappingEditor({ form, channels, errors, disabled, onChange }: Pr
             onInput={(v) => setSection("source", "time_channel", v)}
           />
           <datalist id="time-channels">
-            {[...new Set(["t", "time", "time_s", "timestamp", ...channels.map((c) => c.name)])].map((n) => (
+            {[...new Set([...(timeChannel ? [timeChannel] : []), "t", "time", "time_s", "timestamp", ...channels.map((c) => c.name)])].map((n) => (
               <option key={n} value={n} />
             ))}
           </datalist>

@@ -19,7 +19,8 @@ import type { MeasuredComparison } from "./types";
 const STROKES = ["boom_stroke_m", "arm_stroke_m", "bucket_stroke_m"];
 const MAX_POINTS = 1000;
 
-const v3 = (v: number) => {
+const v3 = (v: number | null) => {
+  if (v === null || !Number.isFinite(v)) return "–";
   const a = Math.abs(v);
   return a >= 100 ? v.toFixed(1) : a >= 1 ? v.toFixed(3) : v.toPrecision(3);
 };
@@ -43,7 +44,7 @@ export function MeasuredPanel({ api, runId, ready }: { api: ApiClient; runId: st
         setError(null);
         if (!available.length) {
           fd.cycle(c.cycle)
-            .then((d) => setAvailable(d.provenance?.reference_signals ?? c.signals.map((s) => s.signal)))
+            .then((d) => setAvailable(d.reference_signals?.length ? d.reference_signals : c.signals.map((s) => s.signal)))
             .catch(() => setAvailable(c.signals.map((s) => s.signal)));
         }
       })

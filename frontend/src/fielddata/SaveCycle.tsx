@@ -6,7 +6,7 @@
 import { TextField } from "../components/TextField";
 import { onLinkClick } from "../router";
 import { CycleProvenanceView } from "./CycleProvenance";
-import type { CycleWithProvenance } from "./fieldApi";
+import type { CycleDetail } from "../api/types";
 
 interface Props {
   name: string;
@@ -14,7 +14,7 @@ interface Props {
   errors: Record<string, string>;
   busy: boolean;
   disabled: boolean;
-  saved: CycleWithProvenance | null;
+  saved: CycleDetail | null;
   onName: (v: string) => void;
   onTitle: (v: string) => void;
   onSave: () => void;

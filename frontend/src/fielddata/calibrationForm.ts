@@ -5,7 +5,7 @@
  * (GET /api/calibration-parameters: min, max, and the machine file's value as the initial).
  */
 import { placeFieldErrors } from "../api/errors";
-import type { CalibrationDocument, CalibrationMethod, CalibrationParameterInfo } from "./types";
+import type { CalibrationDocumentBody, CalibrationMethod, CalibrationParameter } from "./types";
 
 export interface ParameterRow {
   key: string;
@@ -55,7 +55,7 @@ export function newCalibrationForm(machine = "", cycle = ""): CalibrationForm {
 const text = (v: number | null | undefined) => (v === null || v === undefined ? "" : String(v));
 
 /** A parameter row as declared: its range and the machine file's value as the start. */
-export function parameterRowOf(info: CalibrationParameterInfo): ParameterRow {
+export function parameterRowOf(info: CalibrationParameter): ParameterRow {
   return { key: info.key, min: text(info.min), max: text(info.max), initial: text(info.value) };
 }
 
@@ -101,9 +101,9 @@ function num(t: string, field: string, errors: Record<string, string>, integer =
 }
 
 /** The document of the form (empty fields left out: the server's defaults) and the form's own errors. */
-export function calibrationDocumentOf(form: CalibrationForm): { document: CalibrationDocument; errors: Record<string, string> } {
+export function calibrationDocumentOf(form: CalibrationForm): { document: CalibrationDocumentBody; errors: Record<string, string> } {
   const errors: Record<string, string> = {};
-  const c: CalibrationDocument["calibration"] = { name: form.name.trim(), machine: form.machine, cycle: form.cycle };
+  const c: CalibrationDocumentBody["calibration"] = { name: form.name.trim(), machine: form.machine, cycle: form.cycle };
   const w0 = num(form.window_start_s, "calibration.window_s[0]", errors);
   const w1 = num(form.window_end_s, "calibration.window_s[1]", errors);
   if ((w0 === undefined) !== (w1 === undefined) && !errors["calibration.window_s[0]"] && !errors["calibration.window_s[1]"]) {
@@ -123,7 +123,7 @@ export function calibrationDocumentOf(form: CalibrationForm): { document: Calibr
     if (d !== undefined) c.delay = d;
   }
   const parameters = form.parameters.map((p, i) => {
-    const out: CalibrationDocument["parameters"][number] = { key: p.key };
+    const out: CalibrationDocumentBody["parameters"][number] = { key: p.key };
     const min = num(p.min, `parameters[${i}].min`, errors);
     const max = num(p.max, `parameters[${i}].max`, errors);
     const initial = num(p.initial, `parameters[${i}].initial`, errors);
@@ -132,10 +132,10 @@ export function calibrationDocumentOf(form: CalibrationForm): { document: Calibr
     if (initial !== undefined) out.initial = initial;
     return out;
   });
-  const signals: CalibrationDocument["signals"] = [];
+  const signals: CalibrationDocumentBody["signals"] = [];
   for (const s of form.signals) {
     if (!s.use) continue;
-    const out: CalibrationDocument["signals"][number] = { name: s.name };
+    const out: CalibrationDocumentBody["signals"][number] = { name: s.name };
     const w = num(s.weight, `signals[${signals.length}].weight`, errors);
     if (w !== undefined) out.weight = w;
     signals.push(out);

@@ -1,95 +1,72 @@
 /**
  * The field-data calls: measured-log import, a run against the measurement, calibration.
  *
- * Their paths are not in schema.d.ts yet (the lead regenerates it when the backends merge), so
- * they go through the typed client's `request` with the types of ./types.ts: same cookie, same
- * errors (ApiError with fieldErrors), same session hooks. The upload is an XMLHttpRequest, the
- * one call that reports its progress (logs can be hundreds of MB).
+ * The JSON routes go through the typed client (paths, parameters, bodies and answers from
+ * schema.d.ts): same cookie, same errors (ApiError with fieldErrors), same session hooks. The
+ * upload is an XMLHttpRequest, the one call that reports its progress (logs can be hundreds of MB).
  */
-import type { ApiClient, Method } from "../api/client";
+import type { ApiClient } from "../api/client";
 import { buildUrl } from "../api/client";
 import { ApiError, errorFrom, networkError } from "../api/errors";
+import type { CycleDetail } from "../api/types";
 import type {
   Calibration,
-  CalibrationDocument,
+  CalibrationDocumentBody,
   CalibrationOverlay,
-  CalibrationParameterInfo,
+  CalibrationParameter,
   CalibrationSummary,
-  CycleProvenance,
-  CycleReference,
   ImportPreview,
   LogUpload,
   Mapping,
   MeasuredComparison,
 } from "./types";
-import type { CycleDetail } from "../api/types";
-
-type QueryValue = string | number | null | undefined | readonly (string | number)[];
-interface RawOptions {
-  path?: Record<string, string | number>;
-  query?: Record<string, QueryValue>;
-  body?: unknown;
-  signal?: AbortSignal;
-}
-type RawRequest = (method: Method, path: string, opts?: RawOptions) => Promise<unknown>;
-
-/** A cycle's detail with the `provenance` that the import adds (null: not measured). */
-export type CycleWithProvenance = CycleDetail & { provenance?: CycleProvenance | null };
 
 export class FieldDataApi {
   constructor(private readonly api: ApiClient) {}
 
-  private call<T>(method: Method, path: string, opts?: RawOptions): Promise<T> {
-    const request = this.api.request as unknown as RawRequest;
-    return request.call(this.api, method, path, opts) as Promise<T>;
-  }
-
   getUpload(id: string): Promise<LogUpload> {
-    return this.call("get", "/api/cycle-imports/{id}", { path: { id } });
+    return this.api.get("/api/cycle-imports/{id}", { path: { id } });
   }
   async deleteUpload(id: string): Promise<void> {
-    await this.call("delete", "/api/cycle-imports/{id}", { path: { id } });
+    await this.api.delete("/api/cycle-imports/{id}", { path: { id } });
   }
   preview(id: string, mapping: Mapping, maxPoints = 1200, signal?: AbortSignal): Promise<ImportPreview> {
-    return this.call("post", "/api/cycle-imports/{id}/preview", {
+    return this.api.post("/api/cycle-imports/{id}/preview", {
       path: { id },
       body: { mapping, max_points: maxPoints },
       ...(signal ? { signal } : {}),
     });
   }
-  save(id: string, name: string, mapping: Mapping, title: string | null): Promise<CycleWithProvenance> {
-    return this.call("post", "/api/cycle-imports/{id}/save", { path: { id }, body: { name, mapping, title } });
+  save(id: string, name: string, mapping: Mapping, title: string | null): Promise<CycleDetail> {
+    return this.api.post("/api/cycle-imports/{id}/save", { path: { id }, body: { name, mapping, title } });
   }
-  cycle(name: string): Promise<CycleWithProvenance> {
-    return this.call("get", "/api/cycles/{name}", { path: { name } });
-  }
-  reference(name: string, maxPoints = 1000): Promise<CycleReference> {
-    return this.call("get", "/api/cycles/{name}/reference", { path: { name }, query: { max_points: maxPoints } });
+  cycle(name: string): Promise<CycleDetail> {
+    return this.api.get("/api/cycles/{name}", { path: { name } });
   }
   measured(runId: string, signals: string[], maxPoints = 1000, signal?: AbortSignal): Promise<MeasuredComparison> {
-    return this.call("get", "/api/runs/{run_id}/measured", {
+    return this.api.get("/api/runs/{run_id}/measured", {
       path: { run_id: runId },
-      query: { signals: signals.length ? signals : null, max_points: maxPoints },
+      query: { signals: signals.length ? signals.join(",") : null, max_points: maxPoints },
       ...(signal ? { signal } : {}),
     });
   }
-  calibrationParameters(machine: string): Promise<CalibrationParameterInfo[]> {
-    return this.call("get", "/api/calibration-parameters", { query: { machine } });
+  calibrationParameters(machine: string): Promise<CalibrationParameter[]> {
+    return this.api.get("/api/calibration-parameters", { query: { machine } });
   }
   calibrations(): Promise<CalibrationSummary[]> {
-    return this.call("get", "/api/calibrations");
+    return this.api.get("/api/calibrations");
   }
-  calibration(id: string | number): Promise<Calibration> {
-    return this.call("get", "/api/calibrations/{id}", { path: { id } });
+  calibration(id: number): Promise<Calibration> {
+    return this.api.get("/api/calibrations/{calibration_id}", { path: { calibration_id: id } });
   }
-  createCalibration(document: CalibrationDocument): Promise<Calibration> {
-    return this.call("post", "/api/calibrations", { body: { document } });
+  createCalibration(document: CalibrationDocumentBody): Promise<Calibration> {
+    return this.api.post("/api/calibrations", { body: { document } });
   }
-  async cancelCalibration(id: string | number): Promise<void> {
-    await this.call("post", "/api/calibrations/{id}/cancel", { path: { id } });
+  cancelCalibration(id: number): Promise<Calibration> {
+    return this.api.post("/api/calibrations/{calibration_id}/cancel", { path: { calibration_id: id } });
   }
-  overlay(id: string | number, maxPoints = 1200): Promise<CalibrationOverlay> {
-    return this.call("get", "/api/calibrations/{id}/overlay", { path: { id }, query: { max_points: maxPoints } });
+  overlay(id: number, maxPoints = 1200): Promise<CalibrationOverlay> {
+    return this.api.get("/api/calibrations/{calibration_id}/overlay", { path: { calibration_id: id }, query: { max_points: maxPoints } });
   }
 }
 

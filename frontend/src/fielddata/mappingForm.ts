@@ -193,13 +193,21 @@ export function formOfMapping(raw: unknown): MappingForm {
   return form;
 }
 
-/** A first guess of the mapping from the channel names (a channel named like the input or signal). */
-export function guessMapping(form: MappingForm, channels: { name: string; unit: string }[]): MappingForm {
+/**
+ * A first guess of the mapping from the channel names (a channel named like the input or
+ * signal). The time channel is the column the server read as the time axis of a CSV or Parquet
+ * log (`LogUpload.time_channel`, not among the channels), else a channel named like time.
+ */
+export function guessMapping(
+  form: MappingForm,
+  channels: { name: string; unit: string }[],
+  timeChannel?: string | null,
+): MappingForm {
   const norm = (s: string) => s.toLowerCase().replace(/[^a-z0-9]/g, "");
   const find = (...words: string[]) => channels.find((c) => words.every((w) => norm(c.name).includes(w)));
   const next: MappingForm = structuredCloneForm(form);
-  const time = channels.find((c) => ["t", "time", "times", "timestamp"].includes(norm(c.name)));
-  if (time && !next.source.time_channel) next.source.time_channel = time.name;
+  const time = timeChannel || channels.find((c) => ["t", "time", "times", "timestamp"].includes(norm(c.name)))?.name;
+  if (time && !next.source.time_channel) next.source.time_channel = time;
   const guesses: Record<CycleInput, string[]> = {
     boom_pilot_Pa: ["boom", "pilot"],
     arm_pilot_Pa: ["arm", "pilot"],
@@ -211,22 +219,6 @@ export function guessMapping(form: MappingForm, channels: { name: string; unit: 
     if (c && next.inputs[n].source === "none") next.inputs[n] = { ...next.inputs[n], source: "channel", channel: c.name, unit: c.unit };
   }
   return next;
-}
-
-/**
- * The time column of a CSV log from its header line: the server takes it as the time axis and
- * lists the other columns as channels, so it is the header name (without a `[unit]` or
- * `(unit)`) that no channel has. Null when there is not exactly one such name.
- */
-export function csvTimeColumn(headerLine: string, channels: { name: string }[]): string | null {
-  const sep = [",", ";", "\t"].map((c) => [c, headerLine.split(c).length] as const).sort((a, b) => b[1] - a[1])[0]![0];
-  const names = headerLine
-    .replace(/^\uFEFF/, "")
-    .split(sep)
-    .map((h) => h.trim().replace(/^"(.*)"$/, "$1").replace(/\s*[[(][^\])]*[\])]\s*$/, "").trim());
-  const known = new Set(channels.map((c) => c.name));
-  const left = names.filter((n) => n && !known.has(n));
-  return left.length === 1 ? left[0]! : null;
 }
 
 function structuredCloneForm(f: MappingForm): MappingForm {

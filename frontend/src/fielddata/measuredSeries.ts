@@ -7,7 +7,7 @@
 import type { PlotSpec } from "../plots/chart";
 import { PALETTE } from "../plots/StaticPlot";
 import { prettyUnit } from "../plots/tracePlots";
-import type { CalibrationOverlay, ImportPreview, MeasuredComparison, MeasuredSignalDifference } from "./types";
+import type { CalibrationOverlay, ImportPreview, MeasuredComparison, MeasuredSignal } from "./types";
 
 /** How a SI unit is shown: value shown = SI value * scale. */
 const DISPLAY: Record<string, { unit: string; scale: number }> = {
@@ -59,26 +59,27 @@ export interface DifferenceRow {
   signal: string;
   column: string;
   unit: string; // the display unit
-  rms: number;
-  maxAbs: number;
-  mean: number;
-  range: number;
+  rms: number | null; // null: the run and the measurement do not overlap
+  maxAbs: number | null;
+  mean: number | null;
+  range: number | null;
   rmsPct: number | null;
   maxPct: number | null;
 }
 
-/** The table of differences in the display units (the percentages of the measured range as given). */
-export function differenceRows(signals: MeasuredSignalDifference[]): DifferenceRow[] {
+/** The table of differences in the display units (the percentages of the measured range as given; null stays null). */
+export function differenceRows(signals: MeasuredSignal[]): DifferenceRow[] {
   return signals.map((s) => {
     const d = displayOf(s.unit);
+    const k = (v: number | null) => (v === null ? null : v * d.scale);
     return {
       signal: s.signal,
       column: s.column,
       unit: d.unit,
-      rms: s.rms_difference * d.scale,
-      maxAbs: s.max_abs_difference * d.scale,
-      mean: s.mean_difference * d.scale,
-      range: s.reference_range * d.scale,
+      rms: k(s.rms_difference),
+      maxAbs: k(s.max_abs_difference),
+      mean: k(s.mean_difference),
+      range: k(s.reference_range),
       rmsPct: s.rms_pct_of_range,
       maxPct: s.max_pct_of_range,
     };
