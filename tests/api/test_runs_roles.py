@@ -33,6 +33,7 @@ ROUTES = [
     Route("GET", "/api/runs/{run_id}", "viewer", "/api/runs/r-hils"),
     Route("GET", "/api/runs/{run_id}/signals", "viewer", "/api/runs/r-hils/signals"),
     Route("GET", "/api/runs/{run_id}/trace", "viewer", "/api/runs/r-hils/trace"),
+    Route("GET", "/api/runs/{run_id}/measured", "viewer", "/api/runs/r-hils/measured"),
     Route("GET", "/api/runs/{run_id}/export", "viewer", "/api/runs/r-hils/export?format=csv"),
     Route("GET", "/api/runs/compare", "viewer", "/api/runs/compare?ids=r-sim,r-hils"),
     Route("GET", "/api/runs/{run_id}/report", "viewer", "/api/runs/r-sim/report"),

@@ -51,6 +51,9 @@ class ConsoleLive(LivePublisher):
         format: str = "json",
         max_samples_per_s: float | None = None,
     ) -> LiveClient:
+        # the hub is in this process: a viewer's hello carries the state as it is now, not as
+        # of the last tick (an alarm latched 10 ms ago is only sent with the next heartbeat)
+        self.fanout.take_state(self.state_message())
         return self.fanout.connect(signals, format, max_samples_per_s)
 
     def disconnect(self, client: LiveClient) -> None:

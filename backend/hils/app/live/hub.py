@@ -235,14 +235,19 @@ class LiveHub:
                 self.run = None  # viewers connecting from now on see no live run
             return queued
         if kind == "state":
-            msg = json.loads(text)
-            self.state = {k: v for k, v in msg.items() if k not in ("type", "server_time_s")}
+            msg = self.take_state(text)
             health = self.health() if self.health is not None else None
             if health is not None:
                 text = json.dumps({**msg, "gateway": health}, separators=(",", ":"))
             return self._offer_all(text)
         log.warning("live hub: unknown item %r", kind)
         return 0
+
+    def take_state(self, text: str) -> dict[str, Any]:
+        """Keep a state message's parts as the ones a ``hello`` or ``resync`` carries."""
+        msg: dict[str, Any] = json.loads(text)
+        self.state = {k: v for k, v in msg.items() if k not in ("type", "server_time_s")}
+        return msg
 
     def _offer_all(self, msg: Message) -> int:
         for c in list(self.clients):
