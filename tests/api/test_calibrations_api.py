@@ -1,8 +1,8 @@
 """Calibrations in the console (routes/calibrations.py, hils.app.calibrations): roles; bad
 documents answered 422 at their field; 409 beside a study and a HILS run (and a study and a
-HILS start refused while one runs); a small calibration through to ``done`` on a 1-worker LocalCluster
-with its result, overlay and machine version; a calibration left running at a restart is
-interrupted.
+HILS start refused while one runs); a small calibration through to ``done`` on a 1-worker
+LocalCluster with its result, overlay and machine version; a calibration left running at a
+restart is interrupted.
 
 The measured cycle is made here: the first 5 s of digging-90deg simulated at dt 10 ms with the
 boom cylinder's Coulomb friction at 4000 N (the file says 3000 N), no noise, no delay; the
