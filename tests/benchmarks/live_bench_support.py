@@ -175,6 +175,7 @@ class ViewerGroup:
         processes: int,
         cpus: str,
         compression: str = "deflate",
+        nice: int = 0,
     ) -> None:
         k = max(1, min(processes, n))
         self.logs: list[IO[str]] = []
@@ -186,7 +187,7 @@ class ViewerGroup:
             log = tempfile.TemporaryFile("w+")  # noqa: SIM115 (closed in close)
             cmd = [sys.executable, "-m", "tests.benchmarks.live_viewers", "--token", token,
                    "--viewers", str(share), "--format", fmt, "--cpus", cpus,
-                   "--compression", compression]  # fmt: skip
+                   "--compression", compression, "--nice", str(nice)]  # fmt: skip
             for u in mine:
                 cmd += ["--url", u]
             self.procs.append(subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.PIPE,

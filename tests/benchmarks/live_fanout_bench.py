@@ -32,7 +32,7 @@ Goals: 100 viewers: >= 29 batches/s for every viewer (30 nominal), p99 <= 100 ms
 periods; 500 viewers via the broker: p99 <= 250 ms.
 
     python -m tests.benchmarks.live_fanout_bench [--quick] [--modes json,binary,broker]
-        [--viewers 20,100,500] [--window-s 15]
+        [--viewers 20,100,500] [--window-s 15] [--viewer-nice 10]
 """
 
 from __future__ import annotations
@@ -66,6 +66,7 @@ from tests.e2e.support import ApiFailure, ConsoleServer
 
 MODES = ("json", "binary", "broker")
 FULL_VIEWERS = (20, 100, 500)
+VIEWER_NICE = 0  # the load generator's niceness (--viewer-nice)
 QUICK_VIEWERS = (20, 100)
 GOAL_RATE_HZ = 29.0  # every viewer of 100: 30 batches/s nominal, one tick of jitter allowed
 GOAL_P99_100_MS = 100.0
@@ -102,7 +103,7 @@ def measure_step(
     processes: int,
 ) -> dict[str, Any]:
     fmt = "json" if mode == "json" else "binary"
-    group = ViewerGroup(urls, token, n, fmt, processes, cpus=load_cpus())
+    group = ViewerGroup(urls, token, n, fmt, processes, cpus=load_cpus(), nice=VIEWER_NICE)
     try:
         ready = group.wait_ready()
         if ready["connected"] < n:
@@ -278,7 +279,7 @@ def print_mode(table: Callable[..., None], res: dict[str, Any], window_s: float)
         f"run {rec.get('id')}: {rec.get('status')} ({rec.get('cause')}); whole run: "
         f"missed_periods {stats.get('missed_periods')}, overruns {stats.get('overruns')}, "
         f"periods {stats.get('periods')}; load average (1 min) before / after "
-        f"{a:.2f} / {b:.2f}; load generator pinned to CPU {load_cpus()}"
+        f"{a:.2f} / {b:.2f}; load generator pinned to CPU {load_cpus()}, nice {VIEWER_NICE}"
     )
 
 
@@ -323,7 +324,12 @@ def main() -> None:
     ap.add_argument("--viewers", help="comma-separated viewer counts, e.g. 20,100,500")
     ap.add_argument("--window-s", type=float, help="measurement window per step [s]")
     ap.add_argument("--processes", type=int, default=4, help="load generator processes")
+    ap.add_argument("--viewer-nice", type=int, default=0,
+                    help="niceness of the load generator (it stands for other machines: a "
+                    "positive value lets the servers on its CPU go first)")  # fmt: skip
     args = ap.parse_args()
+    global VIEWER_NICE
+    VIEWER_NICE = args.viewer_nice
     modes = tuple(args.modes.split(",")) if args.modes else None
     if modes and set(modes) - set(MODES):
         ap.error(f"--modes: unknown {sorted(set(modes) - set(MODES))}; one of {MODES}")

@@ -350,9 +350,14 @@ def main() -> None:
     ap.add_argument("--compression", choices=("deflate", "none"), default="deflate",
                     help="permessage-deflate offered (as browsers do) or not")  # fmt: skip
     ap.add_argument("--cpus", default="", help="CPUs to run on, e.g. 0 (default: unchanged)")
+    ap.add_argument("--nice", type=int, default=0,
+                    help="niceness added (the viewers stand for other machines: a positive "
+                    "value lets the servers sharing their CPU go first)")  # fmt: skip
     args = ap.parse_args()
     if args.cpus:
         os.sched_setaffinity(0, {int(c) for c in args.cpus.split(",")})
+    if args.nice:
+        os.nice(args.nice)
     asyncio.run(main_async(args))
 
 
