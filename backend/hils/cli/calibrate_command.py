@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from .group import bad, main
-from .study_command import EXIT_CANCELLED, Console, _errors_text
+from .study_command import EXIT_CANCELLED, Console, _errors_text, scheduler_option, workers_option
 
 if TYPE_CHECKING:
     from ..calibration.calibration_check import CheckedCalibration
@@ -93,19 +93,8 @@ def print_result(result: dict[str, Any]) -> None:
     default=None,
     help="models directory (machines, cycles)  [default: the repository's models/]",
 )
-@click.option(
-    "--scheduler",
-    default=None,
-    envvar="HILS_DASK_SCHEDULER",
-    show_envvar=True,
-    help="address of a running Dask scheduler (tls://host:8786); none: a LocalCluster",
-)
-@click.option(
-    "--workers",
-    type=click.IntRange(1, 1024),
-    default=None,
-    help="LocalCluster worker processes  [default: every CPU this process may use]",
-)
+@scheduler_option
+@workers_option
 @click.option(
     "--out",
     "out_dir",

@@ -168,6 +168,22 @@ class Console:
                 self.bar_open = False
 
 
+# the Dask cluster a study or a calibration runs on (shared with cli/calibrate_command.py)
+scheduler_option = click.option(
+    "--scheduler",
+    default=None,
+    envvar="HILS_DASK_SCHEDULER",
+    show_envvar=True,
+    help="address of a running Dask scheduler (tls://host:8786); none: a LocalCluster",
+)
+workers_option = click.option(
+    "--workers",
+    type=click.IntRange(1, 1024),
+    default=None,
+    help="LocalCluster worker processes  [default: every CPU this process may use]",
+)
+
+
 def _models_options(fn: Any) -> Any:
     fn = click.option(
         "--campaign",
@@ -217,19 +233,8 @@ def check(study_file: Path, campaign_path: Path | None, models_path: Path | None
 @study.command("run")
 @click.argument("study_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @_models_options
-@click.option(
-    "--scheduler",
-    default=None,
-    envvar="HILS_DASK_SCHEDULER",
-    show_envvar=True,
-    help="address of a running Dask scheduler (tcp://host:8786); none: a LocalCluster",
-)
-@click.option(
-    "--workers",
-    type=click.IntRange(1, 1024),
-    default=None,
-    help="LocalCluster worker processes  [default: every CPU this process may use]",
-)
+@scheduler_option
+@workers_option
 @click.option(
     "--out",
     "out_dir",
