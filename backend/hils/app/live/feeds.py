@@ -1,7 +1,7 @@
 """How the publisher's items reach a hub in another process: the embedded feed or NATS.
 
 **Embedded feed** (the default, nothing to install): the console's loopback WebSocket
-``/api/live/feed`` (``routes/live_feed.py``) sends every item of the publisher to a local
+``/api/live/feed`` (``routes/live.py``) sends every item of the publisher to a local
 gateway, a tick as a binary frame (``Tick.frame``), the others as their JSON text; a gateway
 reads it with ``embedded_feed`` and authenticates with the per-start token of the feed secret
 file ``hils serve`` writes (``Authorization: Bearer <token>``).
