@@ -5,12 +5,14 @@ boom pilot split in two directions in bar, arm in MPa, bucket in kPa, the upper 
 swing speed in rpm, and (optionally) measured outputs (a simulation's strokes in mm, its motor
 speed in rpm), each shifted by ``delay_s`` (the logger late by that much) and with Gaussian
 noise. ``write_csv``, ``write_parquet``, ``write_mf4`` write such channels; ``MAPPING`` maps
-them back onto the cycle.
+them back onto the cycle. ``models_copy(root)``: the shipped models directory copied under
+``root`` (imports write cycles into it).
 """
 
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -100,3 +102,12 @@ def write_mf4(path: Path, groups: list[tuple[np.ndarray, dict[str, np.ndarray]]]
     mdf.save(path, overwrite=True)
     mdf.close()
     return path
+
+
+def models_copy(root: Path) -> Path:
+    """``root/models``: a copy of the shipped models directory (without its generator scripts)."""
+    from hils.physics.model.cycle import default_models_dir
+
+    models = root / "models"
+    shutil.copytree(default_models_dir(), models, ignore=shutil.ignore_patterns("*.py"))
+    return models

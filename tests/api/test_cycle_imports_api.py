@@ -4,38 +4,29 @@ naming the mapping's field, the channel and the time, the roles, and the audit e
 from __future__ import annotations
 
 import copy
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fielddata_support import MAPPING, cycle_channels, write_csv, write_mf4, write_parquet
+from fielddata_support import (
+    MAPPING,
+    cycle_channels,
+    models_copy,
+    write_csv,
+    write_mf4,
+    write_parquet,
+)
 from hils.app.core.settings import Settings
-from hils.physics.model.cycle import default_models_dir, load_cycle
+from hils.physics.model.cycle import load_cycle
 
 OCTET = {"Content-Type": "application/octet-stream"}
 
 
 @pytest.fixture
-def app_settings(tmp_path: Path, db_url: str) -> Settings:
+def app_settings(app_settings: Settings, tmp_path: Path) -> Settings:
     """The conftest's settings on a temporary copy of the models directory (imports write)."""
-    models = tmp_path / "models"
-    shutil.copytree(default_models_dir(), models, ignore=shutil.ignore_patterns("*.py"))
-    data = tmp_path / "data"
-    return Settings(
-        database_url=db_url,
-        data_dir=data,
-        runs_dir=data / "runs",
-        admin_password="admin-test-password",
-        viser_port=0,
-        frontend_dir=tmp_path / "no-frontend",
-        token_lifetime_s=3600,
-        bench_can_port=None,
-        password_hash_time_cost=1,
-        password_hash_memory_kib=1024,
-        models_dir=models,
-    )
+    return app_settings.model_copy(update={"models_dir": models_copy(tmp_path)})
 
 
 def _channels(rate_hz: float = 1000.0, t0: float = 5.0):

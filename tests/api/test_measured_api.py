@@ -5,13 +5,12 @@
 from __future__ import annotations
 
 import copy
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fielddata_support import MAPPING, RPM, cycle_channels, write_csv
+from fielddata_support import MAPPING, RPM, cycle_channels, models_copy, write_csv
 from hils.app.core.settings import Settings
 from hils.physics.model.cycle import default_models_dir, load_cycle
 from hils.physics.model.machine import load_machine
@@ -28,23 +27,9 @@ NOISE_STROKE_MM, NOISE_SPEED_RPM = 0.3, 3.0
 
 
 @pytest.fixture
-def app_settings(tmp_path: Path, db_url: str) -> Settings:
-    models = tmp_path / "models"
-    shutil.copytree(default_models_dir(), models, ignore=shutil.ignore_patterns("*.py"))
-    data = tmp_path / "data"
-    return Settings(
-        database_url=db_url,
-        data_dir=data,
-        runs_dir=data / "runs",
-        admin_password="admin-test-password",
-        viser_port=0,
-        frontend_dir=tmp_path / "no-frontend",
-        token_lifetime_s=3600,
-        bench_can_port=None,
-        password_hash_time_cost=1,
-        password_hash_memory_kib=1024,
-        models_dir=models,
-    )
+def app_settings(app_settings: Settings, tmp_path: Path) -> Settings:
+    """The conftest's settings on a temporary copy of the models directory (imports write)."""
+    return app_settings.model_copy(update={"models_dir": models_copy(tmp_path)})
 
 
 def _model_log(path: Path) -> Path:

@@ -124,7 +124,7 @@ class CalibrationManager:
             return f"study {study.name!r} (id {study.study_id}) is running: a calibration waits"
         rm = self.run_manager
         if rm is not None:
-            hils = next((r for r in rm.active.values() if r.mode == "hils"), None)
+            hils = rm.hils_run_locked()
             if hils is not None:
                 return (
                     f"HILS run {hils.run_id} is active on the bench: calibrations never run on "

@@ -17,7 +17,7 @@ Per run::
     start_run: run row (status "created", the campaign frozen) + audit entry, committed
     task:      [HILS] virtual bench up (one for the server, started on demand, restarted if it
                died or a campaign needs another bench/machine) -> RunSession.start() -> every
-               POLL_S: poll() -> rows to the LiveHub and the 3D scene, health/alarms, status
+               POLL_S: poll() -> rows to the live publisher and the 3D scene, health/alarms, status
                changes into the row -> at the end the final record into the row (status, cause,
                times, statistics, first_trip) and its events into run_events -> a test
                campaign's run is judged (``run_judging``; phase "judging"), its verdict and
@@ -186,7 +186,12 @@ class RunManager:
     # ------------------------------------------------------------------ queries
     def hils_run(self) -> ActiveRun | None:
         with self._lock:
-            return next((r for r in self.active.values() if r.mode == "hils"), None)
+            return self.hils_run_locked()
+
+    def hils_run_locked(self) -> ActiveRun | None:
+        """The active HILS run, for a caller that holds ``_lock`` (the studies' and the
+        calibrations' managers share it)."""
+        return next((r for r in self.active.values() if r.mode == "hils"), None)
 
     def get(self, run_id: str) -> ActiveRun | None:
         with self._lock:
@@ -215,7 +220,7 @@ class RunManager:
                 raise RunConflict(blocker)
         with self._lock:
             if campaign.mode == "hils":
-                hils = next((r for r in self.active.values() if r.mode == "hils"), None)
+                hils = self.hils_run_locked()
                 if hils is not None:
                     raise RunConflict(f"HILS run {hils.run_id} is active on the bench")
                 study = self.studies.hils_blocker() if self.studies is not None else None

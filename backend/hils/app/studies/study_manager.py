@@ -8,7 +8,7 @@ marks the row ``running``, then a thread runs::
         StudyRunner(study, campaign, <studies_dir>/<id>, ...).run(client)
 
 Each completed batch becomes ``study_points`` rows (``on_batch``, idempotent per index), the
-progress goes into the row and to every console (``LiveHub.set_studies``) at most
+progress goes into the row and to every console (``LivePublisher.set_studies``) at most
 ``PROGRESS_PERIOD_S`` apart. At the end the row is ``completed``, ``cancelled`` or ``failed``
 with ``ended_at``, audited (``study.end``). ``cancel`` (any thread) marks it ``cancelling``;
 the runner stops at its next batch.
@@ -143,7 +143,7 @@ class StudyManager:
                 )
             rm = self.run_manager
             if rm is not None:
-                hils = next((r for r in rm.active.values() if r.mode == "hils"), None)
+                hils = rm.hils_run_locked()
                 if hils is not None:
                     raise StudyConflict(
                         f"HILS run {hils.run_id} is active on the bench: studies never run on "
